@@ -1,0 +1,139 @@
+"""The manifest's ``parameters:`` block: every analysis choice, with the study's values.
+
+Each stage reads its own section. A value the study gives (DESIGN §4) is its
+default; a value the study leaves open is a named field whose docstring says
+why it has the default it has. A manifest overrides any field by name, e.g.::
+
+    parameters:
+      bandpass: {l_freq: 1.0}
+      bands: {theta: [4.0, 7.0]}
+
+Stages own their sections: add a field to the section of the stage that uses
+it, never a literal inside a function.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from typing import Any
+
+
+@dataclass(frozen=True)
+class ResampleParams:
+    """Resampling, the first stage of the chain."""
+
+    sfreq: float = 250.0
+    """Target rate in Hz (the study's 250 Hz)."""
+
+
+@dataclass(frozen=True)
+class BandpassParams:
+    """Zero-phase FIR band-pass."""
+
+    l_freq: float = 2.0
+    """Lower pass-band edge in Hz (the study's 2 Hz)."""
+    h_freq: float = 50.0
+    """Upper pass-band edge in Hz (the study's 50 Hz)."""
+
+
+@dataclass(frozen=True)
+class BadChannelParams:
+    """Automatic bad-channel detection (clean_rawdata criteria)."""
+
+    flatline_s: float = 5.0
+    """A channel constant for longer than this is flat (clean_rawdata's FlatlineCriterion)."""
+    correlation: float = 0.8
+    """Minimum correlation with the robust prediction from the other channels (ChannelCriterion)."""
+    line_noise_z: float = 4.0
+    """Robust z-score of high-frequency noise above which a channel is noisy (LineNoiseCriterion)."""
+
+
+@dataclass(frozen=True)
+class ASRParams:
+    """Artifact Subspace Reconstruction (clean_rawdata semantics)."""
+
+    cutoff: float = 20.0
+    """Burst criterion k in standard deviations (the EEGLAB dialog's default, which most users run)."""
+
+
+@dataclass(frozen=True)
+class ICAParams:
+    """Extended-infomax ICA (picard)."""
+
+    method: str = "picard"
+    random_state: int = 97
+    """Seed of the unmixing initialisation, so the same input gives the same components."""
+
+
+@dataclass(frozen=True)
+class ADJUSTParams:
+    """ADJUST component rejection."""
+
+    epoch_s: float = 5.0
+    """Length of the epochs the features are computed on (the plugin's 5 s)."""
+
+
+@dataclass(frozen=True)
+class EpochParams:
+    """Epochs after the σ-threshold markers."""
+
+    tmin: float = 0.0
+    tmax: float = 0.4
+    """Epochs run from the marker to +400 ms (the study)."""
+    n_segments: int = 3
+    """The session is split into thirds T1, T2, T3 (the study)."""
+
+
+def _default_bands() -> dict[str, tuple[float, float]]:
+    return {"delta": (2.0, 4.0), "theta": (4.0, 8.0), "alpha": (8.0, 13.0), "beta": (13.0, 30.0)}
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """All parameters, by stage. ``Parameters()`` holds the study's values."""
+
+    resample: ResampleParams = field(default_factory=ResampleParams)
+    bandpass: BandpassParams = field(default_factory=BandpassParams)
+    bad_channels: BadChannelParams = field(default_factory=BadChannelParams)
+    asr: ASRParams = field(default_factory=ASRParams)
+    ica: ICAParams = field(default_factory=ICAParams)
+    adjust: ADJUSTParams = field(default_factory=ADJUSTParams)
+    epochs: EpochParams = field(default_factory=EpochParams)
+    bands: dict[str, tuple[float, float]] = field(default_factory=_default_bands)
+    """Band edges in Hz. The study names the bands but prints no edges."""
+    channel: str = "Fz"
+    """The channel of the study's per-channel ANOVA."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain, JSON-ready copy (for the records stages write)."""
+        return asdict(self)
+
+
+def section_names() -> list[str]:
+    """The top-level keys a ``parameters:`` block may hold."""
+    return [f.name for f in fields(Parameters)]
+
+
+def field_names(section: str) -> list[str]:
+    """The keys a section may hold (empty for a section that is a plain value or mapping)."""
+    value = getattr(Parameters(), section)
+    return [f.name for f in fields(value)] if is_dataclass(value) else []
+
+
+def parameters_from_mapping(mapping: dict[str, Any] | None) -> Parameters:
+    """Build :class:`Parameters` from a manifest block, assumed already validated.
+
+    Parameters
+    ----------
+    mapping : dict | None
+        The ``parameters:`` block; missing sections and keys keep their defaults.
+    """
+    params = Parameters()
+    for section, value in (mapping or {}).items():
+        current = getattr(params, section)
+        if is_dataclass(current):
+            value = replace(current, **value)
+        elif isinstance(current, dict):
+            value = {**current, **{name: tuple(edges) for name, edges in value.items()}}
+        params = replace(params, **{section: value})
+    return params

@@ -1,0 +1,1 @@
+"""The closed-loop pHRC simulator: robot, operator, EEG, classifier and agent."""

@@ -1,0 +1,1 @@
+"""Repeated-measures statistics on neuroadapt's tidy tables."""
