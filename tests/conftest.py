@@ -7,7 +7,18 @@ from pathlib import Path
 import pytest
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
-REAL_DATA = PROJECT_ROOT.parent / "shared" / "data" / "real"
+
+
+def _find_real_data() -> Path:
+    """``shared/data/real`` beside the project or beside one of its parent folders (git worktrees)."""
+    for folder in PROJECT_ROOT.parents:
+        candidate = folder / "shared" / "data" / "real"
+        if candidate.is_dir():
+            return candidate
+    return PROJECT_ROOT.parent / "shared" / "data" / "real"
+
+
+REAL_DATA = _find_real_data()
 
 
 @pytest.fixture(scope="session")

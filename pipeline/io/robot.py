@@ -1,0 +1,402 @@
+"""Robot logs as MCAP files with JSON-schema messages (readable in Foxglove).
+
+A robot log holds three topics (DESIGN §3):
+
+``/robot/state`` (125 Hz)
+    ``t, q[6], x[3], xd[3], xdd[3], f_h[3], sigma, sigma_0, sigma_1, approaching``
+``/markers`` (events)
+    ``t, label``
+``/rl/trial`` (one per closed-loop trial)
+    ``trial, state[n], action, r_prime, r_cnn, reward, actor_loss, critic_loss,
+    conflict_class`` and, when known, ``t`` (when the update was made)
+
+Messages are JSON (message encoding ``json``) described by a JSON Schema
+(schema encoding ``jsonschema``), so Foxglove plots every field. A message's
+``log_time`` and ``publish_time`` are its ``t`` in integer nanoseconds, and
+nothing depends on the wall clock: identical logs give identical bytes. The
+``metadata`` dict is stored as one MCAP metadata record named ``neuroadapt``
+whose values are JSON-encoded, so numbers and strings keep their type.
+Non-finite numbers are written as JSON ``null`` and read back as NaN.
+
+In Python a log is a :class:`RobotLog` of tidy DataFrames, one row per
+message and one column per scalar (arrays are spread over numbered columns).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pipeline import __version__
+from pipeline.errors import InputError
+from pipeline.io.atomic import atomic_path
+
+logger = logging.getLogger(__name__)
+
+STATE_TOPIC = "/robot/state"
+MARKERS_TOPIC = "/markers"
+RL_TOPIC = "/rl/trial"
+METADATA_NAME = "neuroadapt"
+
+#: Columns of :attr:`RobotLog.state`, in order.
+STATE_COLUMNS: tuple[str, ...] = (
+    "t", "q1", "q2", "q3", "q4", "q5", "q6",
+    "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az", "fx", "fy", "fz",
+    "sigma", "sigma_0", "sigma_1", "approaching",
+)
+#: Columns of :attr:`RobotLog.markers`.
+MARKER_COLUMNS: tuple[str, ...] = ("t", "label")
+#: Scalar columns of :attr:`RobotLog.rl_trials` after ``trial`` and ``state_1..state_n``.
+RL_SCALAR_COLUMNS: tuple[str, ...] = ("action", "r_prime", "r_cnn", "reward", "actor_loss", "critic_loss")
+
+# Message fields of /robot/state: (field name, DataFrame columns). One column
+# gives a scalar field, several give an array.
+_STATE_FIELDS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("t", ("t",)),
+    ("q", ("q1", "q2", "q3", "q4", "q5", "q6")),
+    ("x", ("x", "y", "z")),
+    ("xd", ("vx", "vy", "vz")),
+    ("xdd", ("ax", "ay", "az")),
+    ("f_h", ("fx", "fy", "fz")),
+    ("sigma", ("sigma",)),
+    ("sigma_0", ("sigma_0",)),
+    ("sigma_1", ("sigma_1",)),
+    ("approaching", ("approaching",)),
+)
+_STATE_ARRAYS = {name for name, columns in _STATE_FIELDS if len(columns) > 1}
+
+_NUMBER = {"type": ["number", "null"]}
+
+
+def _array(n: int | None, description: str) -> dict[str, Any]:
+    schema: dict[str, Any] = {"type": "array", "items": _NUMBER, "description": description}
+    if n is not None:
+        schema.update(minItems=n, maxItems=n)
+    return schema
+
+
+def _object_schema(title: str, properties: dict[str, Any]) -> bytes:
+    schema = {"$schema": "http://json-schema.org/draft-07/schema#", "title": title, "type": "object",
+              "properties": properties, "required": list(properties)}
+    return json.dumps(schema, separators=(",", ":")).encode()
+
+
+_STATE_SCHEMA = _object_schema("neuroadapt.RobotState", {
+    "t": {**_NUMBER, "description": "time on the shared clock (s)"},
+    "q": _array(6, "joint angles (rad)"),
+    "x": _array(3, "end-effector position (m)"),
+    "xd": _array(3, "end-effector velocity (m/s)"),
+    "xdd": _array(3, "end-effector acceleration (m/s^2)"),
+    "f_h": _array(3, "hand force (N)"),
+    "sigma": {**_NUMBER, "description": "manipulability sigma"},
+    "sigma_0": {**_NUMBER, "description": "threshold where motion stops"},
+    "sigma_1": {**_NUMBER, "description": "threshold where damping starts"},
+    "approaching": {"type": "boolean", "description": "moving toward the singularity"},
+})
+_MARKER_SCHEMA = _object_schema("neuroadapt.Marker", {
+    "t": {**_NUMBER, "description": "time on the shared clock (s)"},
+    "label": {"type": "string"},
+})
+
+
+def _rl_schema(with_time: bool) -> bytes:
+    properties: dict[str, Any] = {"t": {**_NUMBER, "description": "time of the update (s)"}} if with_time else {}
+    properties.update({
+        "trial": {"type": "integer"},
+        "state": _array(None, "agent state"),
+        "action": {**_NUMBER, "description": "sigma_1 chosen by the agent"},
+        "r_prime": _NUMBER, "r_cnn": _NUMBER, "reward": _NUMBER,
+        "actor_loss": _NUMBER, "critic_loss": _NUMBER,
+        "conflict_class": {"type": "integer", "description": "0 none, 1 slow, 2 sudden"},
+    })
+    return _object_schema("neuroadapt.RLTrial", properties)
+
+
+@dataclass
+class RobotLog:
+    """One robot log: tidy DataFrames per topic and the recording's metadata.
+
+    Attributes
+    ----------
+    state : pandas.DataFrame
+        One row per state sample, columns :data:`STATE_COLUMNS` (``approaching``
+        is boolean, everything else float).
+    markers : pandas.DataFrame
+        Columns ``t`` (s) and ``label``.
+    rl_trials : pandas.DataFrame
+        Optional ``t``, then ``trial``, ``state_1..state_n``, ``action``,
+        ``r_prime``, ``r_cnn``, ``reward``, ``actor_loss``, ``critic_loss``,
+        ``conflict_class``; no rows for open loop.
+    metadata : dict
+        JSON-serialisable values (participant, condition, seed, software version).
+    """
+
+    state: pd.DataFrame
+    markers: pd.DataFrame = field(default_factory=lambda: empty_markers())
+    rl_trials: pd.DataFrame = field(default_factory=lambda: empty_rl_trials())
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+
+def empty_markers() -> pd.DataFrame:
+    """A markers table with no rows."""
+    return pd.DataFrame({"t": pd.Series(dtype="float64"), "label": pd.Series(dtype="str")})
+
+
+def empty_rl_trials() -> pd.DataFrame:
+    """An RL-trial table with no rows (open loop)."""
+    columns = {"trial": pd.Series(dtype="int64")}
+    columns.update({name: pd.Series(dtype="float64") for name in RL_SCALAR_COLUMNS})
+    columns["conflict_class"] = pd.Series(dtype="int64")
+    return pd.DataFrame(columns)
+
+
+# ---------------------------------------------------------------- writing
+
+def _number_strings(values: np.ndarray) -> list[str]:
+    """Shortest round-trip text of each float; ``null`` where not finite."""
+    text = [repr(v) for v in np.asarray(values, dtype=float).tolist()]
+    if not np.isfinite(values).all():
+        text = ["null" if s in ("nan", "inf", "-inf") else s for s in text]
+    return text
+
+
+def _encode(template: str, columns: Sequence[list[str]]) -> list[bytes]:
+    """Fill ``template`` (``%s`` slots) row by row from columns of JSON text."""
+    return [(template % row).encode() for row in zip(*columns)]
+
+
+def _require_columns(frame: pd.DataFrame, columns: Sequence[str], what: str) -> None:
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise ValueError(f"{what} lacks the columns {missing}")
+
+
+def _times_ns(times: np.ndarray, what: str) -> np.ndarray:
+    if not np.isfinite(times).all() or (times < 0).any():
+        raise ValueError(f"{what}: times must be finite and not negative")
+    if (np.diff(times) < 0).any():
+        raise ValueError(f"{what}: rows must be sorted by t")
+    return np.round(times * 1e9).astype(np.int64)
+
+
+def _encode_state(state: pd.DataFrame) -> list[bytes]:
+    _require_columns(state, STATE_COLUMNS, "the state table")
+    parts, columns = [], []
+    for name, cols in _STATE_FIELDS:
+        if name == "approaching":
+            parts.append(f'"{name}":%s')
+            columns.append(["true" if v else "false" for v in state[name].astype(bool).tolist()])
+        elif name in _STATE_ARRAYS:
+            parts.append(f'"{name}":[' + ",".join(["%s"] * len(cols)) + "]")
+            columns.extend(_number_strings(state[c].to_numpy(float)) for c in cols)
+        else:
+            parts.append(f'"{name}":%s')
+            columns.append(_number_strings(state[name].to_numpy(float)))
+    return _encode("{" + ",".join(parts) + "}", columns)
+
+
+def _encode_markers(markers: pd.DataFrame) -> list[bytes]:
+    _require_columns(markers, MARKER_COLUMNS, "the markers table")
+    labels = [json.dumps(str(label)) for label in markers["label"].tolist()]
+    return _encode('{"t":%s,"label":%s}', [_number_strings(markers["t"].to_numpy(float)), labels])
+
+
+def _rl_state_columns(rl_trials: pd.DataFrame) -> list[str]:
+    n = sum(1 for c in rl_trials.columns if str(c).startswith("state_"))
+    names = [f"state_{i}" for i in range(1, n + 1)]
+    _require_columns(rl_trials, names, "the RL-trial table")
+    return names
+
+
+def _encode_rl(rl_trials: pd.DataFrame) -> list[bytes]:
+    _require_columns(rl_trials, ("trial", *RL_SCALAR_COLUMNS, "conflict_class"), "the RL-trial table")
+    state_cols = _rl_state_columns(rl_trials)
+    parts, columns = [], []
+    if "t" in rl_trials.columns:
+        parts.append('"t":%s')
+        columns.append(_number_strings(rl_trials["t"].to_numpy(float)))
+    parts.append('"trial":%s')
+    columns.append([str(int(v)) for v in rl_trials["trial"].tolist()])
+    parts.append('"state":[' + ",".join(["%s"] * len(state_cols)) + "]")
+    columns.extend(_number_strings(rl_trials[c].to_numpy(float)) for c in state_cols)
+    for name in RL_SCALAR_COLUMNS:
+        parts.append(f'"{name}":%s')
+        columns.append(_number_strings(rl_trials[name].to_numpy(float)))
+    parts.append('"conflict_class":%s')
+    columns.append([str(int(v)) for v in rl_trials["conflict_class"].tolist()])
+    return _encode("{" + ",".join(parts) + "}", columns)
+
+
+def write_robot_log(path: str | os.PathLike, log: RobotLog) -> None:
+    """Write ``log`` to ``path`` as an MCAP file, atomically.
+
+    Messages of all topics are interleaved in time order (state, markers, RL
+    trials at equal times). The output depends only on ``log``: the same log
+    gives the same bytes.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.mcap`` file to write.
+    log : RobotLog
+        The log. Each table must be sorted by ``t`` with times ≥ 0. An RL
+        table without ``t`` is written with log time 0 for every trial.
+
+    Raises
+    ------
+    ValueError
+        If a table lacks columns or its times are unsorted, negative or not finite.
+    """
+    from mcap.writer import CompressionType, Writer
+
+    topics: list[tuple[str, bytes, str, np.ndarray, list[bytes]]] = [
+        (STATE_TOPIC, _STATE_SCHEMA, "neuroadapt.RobotState",
+         _times_ns(log.state["t"].to_numpy(float), "the state table"), _encode_state(log.state)),
+        (MARKERS_TOPIC, _MARKER_SCHEMA, "neuroadapt.Marker",
+         _times_ns(log.markers["t"].to_numpy(float), "the markers table"), _encode_markers(log.markers)),
+    ]
+    if len(log.rl_trials):
+        with_time = "t" in log.rl_trials.columns
+        times = (_times_ns(log.rl_trials["t"].to_numpy(float), "the RL-trial table") if with_time
+                 else np.zeros(len(log.rl_trials), dtype=np.int64))
+        topics.append((RL_TOPIC, _rl_schema(with_time), "neuroadapt.RLTrial", times, _encode_rl(log.rl_trials)))
+    metadata = {str(k): json.dumps(v, default=_json_scalar) for k, v in log.metadata.items()}
+
+    with atomic_path(path) as tmp, open(tmp, "wb") as stream:
+        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer.start(profile="", library=f"neuroadapt {__version__}")
+        channel_ids, times, order_topic, payloads = [], [], [], []
+        for index, (topic, schema, schema_name, topic_times, messages) in enumerate(topics):
+            schema_id = writer.register_schema(name=schema_name, encoding="jsonschema", data=schema)
+            channel_ids.append(writer.register_channel(topic=topic, message_encoding="json", schema_id=schema_id))
+            times.append(topic_times)
+            order_topic.append(np.full(len(topic_times), index))
+            payloads.extend(messages)
+        all_times = np.concatenate(times)
+        all_topics = np.concatenate(order_topic)
+        order = np.lexsort((all_topics, all_times))  # by time, then topic; stable within a topic
+        sequences = [0] * len(topics)
+        for i in order.tolist():
+            topic_index = int(all_topics[i])
+            t_ns = int(all_times[i])
+            writer.add_message(channel_id=channel_ids[topic_index], log_time=t_ns, publish_time=t_ns,
+                               data=payloads[i], sequence=sequences[topic_index])
+            sequences[topic_index] += 1
+        writer.add_metadata(METADATA_NAME, metadata)
+        writer.finish()
+    logger.info("wrote %s: %d state samples, %d markers, %d RL trials",
+                path, len(log.state), len(log.markers), len(log.rl_trials))
+
+
+def _json_scalar(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot store {type(value).__name__} in the robot log's metadata")
+
+
+# ---------------------------------------------------------------- reading
+
+def _floats(values: list) -> np.ndarray:
+    return np.array([np.nan if v is None else v for v in values], dtype=float)
+
+
+def _decode_state(messages: list[dict]) -> pd.DataFrame:
+    if not messages:
+        return pd.DataFrame({c: pd.Series(dtype="bool" if c == "approaching" else "float64") for c in STATE_COLUMNS})
+    data: dict[str, np.ndarray] = {}
+    for name, cols in _STATE_FIELDS:
+        if name == "approaching":
+            data[name] = np.array([m[name] for m in messages], dtype=bool)
+        elif name in _STATE_ARRAYS:
+            block = np.array([[np.nan if v is None else v for v in m[name]] for m in messages], dtype=float)
+            if block.ndim != 2 or block.shape[1] != len(cols):
+                raise ValueError(f"field {name!r} should hold {len(cols)} numbers")
+            data.update({c: block[:, i] for i, c in enumerate(cols)})
+        else:
+            data[name] = _floats([m[name] for m in messages])
+    return pd.DataFrame({c: data[c] for c in STATE_COLUMNS})
+
+
+def _decode_markers(messages: list[dict]) -> pd.DataFrame:
+    if not messages:
+        return empty_markers()
+    return pd.DataFrame({"t": _floats([m["t"] for m in messages]),
+                         "label": pd.Series([str(m["label"]) for m in messages], dtype="str")})
+
+
+def _decode_rl(messages: list[dict]) -> pd.DataFrame:
+    if not messages:
+        return empty_rl_trials()
+    columns: dict[str, Any] = {}
+    if "t" in messages[0]:
+        columns["t"] = _floats([m["t"] for m in messages])
+    columns["trial"] = np.array([m["trial"] for m in messages], dtype=np.int64)
+    states = np.array([[np.nan if v is None else v for v in m["state"]] for m in messages], dtype=float)
+    if states.ndim != 2:
+        raise ValueError("the RL state vectors differ in length")
+    columns.update({f"state_{i + 1}": states[:, i] for i in range(states.shape[1])})
+    columns.update({name: _floats([m[name] for m in messages]) for name in RL_SCALAR_COLUMNS})
+    columns["conflict_class"] = np.array([m["conflict_class"] for m in messages], dtype=np.int64)
+    return pd.DataFrame(columns)
+
+
+def read_robot_log(path: str | os.PathLike) -> RobotLog:
+    """Read a robot log written by :func:`write_robot_log` (or any MCAP with its topics).
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.mcap`` file; opened read-only.
+
+    Returns
+    -------
+    RobotLog
+        The tables, rows in file order; topics absent from the file give empty tables.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, is not MCAP, is cut short or corrupt, or its
+        messages do not follow the robot-log schema.
+    """
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "no such file")
+    by_topic: dict[str, list[dict]] = {STATE_TOPIC: [], MARKERS_TOPIC: [], RL_TOPIC: []}
+    metadata: dict[str, Any] = {}
+    try:
+        with open(path, "rb") as stream:
+            reader = make_reader(stream, validate_crcs=True)
+            for _schema, channel, message in reader.iter_messages(topics=list(by_topic), log_time_order=False):
+                if channel.message_encoding != "json":
+                    raise InputError(path, f"topic {channel.topic} is encoded as {channel.message_encoding!r}, not json")
+                by_topic[channel.topic].append(json.loads(message.data))
+            for record in reader.iter_metadata():
+                if record.name == METADATA_NAME:
+                    metadata = {k: json.loads(v) for k, v in record.metadata.items()}
+        log = RobotLog(state=_decode_state(by_topic[STATE_TOPIC]), markers=_decode_markers(by_topic[MARKERS_TOPIC]),
+                       rl_trials=_decode_rl(by_topic[RL_TOPIC]), metadata=metadata)
+    except InputError:
+        raise
+    except (McapError, OSError, EOFError, struct.error, UnicodeDecodeError) as err:
+        detail = str(err) or type(err).__name__
+        raise InputError(path, f"not a readable MCAP file (cut short or corrupt): {detail}") from err
+    except (ValueError, KeyError, TypeError) as err:  # json.JSONDecodeError is a ValueError
+        raise InputError(path, f"messages do not follow the robot-log schema: {err!r}") from err
+    logger.info("read %s: %d state samples, %d markers, %d RL trials",
+                path, len(log.state), len(log.markers), len(log.rl_trials))
+    return log
