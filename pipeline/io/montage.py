@@ -9,7 +9,8 @@ No channel is dropped; the unplaced ones are listed in one warning.
 
 "Safe" means: the name matches a montage label case-insensitively after a
 leading ``EEG`` and a trailing reference suffix (``-REF``, ``-LE``, ``-AR``,
-``-AVG``) are stripped, no two channels match the same label, and the
+``-AVG``) are stripped, no two channels match the same label (one spelt
+exactly as the montage has it wins), and the
 recording does not use BioSemi's ABC scheme (``A1..A32``, ``B1..``), whose
 ``A1``/``A2`` are scalp sites and not the 10-20 ear lobes.
 """
@@ -84,8 +85,13 @@ def montage_names(ch_names: list[str]) -> dict[str, str]:
     for name, label in candidates.items():
         claimed.setdefault(label, []).append(name)
     others = set(ch_names)
-    return {name: label for name, label in candidates.items()
-            if len(claimed[label]) == 1 and (label == name or label not in others)}
+    placed = {}
+    for label, names in claimed.items():
+        if label in names:  # a channel already spelt as the montage has it wins
+            placed[label] = label
+        elif len(names) == 1 and label not in others:
+            placed[names[0]] = label
+    return {name: placed[name] for name in ch_names if name in placed}
 
 
 def place_on_montage(raw: mne.io.BaseRaw, source: str | os.PathLike | None = None) -> mne.io.BaseRaw:
