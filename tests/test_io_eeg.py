@@ -55,12 +55,14 @@ def test_bdf_triggers_become_annotations(real_data):
     assert facts["markers"], "the Status channel of test.bdf holds triggers"
     raw = read_raw(path)
     _assert_matches(raw, facts)
-    assert raw.ch_names == facts["ch_names"]
     np.testing.assert_allclose(raw.annotations.onset, facts["marker_samples"] / facts["sfreq"], atol=1e-6)
+    # A1..A16 of a 16-electrode BioSemi cap, mapped in cap order to its 10-20 labels
+    assert facts["ch_names"][:16] == [f"A{i}" for i in range(1, 17)]
+    cap = mne.channels.make_standard_montage("biosemi16").ch_names
+    assert raw.ch_names == cap + ["Status"]
     types = dict(zip(raw.ch_names, raw.get_channel_types()))
     assert types["Status"] == "stim"
-    # BioSemi ABC names: A1/A2 are scalp sites here, not the 10-20 ear lobes
-    assert types["A1"] == types["A2"] == "misc"
+    assert {types[name] for name in cap} == {"eeg"}
 
 
 @pytest.mark.parametrize("suffix", ["_raw.fif", "_raw.fif.gz", ".set"])
@@ -102,6 +104,10 @@ def test_unknown_positions_warned_once_and_typed(tmp_path, caplog):
 def test_montage_matching_is_safe():
     assert montage_names(["A1", "A2", "Fz"]) == {"A1": "A1", "A2": "A2", "Fz": "Fz"}
     assert montage_names(["A1", "A2", "A3", "B1", "Fz"]) == {"Fz": "Fz"}
+    # a whole BioSemi cap in cap order is mapped; a partial or reordered one is not
+    cap32 = mne.channels.make_standard_montage("biosemi32").ch_names
+    assert montage_names([f"A{i}" for i in range(1, 33)]) == dict(zip([f"A{i}" for i in range(1, 33)], cap32))
+    assert montage_names([f"A{i}" for i in range(32, 0, -1)]) == {}
     # two channels that would both become Fz: neither is renamed
     assert montage_names(["FZ", "fz", "Cz"]) == {"Cz": "Cz"}
     # a rename that would collide with another channel's name is refused

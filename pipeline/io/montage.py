@@ -13,6 +13,11 @@ leading ``EEG`` and a trailing reference suffix (``-REF``, ``-LE``, ``-AR``,
 exactly as the montage has it wins), and the
 recording does not use BioSemi's ABC scheme (``A1..A32``, ``B1..``), whose
 ``A1``/``A2`` are scalp sites and not the 10-20 ear lobes.
+
+A recording whose scalp channels are exactly BioSemi's ``A1..An`` (then
+``B1..``, …) for a cap MNE ships (``biosemi16``, ``biosemi32``, ``biosemi64``,
+…) is mapped in cap order to that cap's 10-20 labels, which is how BioSemi
+numbers its electrodes; any other ABC recording stays unplaced.
 """
 
 from __future__ import annotations
@@ -59,6 +64,34 @@ def type_from_name(name: str) -> str:
     return "misc"
 
 
+def biosemi_cap_names(ch_names: list[str]) -> dict[str, str]:
+    """Map BioSemi ABC names (``A1..A32``) to 10-20 labels when they form a whole known cap.
+
+    Parameters
+    ----------
+    ch_names : list of str
+        The recording's candidate scalp channels, in file order.
+
+    Returns
+    -------
+    dict
+        ``{ABC name: 10-20 label}``, empty unless the names are exactly the
+        electrodes of one of MNE's bundled ``biosemi<n>`` caps in cap order.
+    """
+    n = len(ch_names)
+    cap = f"biosemi{n}"
+    if cap not in mne.channels.get_builtin_montages():
+        return {}
+    expected = [f"{'ABCDEFGH'[i // 32]}{i % 32 + 1}" for i in range(n)]
+    if list(ch_names) != expected:
+        return {}
+    labels = mne.channels.make_standard_montage(cap).ch_names
+    known = {label.lower() for label in standard_montage().ch_names}
+    if not all(label.lower() in known for label in labels):
+        return {}
+    return dict(zip(ch_names, labels))
+
+
 def montage_names(ch_names: list[str]) -> dict[str, str]:
     """Map each channel that can safely be placed to its montage label.
 
@@ -72,6 +105,9 @@ def montage_names(ch_names: list[str]) -> dict[str, str]:
     dict
         ``{channel name: montage label}`` for the channels that match.
     """
+    cap = biosemi_cap_names(ch_names)
+    if cap:
+        return cap
     labels = {label.lower(): label for label in standard_montage().ch_names}
     biosemi = any(_BIOSEMI_ONLY.match(name) for name in ch_names)
     candidates: dict[str, str] = {}
