@@ -1,0 +1,310 @@
+"""Whole simulated studies: the ``quick`` and ``paper`` presets of ``neuroadapt simulate``.
+
+A simulated participant goes through the study's session (DESIGN §4): an
+eyes-open and an eyes-closed baseline, then the open-loop condition (σ̄0 and
+σ̄1 drawn per trial) and the closed-loop condition (σ̄0 = 0.25, the CC-DDPG
+agent sets σ̄1 from the DeepConvNet's reading of each trial's EEG). Every
+recording shares one LSL-like clock; the EEG starts a little before and ends a
+little after the robot log of its condition, as a lab's recordings do.
+
+The dataset is written the way a lab would keep it (DESIGN §3): BIDS with
+BrainVision EEG and markers, the MCAP robot logs in ``beh/``,
+``participants.tsv``, ``phenotype/questionnaire.tsv``, and the ground truth in
+``derivatives/simulation``. The DeepConvNet is trained once per preset and
+seed on a separate simulated "earlier study" and cached beside the dataset
+(:func:`conflict_net_path`), so the workflow treats its weights as an output.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+from tqdm import tqdm
+
+from pipeline.errors import InputError
+from pipeline.io.atomic import atomic_path, write_json, write_tsv
+from pipeline.io.robot import write_robot_log
+from pipeline.simulate.closed_loop import simulate_closed_loop
+from pipeline.simulate.conflict_net import (ConflictClassifier, load_conflict_net, save_conflict_net,
+                                            train_conflict_net)
+from pipeline.simulate.eeg import EEGTraits, simulate_recording, write_recording
+from pipeline.simulate.operator import OperatorTraits
+from pipeline.simulate.policy import OpenLoopPolicy
+from pipeline.simulate.pretraining import PretrainingParams, simulate_pretraining_set
+from pipeline.simulate.questionnaire import questionnaire_rows, write_questionnaire
+from pipeline.simulate.session import ConditionResult, simulate_condition
+
+logger = logging.getLogger(__name__)
+
+ROLES = ("eyesopen", "eyesclosed", "openloop", "closedloop")
+"""Recording roles, in the order of the session."""
+
+_TASKS = {"eyesopen": "rest", "eyesclosed": "rest", "openloop": "singularity", "closedloop": "singularity"}
+
+
+@dataclass(frozen=True)
+class Preset:
+    """The size of a simulated study.
+
+    Attributes
+    ----------
+    name : str
+        ``quick`` or ``paper``.
+    n_participants : int
+        Simulated participants.
+    n_female : int
+        How many of them are female (the rest male).
+    age_range : tuple of int
+        Youngest and oldest participant, years.
+    n_corrupted : int
+        Participants whose condition EEG is a recording a lab would discard.
+    baseline_s : float
+        Length of each baseline (eyes open, eyes closed), s.
+    openloop_s : float
+        Length of the open-loop condition, s (whole trials that fit).
+    closedloop_trials : int
+        Trials of the closed-loop condition (the agent's learning budget).
+    pretraining : PretrainingParams
+        Size of the simulated earlier study the DeepConvNet learns from.
+    """
+
+    name: str
+    n_participants: int
+    n_female: int
+    age_range: tuple[int, int]
+    n_corrupted: int
+    baseline_s: float
+    openloop_s: float
+    closedloop_trials: int
+    pretraining: PretrainingParams = field(default_factory=PretrainingParams)
+
+
+PRESETS: dict[str, Preset] = {
+    # The study: 14 participants (3 F, 11 M, 18-42 y), two with corrupted EEG,
+    # ~1-min baselines, ~15-min conditions, 100 closed-loop trials.
+    "paper": Preset("paper", n_participants=14, n_female=3, age_range=(18, 42), n_corrupted=2,
+                    baseline_s=60.0, openloop_s=900.0, closedloop_trials=100),
+    # CI-sized: every stage still meets what it must handle (a corrupted
+    # recording, enough samples for a 32-channel ICA, thirds with epochs).
+    "quick": Preset("quick", n_participants=5, n_female=2, age_range=(18, 42), n_corrupted=1,
+                    baseline_s=60.0, openloop_s=150.0, closedloop_trials=16,
+                    pretraining=PretrainingParams(n_participants=6, n_per_class=30)),
+}
+
+SESSION_CLOCK_START_S = 5000.0
+"""LSL clock (s) at the start of the first baseline; LSL clocks count from the host's boot."""
+GAP_S = 30.0
+"""Time between two recordings of a session (instructions, cap check), s."""
+EEG_MARGIN_S = 3.0
+"""The EEG of a condition starts this long before its robot log and stops this long after it, s."""
+
+
+def conflict_net_path(out: str | os.PathLike, preset: str, seed: int) -> Path:
+    """Where the DeepConvNet of a simulated dataset is cached: beside the dataset folder.
+
+    Parameters
+    ----------
+    out : path-like
+        The dataset's root.
+    preset, seed
+        What the network was trained for (the earlier study depends on both).
+    """
+    out = Path(out)
+    return out.parent / f"{out.name}-conflict-net" / f"conflict_net_{preset}_seed-{seed}.pt"
+
+
+def participant_ids(preset: Preset) -> list[str]:
+    """The participants' BIDS labels, ``01`` … ``NN``."""
+    return [f"{index + 1:02d}" for index in range(preset.n_participants)]
+
+
+def recording_paths(participant: str) -> dict[str, dict[str, str]]:
+    """Each role's files relative to the dataset root (DESIGN §3)."""
+    paths: dict[str, dict[str, str]] = {}
+    for role in ROLES:
+        base = f"sub-{participant}_task-{_TASKS[role]}_acq-{role}"
+        paths[role] = {"eeg": f"sub-{participant}/eeg/{base}_eeg.vhdr"}
+        if _TASKS[role] == "singularity":
+            paths[role]["robot"] = f"sub-{participant}/beh/{base}_robot.mcap"
+    return paths
+
+
+def dataset_manifest(preset: Preset, seed: int) -> dict:
+    """The ``data_manifest.yaml`` of a simulated dataset, as a mapping (paths relative to its root)."""
+    return {
+        "dataset": {"root": ".", "derivatives": "derivatives"},
+        "simulate": {"preset": preset.name, "seed": seed},
+        "participants": [{"id": p, "recordings": recording_paths(p)} for p in participant_ids(preset)],
+        "questionnaire": "phenotype/questionnaire.tsv",
+    }
+
+
+def train_or_load_conflict_net(path: str | os.PathLike, preset: Preset, seed: int) -> ConflictClassifier:
+    """Load the cached DeepConvNet, or train it on a simulated earlier study and cache it.
+
+    Parameters
+    ----------
+    path : path-like
+        The cache (:func:`conflict_net_path`); a JSON report of the training
+        (held-out balanced accuracy) is written beside it.
+    preset : Preset
+        Sets the size of the earlier study.
+    seed : int
+        The earlier study's seed (its own stream, apart from the participants').
+    """
+    path = Path(path)
+    if path.exists():
+        return load_conflict_net(path)
+    rng = np.random.default_rng([seed, 0xC0FF1C7])
+    training = simulate_pretraining_set(rng, preset.pretraining)
+    classifier, report = train_conflict_net(training.X, training.y, training.groups, rng=rng)
+    logger.info("conflict classifier: held-out balanced accuracy %.3f", report["test_balanced_accuracy"])
+    save_conflict_net(classifier, path)
+    write_json(path.with_suffix(".report.json"), report)
+    return classifier
+
+
+def _demographics(preset: Preset, rng: np.random.Generator) -> pd.DataFrame:
+    """Sex and age per participant: the preset's counts, ages spanning its range."""
+    ids = participant_ids(preset)
+    sex = np.array(["M"] * preset.n_participants)
+    sex[rng.choice(preset.n_participants, preset.n_female, replace=False)] = "F"
+    low, high = preset.age_range
+    ages = rng.integers(low, high + 1, preset.n_participants)
+    if preset.n_participants >= 2:  # the youngest and the oldest are the range the preset states
+        order = rng.permutation(preset.n_participants)
+        ages[order[0]], ages[order[1]] = low, high
+    return pd.DataFrame({"participant_id": [f"sub-{p}" for p in ids], "age": ages, "sex": sex})
+
+
+def _condition_events(result: ConditionResult) -> pd.DataFrame:
+    """The EEG generator's events: the σ-threshold events plus the trials' start and end markers."""
+    trials = result.trials
+    bounds = pd.concat([
+        pd.DataFrame({"t": trials["t_start"], "label": "trial_start", "trial": trials["trial"]}),
+        pd.DataFrame({"t": trials["t_end"], "label": "trial_end", "trial": trials["trial"]}),
+    ])
+    bounds["conflict"] = None
+    bounds["prediction_error"] = np.nan
+    return pd.concat([result.events, bounds], ignore_index=True).sort_values("t", kind="stable")
+
+
+def _write_condition(result: ConditionResult, role: str, participant: str, root: Path, eeg_traits: EEGTraits,
+                     rng: np.random.Generator, corrupted: bool) -> None:
+    """Write a condition's robot log and its EEG (margins on both sides) into the dataset."""
+    paths = recording_paths(participant)[role]
+    write_robot_log(root / paths["robot"], result.log)
+    t_first, t_last = float(result.log.state["t"].iloc[0]), float(result.log.state["t"].iloc[-1])
+    raw, truth, sources = simulate_recording(
+        "task", duration_s=t_last - t_first + 2 * EEG_MARGIN_S, events=_condition_events(result),
+        traits=eeg_traits, rng=rng, corrupted=corrupted, t0_robot=t_first - EEG_MARGIN_S)
+    write_recording(raw, truth, sources, root, participant, _TASKS[role], role)
+
+
+def _simulate_participant(participant: str, preset: Preset, root: Path, classifier: ConflictClassifier,
+                          seed_sequence: np.random.SeedSequence, corrupted: bool) -> dict[str, pd.DataFrame]:
+    """Simulate and write one participant's session; return their trials per condition."""
+    streams = [np.random.default_rng(s) for s in seed_sequence.spawn(6)]
+    operator_rng, eeg_traits_rng, rest_rng, open_rng, closed_rng, eeg_rng = streams
+    traits = OperatorTraits.draw(operator_rng)
+    eeg_traits = EEGTraits.draw(eeg_traits_rng)
+    clock = SESSION_CLOCK_START_S
+    for role, kind in (("eyesopen", "eyesopen"), ("eyesclosed", "eyesclosed")):
+        raw, truth, sources = simulate_recording(kind, duration_s=preset.baseline_s, traits=eeg_traits,
+                                                 rng=rest_rng, t0_robot=clock)
+        write_recording(raw, truth, sources, root, participant, _TASKS[role], role)
+        clock += preset.baseline_s + GAP_S
+    metadata = {"participant": participant, "preset": preset.name}
+    opened = simulate_condition(OpenLoopPolicy(open_rng), traits, duration_s=preset.openloop_s, rng=open_rng,
+                                t0=clock, metadata={**metadata, "condition": "openloop"})
+    _write_condition(opened, "openloop", participant, root, eeg_traits, eeg_rng, corrupted)
+    clock = float(opened.log.state["t"].iloc[-1]) + GAP_S
+    closed = simulate_closed_loop(traits, eeg_traits, classifier, n_trials=preset.closedloop_trials,
+                                  rng=closed_rng, t0=clock, metadata={**metadata, "condition": "closedloop"})
+    _write_condition(closed, "closedloop", participant, root, eeg_traits, eeg_rng, corrupted)
+    truth = {"participant": participant, "corrupted": corrupted, "operator_traits": asdict(traits),
+             "eeg_traits": asdict(eeg_traits)}
+    write_json(root / "derivatives" / "simulation" / f"sub-{participant}" / f"sub-{participant}_traits.json", truth)
+    return {"openloop": opened.trials, "closedloop": closed.trials}
+
+
+def _prepare_output(out: Path) -> Path:
+    """A fresh folder beside ``out`` to build the dataset in (``out`` may hold only empty folders)."""
+    if out.exists():
+        files = [p for p in out.rglob("*") if not p.is_dir()]
+        if files:
+            raise InputError(out, f"already holds {len(files)} file(s); remove it or choose another folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
+
+
+def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
+                     conflict_net: str | os.PathLike | None = None) -> Path:
+    """Simulate a whole study and write it as a BIDS dataset with its manifest.
+
+    The dataset is built in a temporary folder beside ``out`` and moved into
+    place when complete, so an interrupted run leaves no half dataset.
+
+    Parameters
+    ----------
+    preset : {'quick', 'paper'}
+        The study's size (:data:`PRESETS`).
+    out : path-like
+        The dataset's root; must not exist or hold only empty folders.
+    seed : int
+        Same seed, byte-identical dataset.
+    conflict_net : path-like | None
+        The DeepConvNet cache; default :func:`conflict_net_path`. Trained and
+        cached when missing.
+
+    Returns
+    -------
+    Path
+        The dataset's ``data_manifest.yaml``.
+    """
+    if preset not in PRESETS:
+        raise InputError(None, f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
+    spec = PRESETS[preset]
+    out = Path(out).resolve()
+    classifier = train_or_load_conflict_net(conflict_net or conflict_net_path(out, preset, seed), spec, seed)
+    work = _prepare_output(out)
+    try:
+        root_sequence = np.random.SeedSequence(seed)
+        demographics_sequence, corrupted_sequence, questionnaire_sequence, *participant_sequences = (
+            root_sequence.spawn(3 + spec.n_participants))
+        demographics = _demographics(spec, np.random.default_rng(demographics_sequence))
+        ids = participant_ids(spec)
+        corrupted = set(np.random.default_rng(corrupted_sequence).choice(ids, spec.n_corrupted, replace=False))
+        experiences = {}
+        for participant, sequence in tqdm(list(zip(ids, participant_sequences)), desc=f"simulating {preset}",
+                                          unit="participant", disable=None):
+            experiences[participant] = _simulate_participant(participant, spec, work, classifier, sequence,
+                                                             participant in corrupted)
+        write_tsv(work / "participants.tsv", demographics)
+        write_json(work / "participants.json", {
+            "participant_id": {"Description": "Participant label"},
+            "age": {"Description": "Age at the session", "Units": "year"},
+            "sex": {"Description": "Sex", "Levels": {"F": "female", "M": "male"}},
+        })
+        rows = questionnaire_rows(experiences, np.random.default_rng(questionnaire_sequence))
+        write_questionnaire(rows, work)
+        manifest = work / "data_manifest.yaml"
+        with atomic_path(manifest) as tmp:
+            tmp.write_text(f"# Simulated by `neuroadapt simulate --preset {preset} --seed {seed}`.\n"
+                           + yaml.safe_dump(dataset_manifest(spec, seed), sort_keys=False))
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(work, out)
+    finally:
+        if work.exists():
+            shutil.rmtree(work)
+    logger.info("simulated the %s preset into %s", preset, out)
+    return out / "data_manifest.yaml"
