@@ -84,6 +84,38 @@ class EpochParams:
     """The session is split into thirds T1, T2, T3 (the study)."""
 
 
+@dataclass(frozen=True)
+class DipoleParams:
+    """Single equivalent dipoles of the kept ICA components (the study's DIPFIT step)."""
+
+    talairach_variant: str = "other"
+    """Which of Lancaster et al.'s (2007) MNI-to-Talairach matrices to use: ``"spm"``,
+    ``"fsl"`` or ``"other"``. Positions come from MNE's fsaverage (MNI-305 space), which
+    was normalised with neither SPM nor FSL, so the transform for other templates."""
+    acc_abs_x_mm: float = 15.0
+    """Anterior-cingulate region, Talairach mm: ``|x|`` at most this (the cingulate gyri of
+    both hemispheres, Brodmann areas 24 and 32, lie within about 15 mm of the midline)."""
+    acc_y_mm: tuple[float, float] = (-10.0, 45.0)
+    """Anterior-cingulate region, Talairach y range in mm (from the anterior end of BA 24
+    behind the anterior commissure to the genu of the corpus callosum)."""
+    acc_z_mm: tuple[float, float] = (-5.0, 45.0)
+    """Anterior-cingulate region, Talairach z range in mm (pregenual to dorsal BA 32)."""
+    max_rv: float = 0.15
+    """Dipoles with a larger residual variance are not drawn in figure 7 (EEGLAB's usual 15 %)."""
+
+
+@dataclass(frozen=True)
+class FigureParams:
+    """The study's figures."""
+
+    star_levels: tuple[float, float, float] = (0.05, 0.005, 0.0005)
+    """p below these draws one, two, three stars (the study's figure 5 and 6 captions)."""
+    action_bounds: tuple[float, float] = (0.35, 0.45)
+    """Bounds of σ̄1 drawn in figure 8 (the study's range approaching the singularity)."""
+    dpi: int = 150
+    """Resolution of the PNG files."""
+
+
 def _default_bands() -> dict[str, tuple[float, float]]:
     return {"delta": (2.0, 4.0), "theta": (4.0, 8.0), "alpha": (8.0, 13.0), "beta": (13.0, 30.0)}
 
@@ -103,6 +135,8 @@ class Parameters:
     """Band edges in Hz. The study names the bands but prints no edges."""
     channel: str = "Fz"
     """The channel of the study's per-channel ANOVA."""
+    dipoles: DipoleParams = field(default_factory=DipoleParams)
+    figures: FigureParams = field(default_factory=FigureParams)
 
     def to_dict(self) -> dict[str, Any]:
         """A plain, JSON-ready copy (for the records stages write)."""
