@@ -56,7 +56,7 @@ def simulated_raw(rng: np.random.Generator, duration_s: float = 60.0):
 
 def fitted_ica(raw: mne.io.BaseRaw, n_components: int = 6) -> mne.preprocessing.ICA:
     """A picard ICA of ``raw`` (fixed seed)."""
-    ica = mne.preprocessing.ICA(n_components=n_components, method="picard", random_state=0, max_iter=500)
+    ica = mne.preprocessing.ICA(n_components=n_components, method="picard", rng=0, max_iter=500)
     with warnings.catch_warnings():  # the synthetic data have no drift to high-pass away
         warnings.filterwarnings("ignore", message="The data has not been high-pass filtered")
         ica.fit(raw, verbose=False)

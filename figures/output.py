@@ -1,0 +1,57 @@
+"""What every figure function returns, and how figures are written."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+from matplotlib.figure import Figure
+
+from pipeline.io.atomic import atomic_path
+
+
+@dataclass
+class DrawnFigure:
+    """A figure and the numbers drawn in it.
+
+    Attributes
+    ----------
+    figure : matplotlib.figure.Figure
+        The figure (drawn without pyplot's global state).
+    data : dict of str to DataFrame
+        Each panel's numbers as a tidy table, e.g. ``"bars"`` with the height
+        and error of every bar, so a reader (or a test) can check the figure
+        against the tables it was drawn from.
+    """
+
+    figure: Figure
+    data: dict[str, pd.DataFrame] = field(default_factory=dict)
+
+
+def save_figure(figure: Figure, stem: str | os.PathLike, dpi: int = 150) -> list[Path]:
+    """Write ``<stem>.png`` and ``<stem>.pdf``, each whole or not at all.
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+        The figure to write.
+    stem : path-like
+        Output path without suffix (e.g. ``figures/fig5``).
+    dpi : int
+        Resolution of the PNG.
+
+    Returns
+    -------
+    paths : list of Path
+        The PNG and the PDF.
+    """
+    stem = Path(stem)
+    paths = []
+    for suffix in (".png", ".pdf"):
+        path = stem.with_name(stem.name + suffix)
+        with atomic_path(path) as tmp:
+            figure.savefig(tmp, format=suffix[1:], dpi=dpi, bbox_inches="tight")
+        paths.append(path)
+    return paths

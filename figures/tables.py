@@ -1,0 +1,53 @@
+"""Reading the tidy tables the figures are drawn from (DESIGN §3), with clear errors."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from pipeline.errors import InputError
+
+#: Columns each input table must have.
+BANDPOWER_COLUMNS = ("participant", "condition", "segment", "band", "channel", "power_db")
+BEHAVIOUR_COLUMNS = ("participant", "condition", "segment", "measure", "value")
+DIPOLE_COLUMNS = ("participant", "condition", "ic", "x", "y", "z", "tal_x", "tal_y", "tal_z", "rv", "in_acc")
+POSTHOC_COLUMNS = ("condition", "measure", "a", "b", "p")
+RL_COLUMNS = ("participant", "trial", "action", "actor_loss", "critic_loss")
+QUESTIONNAIRE_COLUMNS = ("participant_id", "q1", "q2", "q3")
+
+#: Identifier columns read as text (labels such as "01" keep their zeros).
+_TEXT_COLUMNS = ("participant", "participant_id", "condition", "segment", "band", "channel", "measure", "a", "b")
+
+
+def check_columns(frame: pd.DataFrame, required: Sequence[str], path: str | os.PathLike | None = None) -> None:
+    """Raise :class:`InputError` naming the missing columns, if any."""
+    missing = [name for name in required if name not in frame.columns]
+    if missing:
+        raise InputError(path, f"missing column(s) {', '.join(missing)}; has {', '.join(map(str, frame.columns))}")
+
+
+def read_table(path: str | os.PathLike, required: Sequence[str]) -> pd.DataFrame:
+    """Read a tab-separated table and check its columns.
+
+    Identifier columns are read as text; ``n/a`` is missing.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, unreadable, empty or lacks a required column.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "the table does not exist")
+    try:
+        frame = pd.read_csv(path, sep="\t", na_values=["n/a"], keep_default_na=False,
+                            dtype={name: str for name in _TEXT_COLUMNS})
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
+        raise InputError(path, f"cannot read the table: {err}") from err
+    check_columns(frame, required, path)
+    if frame.empty:
+        raise InputError(path, "the table has no rows")
+    return frame
