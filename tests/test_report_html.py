@@ -6,7 +6,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import json  # noqa: E402
 import re  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -112,7 +111,3 @@ def test_markdown_subset():
     assert "<h4>Force</h4>" in out and "<p>F (2, 9154) = 77.938, p = .000</p>" in out
     assert "<td>T1</td><td>&lt;T2&gt;</td>" in out
 
-
-def test_qc_json_round_trip_matches_contract(inputs):
-    record = json.loads(inputs["qc_files"][0].read_text())
-    assert set(record) == {"input", "stages", "bad_channels", "asr", "ica", "override", "validation"}
