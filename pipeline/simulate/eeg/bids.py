@@ -1,0 +1,96 @@
+"""Write a simulated recording as BIDS (BrainVision via mne-bids) with its ground truth beside it."""
+
+from __future__ import annotations
+
+import io
+import logging
+import zipfile
+from os import PathLike
+from pathlib import Path
+
+import mne
+import numpy as np
+from mne_bids import BIDSPath, write_raw_bids
+
+from pipeline.io.atomic import atomic_path, write_json
+
+logger = logging.getLogger(__name__)
+
+#: Marker codes in the ``.vmrk`` and ``events.tsv`` (fixed so files do not depend on which labels occur).
+EVENT_ID: dict[str, int] = {
+    "trial_start": 1, "trial_end": 2,
+    "sigma_q": 11, "sigma_half": 12, "sigma_quarter": 13, "sigma_eighth": 14,
+}
+
+#: Folder of the ground truth under the BIDS root.
+TRUTH_FOLDER = Path("derivatives") / "simulation"
+
+#: Timestamp stored for every member of the sources archive (keeps the file reproducible).
+_ZIP_DATE = (2024, 1, 1, 0, 0, 0)
+
+
+def truth_paths(bids_root: str | PathLike, subject: str, task: str, acquisition: str) -> tuple[Path, Path]:
+    """Paths of a recording's ``…_truth.json`` and ``…_sources.npz``."""
+    folder = Path(bids_root) / TRUTH_FOLDER / f"sub-{subject}"
+    base = f"sub-{subject}_task-{task}_acq-{acquisition}"
+    return folder / f"{base}_truth.json", folder / f"{base}_sources.npz"
+
+
+def save_sources(path: str | PathLike, sources: dict[str, np.ndarray]) -> None:
+    """Write time courses as an ``.npz`` archive, atomically and byte-reproducibly.
+
+    ``numpy.savez`` stamps members with the current time; this writes the same
+    format (readable with :func:`numpy.load`) with a fixed timestamp.
+    """
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for name, values in sources.items():
+            buffer = io.BytesIO()
+            np.lib.format.write_array(buffer, np.asarray(values, dtype=np.float32), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, buffer.getvalue(), compresslevel=1)
+
+
+def write_recording(raw: mne.io.BaseRaw, truth: dict, sources: dict[str, np.ndarray], bids_root: str | PathLike,
+                    subject: str, task: str, acquisition: str) -> dict[str, Path]:
+    """Write a recording into a BIDS dataset and its ground truth into ``derivatives/simulation``.
+
+    The EEG goes through :func:`mne_bids.write_raw_bids` as BrainVision
+    (``.vhdr``/``.vmrk``/``.eeg``, float32 µV) with ``events.tsv`` and
+    ``channels.tsv``. Planted bad channels are not marked bad there: finding
+    them is the pipeline's job.
+
+    Parameters
+    ----------
+    raw : mne.io.BaseRaw
+        The recording from :func:`~pipeline.simulate.eeg.recording.simulate_recording`.
+    truth : dict
+        Its ground truth; ``subject``, ``task``, ``acquisition`` and
+        ``sources_file`` are filled in here.
+    sources : dict of str to ndarray
+        Its planted time courses.
+    bids_root : path-like
+        Root of the BIDS dataset.
+    subject, task, acquisition : str
+        BIDS entities, e.g. ``'01'``, ``'singularity'``, ``'openloop'``.
+
+    Returns
+    -------
+    paths : dict of str to Path
+        ``eeg`` (the ``.vhdr``), ``truth`` and ``sources``.
+    """
+    bids_path = BIDSPath(subject=subject, task=task, acquisition=acquisition, datatype="eeg", suffix="eeg",
+                         extension=".vhdr", root=bids_root)
+    present = set(raw.annotations.description)
+    event_id = {label: code for label, code in EVENT_ID.items() if label in present} or None
+    unknown = present - set(EVENT_ID)
+    if unknown:
+        raise ValueError(f"markers without a code: {sorted(unknown)}")
+    write_raw_bids(raw, bids_path, format="BrainVision", allow_preload=True, overwrite=True, event_id=event_id,
+                   verbose=False)
+    truth_path, sources_path = truth_paths(bids_root, subject, task, acquisition)
+    save_sources(sources_path, sources)
+    write_json(truth_path, {**truth, "subject": subject, "task": task, "acquisition": acquisition,
+                            "sources_file": sources_path.name})
+    logger.info("wrote %s", bids_path.fpath)
+    return {"eeg": bids_path.fpath, "truth": truth_path, "sources": sources_path}

@@ -1,0 +1,105 @@
+"""Per-participant properties of the simulated EEG (what differs between people and caps)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.channels import CH_NAMES_32
+
+#: Chance that a participant's cap has one flat (disconnected) channel.
+P_FLAT_CHANNEL = 0.3
+#: Chance that a participant's cap has one noisy (high-impedance) channel.
+P_NOISY_CHANNEL = 0.4
+
+
+@dataclass(frozen=True)
+class EEGTraits:
+    """One participant's EEG: the cap's faults, their ocular and muscle habits, their rhythms.
+
+    ``EEGTraits()`` is a typical participant with no faulty channel;
+    :meth:`draw` samples one from the ranges documented on each field.
+    """
+
+    flat_channel: str | None = None
+    """A channel that records a constant (broken lead); drawn with probability :data:`P_FLAT_CHANNEL`."""
+    noisy_channel: str | None = None
+    """A channel with strong broadband noise (poor contact); drawn with probability :data:`P_NOISY_CHANNEL`."""
+    noisy_channel_uv: float = 25.0
+    """RMS of the noisy channel's extra white noise in µV (drawn 15–40)."""
+    blink_rate_per_min: float = 12.0
+    """Spontaneous blinks per minute with eyes open (drawn 5–20)."""
+    blink_amplitude_uv: float = 150.0
+    """Typical blink peak at Fp1/Fp2 in µV (drawn 120–180; single blinks vary within 100–200)."""
+    blink_duration_s: float = 0.3
+    """Typical blink duration in s (drawn 0.25–0.35; single blinks vary within 0.2–0.4)."""
+    saccade_rate_per_min: float = 10.0
+    """Horizontal saccades per minute with eyes open (drawn 5–15)."""
+    saccade_amplitude_uv: float = 40.0
+    """Potential at F7/F8 for a gaze shift across the full range, µV (drawn 25–60)."""
+    emg_rate_per_min: float = 2.0
+    """Muscle bursts (jaw clench, frowning) per minute (drawn 1–4)."""
+    emg_amplitude_uv: float = 20.0
+    """RMS of a muscle burst at T7/T8 in µV (drawn 10–35)."""
+    pop_rate_per_min: float = 0.5
+    """Electrode pops per minute (drawn 0.2–1)."""
+    line_noise_uv: float = 3.0
+    """Typical 50 Hz amplitude in µV (drawn 1–6; channels vary with impedance)."""
+    drift_uv: float = 20.0
+    """RMS of the slow (skin-potential) drift in µV (drawn 10–40)."""
+    background_moment_nam: float = 12.0
+    """RMS moment of each cortical 1/f source in nA·m (drawn 10–15; ≈ 10–15 µV at the scalp)."""
+    background_exponent: float = 1.8
+    """Exponent β of the background's 1/f^β power spectrum (drawn 1.5–2.1)."""
+    alpha_freq_hz: float = 10.0
+    """Individual alpha frequency in Hz (drawn 9–11.5)."""
+    alpha_moment_nam: float = 20.0
+    """RMS moment of each posterior alpha source with eyes open in nA·m (drawn 14–26)."""
+    alpha_eyes_closed_gain: float = 3.0
+    """Factor on alpha amplitude when the eyes are closed (drawn 2–4)."""
+    sensor_noise_uv: float = 1.5
+    """RMS of each channel's white amplifier noise in µV (drawn 1–2)."""
+    theta_freq_hz: float = 6.0
+    """Frequency of the participant's frontal-midline theta in Hz (drawn 5–7)."""
+    negativity_latency_s: float = 0.15
+    """Peak latency of the prediction-error negativity after the event, s (drawn 0.12–0.18)."""
+    conflict_gain: float = 1.0
+    """How strongly this participant's cingulate responds to prediction error (drawn log-normal, σ 0.2)."""
+    acc_tilt_deg: float = 0.0
+    """Tilt of the cingulate dipole from its nominal orientation toward the vertex, deg (drawn 0–20)."""
+    acc_tilt_azimuth_deg: float = 0.0
+    """Direction of that tilt around the nominal orientation, deg (drawn 0–360)."""
+    marker_latency_s: float = 0.015
+    """Mean delay of a marker's arrival in the EEG after the event, s (drawn 5–30 ms)."""
+    marker_jitter_s: float = 0.001
+    """Standard deviation of that delay, s (drawn 0.5–2 ms)."""
+    orientation_seed: int = 0
+    """Seed of this participant's cortical source orientations (folding differs between people)."""
+
+    @classmethod
+    def draw(cls, rng: np.random.Generator) -> EEGTraits:
+        """Sample one participant.
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+            The random source.
+        """
+        names = list(CH_NAMES_32)
+        flat = str(rng.choice(names)) if rng.random() < P_FLAT_CHANNEL else None
+        noisy = str(rng.choice([n for n in names if n != flat])) if rng.random() < P_NOISY_CHANNEL else None
+        u = lambda low, high: float(rng.uniform(low, high))  # noqa: E731
+        return cls(
+            flat_channel=flat, noisy_channel=noisy, noisy_channel_uv=u(15, 40),
+            blink_rate_per_min=u(5, 20), blink_amplitude_uv=u(120, 180), blink_duration_s=u(0.25, 0.35),
+            saccade_rate_per_min=u(5, 15), saccade_amplitude_uv=u(25, 60),
+            emg_rate_per_min=u(1, 4), emg_amplitude_uv=u(10, 35), pop_rate_per_min=u(0.2, 1.0),
+            line_noise_uv=u(1, 6), drift_uv=u(10, 40),
+            background_moment_nam=u(10.0, 15.0), background_exponent=u(1.5, 2.1),
+            alpha_freq_hz=u(9, 11.5), alpha_moment_nam=u(14, 26), alpha_eyes_closed_gain=u(2, 4),
+            sensor_noise_uv=u(1, 2), theta_freq_hz=u(5, 7), negativity_latency_s=u(0.12, 0.18),
+            conflict_gain=float(rng.lognormal(0.0, 0.2)), acc_tilt_deg=u(0, 20), acc_tilt_azimuth_deg=u(0, 360),
+            marker_latency_s=u(0.005, 0.030), marker_jitter_s=u(0.0005, 0.002),
+            orientation_seed=int(rng.integers(2**31)),
+        )
