@@ -209,7 +209,8 @@ def plant_bad_channels(data: np.ndarray, traits: EEGTraits, ch_names: list[str],
     """
     bad = {}
     if traits.noisy_channel is not None:
-        data[ch_names.index(traits.noisy_channel)] += traits.noisy_channel_uv * 1e-6 * rng.standard_normal(data.shape[1])
+        noise = rng.standard_normal(data.shape[1], dtype=np.float32)
+        data[ch_names.index(traits.noisy_channel)] += np.float32(traits.noisy_channel_uv * 1e-6) * noise
         bad[traits.noisy_channel] = "noisy"
     if traits.flat_channel is not None:
         data[ch_names.index(traits.flat_channel)] = 0.0

@@ -82,17 +82,17 @@ def simulate_background(kind: str, n_times: int, traits: EEGTraits, rng: np.rand
 
     Returns
     -------
-    data : ndarray, shape (32, n_times)
+    data : ndarray of float32, shape (32, n_times)
         Scalp potentials in V.
     """
-    mixing, alpha_gain = _mixing(traits)
+    mixing, alpha_gain = (m.astype(np.float32) for m in _mixing(traits))
     data = mixing @ spectral_noise(mixing.shape[1], n_times, SFREQ,
                                    one_over_f(traits.background_exponent, BACKGROUND_KNEE_HZ), rng)
     alpha_scale = traits.alpha_eyes_closed_gain if kind in EYES_CLOSED_KINDS else 1.0
     alpha = spectral_noise(alpha_gain.shape[1], n_times, SFREQ, band(traits.alpha_freq_hz, ALPHA_WIDTH_HZ), rng)
-    data += (alpha_gain * alpha_scale) @ alpha
+    data += (alpha_gain * np.float32(alpha_scale)) @ alpha
     del alpha
     levels = traits.sensor_noise_uv * 1e-6 * rng.lognormal(0.0, SENSOR_NOISE_SPREAD, size=len(data))
     for row, level in zip(data, levels):
-        row += level * rng.standard_normal(n_times)
+        row += np.float32(level) * rng.standard_normal(n_times, dtype=np.float32)
     return data

@@ -201,7 +201,7 @@ def conflict_epoch(conflict: str, prediction_error: float, rng: np.random.Genera
 
     Returns
     -------
-    epoch : ndarray, shape (32, round(duration_s * 1000))
+    epoch : ndarray of float32, shape (32, round(duration_s * 1000))
         Scalp potentials in V at 1000 Hz.
     """
     if tmin > 0:

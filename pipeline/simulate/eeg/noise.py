@@ -39,8 +39,9 @@ def spectral_noise(
 
     Returns
     -------
-    noise : ndarray, shape (n_series, n_times)
-        Series with unit expected variance.
+    noise : ndarray of float32, shape (n_series, n_times)
+        Series with unit expected variance (single precision is ample for
+        data written as float32 µV, and halves memory and time).
     """
     freqs = np.fft.rfftfreq(n_times, 1.0 / sfreq)
     shape = np.asarray(amplitude(freqs), dtype=float)
@@ -48,12 +49,15 @@ def spectral_noise(
     if n_times % 2 == 0:
         shape[-1] = 0.0
     # E|X_k|^2 = 2 s_k^2 for the one-sided coefficients; variance = 4 sum(s^2) / N^2.
-    scale = shape * n_times / (2.0 * np.sqrt(np.sum(shape**2)))
-    out = np.empty((n_series, n_times))
+    scale = (shape * n_times / (2.0 * np.sqrt(np.sum(shape**2)))).astype(np.float32)
+    out = np.empty((n_series, n_times), dtype=np.float32)
     rows = max(1, _BLOCK_SAMPLES // n_times)
     for start in range(0, n_series, rows):
         stop = min(n_series, start + rows)
-        coef = rng.standard_normal((stop - start, freqs.size)) + 1j * rng.standard_normal((stop - start, freqs.size))
+        size = (stop - start, freqs.size)
+        coef = np.empty(size, dtype=np.complex64)
+        coef.real = rng.standard_normal(size, dtype=np.float32)
+        coef.imag = rng.standard_normal(size, dtype=np.float32)
         coef *= scale
         out[start:stop] = np.fft.irfft(coef, n=n_times, axis=-1)
     return out

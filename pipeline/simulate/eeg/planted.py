@@ -50,7 +50,7 @@ class PlantedSource:
         """Add this source to ``data`` (channels × times, in V) in place, channel by channel."""
         for row, weight in zip(data, self.pattern):
             if weight != 0:
-                row += (weight * 1e-6) * self.time_course
+                row += np.float32(weight * 1e-6) * self.time_course
 
     def record(self, ch_names: list[str]) -> dict:
         """The ground-truth entry of this source (``artifacts`` item of the truth JSON)."""
