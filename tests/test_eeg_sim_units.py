@@ -1,0 +1,72 @@
+"""Unit tests of the EEG simulator's parts: noise, head model, traits, conflict epochs, input checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline.channels import CH_NAMES_32
+from pipeline.simulate.eeg import EEGTraits, conflict_epoch, simulate_recording
+from pipeline.simulate.eeg.conflict import acc_pattern
+from pipeline.simulate.eeg.head import head_model
+from pipeline.simulate.eeg.noise import one_over_f, spectral_noise
+
+
+def test_spectral_noise_has_unit_variance_and_the_requested_slope():
+    noise = spectral_noise(8, 200_000, 1000.0, one_over_f(2.0, 1.0), np.random.default_rng(0))
+    assert noise.dtype == np.float32 and noise.shape == (8, 200_000)
+    assert np.allclose(noise.var(axis=1), 1.0, rtol=0.1)
+    power = np.abs(np.fft.rfft(noise, axis=1)) ** 2
+    freqs = np.fft.rfftfreq(200_000, 1e-3)
+    low, high = power[:, (freqs > 4) & (freqs < 6)].mean(), power[:, (freqs > 40) & (freqs < 60)].mean()
+    assert 50 < low / high < 200  # 1/f^2: a decade in frequency is two decades in power
+
+
+def test_head_model_places_the_cingulate_source_under_the_fronto_central_midline():
+    head = head_model()
+    assert head.ch_names == list(CH_NAMES_32)
+    radius = np.linalg.norm(head.acc_pos_head - head.sphere["r0"])
+    assert radius < head.sphere["layers"][0]["rad"]
+    assert abs(head.acc_pos_head[0]) < 0.005  # midline
+    pattern = acc_pattern(EEGTraits())
+    top = [CH_NAMES_32[i] for i in np.argsort(pattern)[::-1][:4]]
+    assert "FCz" in top and set(top) <= {"FCz", "FC1", "FC2", "Fz", "Cz"}
+
+
+def test_traits_draw_is_reproducible_and_distinct_bad_channels():
+    draws = [EEGTraits.draw(np.random.default_rng(seed)) for seed in range(40)]
+    assert draws[0] == EEGTraits.draw(np.random.default_rng(0))
+    assert all(5 <= t.blink_rate_per_min <= 20 for t in draws)
+    assert all(t.flat_channel is None or t.flat_channel != t.noisy_channel for t in draws)
+    assert any(t.flat_channel for t in draws) and any(t.noisy_channel for t in draws)
+    assert any(t.flat_channel is None for t in draws)
+
+
+def test_conflict_epochs_scale_with_prediction_error():
+    rng = np.random.default_rng(1)
+    epoch = conflict_epoch("sudden", 1.0, rng)
+    assert epoch.shape == (32, 1200) and epoch.dtype == np.float32 and np.isfinite(epoch).all()
+    fcz = CH_NAMES_32.index("FCz")
+
+    def mean_wave(level, error):
+        return np.mean([conflict_epoch(level, error, rng, tmin=-0.2)[fcz] for _ in range(60)], axis=0) * 1e6
+
+    sudden, none = mean_wave("sudden", 1.0), mean_wave("none", 0.1)
+    window = slice(200 + 100, 200 + 200)  # 100-200 ms after the event
+    baseline = slice(0, 200)
+    assert sudden[window].mean() - sudden[baseline].mean() < -4.0
+    assert abs(none[window].mean() - none[baseline].mean()) < 2.5
+
+
+def test_conflict_epoch_rejects_unknown_level():
+    with pytest.raises(ValueError, match="conflict"):
+        conflict_epoch("huge", 1.0, np.random.default_rng(0))
+
+
+def test_simulate_recording_checks_its_inputs():
+    rng = np.random.default_rng(0)
+    with pytest.raises(ValueError, match="kind"):
+        simulate_recording("sleep", duration_s=1.0, rng=rng)
+    with pytest.raises(ValueError, match="prediction_error"):
+        simulate_recording("task", duration_s=1.0, rng=rng, events=pd.DataFrame({"t": [0.5], "label": ["sigma_q"]}))
