@@ -22,6 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pipeline.simulate.eeg import EEGTraits, simulate_recording, write_recording  # noqa: E402
 from pipeline.simulate.eeg.conflict import THRESHOLD_LABELS  # noqa: E402
+from pipeline.simulate.eeg.head import head_model  # noqa: E402
 
 DURATION_S = 15 * 60.0
 N_TRIALS = 100
@@ -46,7 +47,6 @@ def main() -> None:
     rng = np.random.default_rng(0)
     traits = EEGTraits.draw(rng)
     events = robot_like_events(rng)
-    from pipeline.simulate.eeg.head import head_model
     start = time.perf_counter()
     head_model()
     t_head = time.perf_counter() - start

@@ -16,6 +16,7 @@ from pipeline.simulate.eeg.background import EYES_CLOSED_KINDS, simulate_backgro
 from pipeline.simulate.eeg.conflict import (THRESHOLD_LABELS, ConflictParams, conflict_source,
                                             conflict_source_record)
 from pipeline.simulate.eeg.head import SFREQ, head_model
+from pipeline.simulate.eeg.planted import PlantedSource
 from pipeline.simulate.eeg.traits import EEGTraits
 
 logger = logging.getLogger(__name__)
@@ -55,8 +56,36 @@ def _marker_times(t_robot: np.ndarray, t0_robot: float, traits: EEGTraits, rng: 
     return np.round((t_robot - t0_robot + delay) * SFREQ) / SFREQ
 
 
-def _nullable(value):
-    return None if pd.isna(value) else value
+def _artifact_sources(kind: str, n_times: int, traits: EEGTraits, rng: np.random.Generator,
+                      params: ArtifactParams) -> list[PlantedSource]:
+    """Every artifact source of a recording (with the eyes closed there are no blinks or saccades)."""
+    head = head_model()
+    if kind in EYES_CLOSED_KINDS:
+        ocular = replace(traits, blink_rate_per_min=0.0, saccade_rate_per_min=0.0)
+    else:
+        ocular = traits
+    return [
+        artifacts.blinks(n_times, ocular, head, rng, params),
+        artifacts.saccades(n_times, ocular, head, rng, params),
+        *artifacts.emg_bursts(n_times, traits, head, rng, params),
+        artifacts.line_noise(n_times, traits, head, rng, params),
+        artifacts.drift(n_times, traits, head, rng, params),
+        *artifacts.electrode_pops(n_times, traits, head, rng, params),
+    ]
+
+
+def _event_records(table: pd.DataFrame, t_eeg: np.ndarray, t_robot: np.ndarray, latencies: np.ndarray) -> list[dict]:
+    """The truth's ``events``: each robot event with its time in the file and its response latency."""
+    def optional(value, kind):
+        return None if pd.isna(value) else kind(value)
+
+    return [
+        {"t_eeg_s": round(float(te), 6), "t_robot_s": round(float(tr), 6), "label": str(row.label),
+         "trial": optional(row.trial, int), "conflict": optional(row.conflict, str),
+         "prediction_error": optional(row.prediction_error, float),
+         "negativity_latency_s": optional(lat, lambda v: round(float(v), 6))}
+        for row, te, tr, lat in zip(table.itertuples(index=False), t_eeg, t_robot, latencies)
+    ]
 
 
 def simulate_recording(kind: str, *, duration_s: float, events: pd.DataFrame | None = None,
@@ -107,7 +136,6 @@ def simulate_recording(kind: str, *, duration_s: float, events: pd.DataFrame | N
     head = head_model()
     n_times = round(duration_s * SFREQ)
     ch_names = head.ch_names
-    eyes_closed = kind in EYES_CLOSED_KINDS
     logger.info("simulating %s, %.0f s", kind, duration_s)
 
     data = simulate_background(kind, n_times, traits, rng)
@@ -121,25 +149,17 @@ def simulate_recording(kind: str, *, duration_s: float, events: pd.DataFrame | N
     latencies = np.full(len(table), np.nan)
     if evoking.any():
         onsets = np.round((t_robot[evoking] - t0_robot) * SFREQ).astype(int)
-        source, evoked_latencies = conflict_source(onsets, list(table.loc[evoking, "conflict"]),
+        source, evoked_latencies = conflict_source(onsets, [str(c) for c in table.loc[evoking, "conflict"]],
                                                    table.loc[evoking, "prediction_error"].to_numpy(dtype=float),
                                                    n_times, traits, rng, params.conflict)
         latencies[evoking] = evoked_latencies
         planted.append(source)
 
-    # With the eyes closed there are neither blinks nor saccades.
-    ocular_traits = replace(traits, blink_rate_per_min=0.0, saccade_rate_per_min=0.0) if eyes_closed else traits
-    p = params.artifacts
-    planted.append(artifacts.blinks(n_times, ocular_traits, head, rng, p))
-    planted.append(artifacts.saccades(n_times, ocular_traits, head, rng, p))
-    planted.extend(artifacts.emg_bursts(n_times, traits, head, rng, p))
-    planted.append(artifacts.line_noise(n_times, traits, head, rng, p))
-    planted.append(artifacts.drift(n_times, traits, head, rng, p))
-    planted.extend(artifacts.electrode_pops(n_times, traits, head, rng, p))
+    planted.extend(_artifact_sources(kind, n_times, traits, rng, params.artifacts))
     for source in planted:
         source.add_to(data)
     bad_channels = artifacts.plant_bad_channels(data, traits, ch_names, rng)
-    corruption = artifacts.disconnect_amplifier(data, rng, p) if corrupted else None
+    corruption = artifacts.disconnect_amplifier(data, rng, params.artifacts) if corrupted else None
 
     raw = mne.io.RawArray(data, head.info.copy(), verbose=False)
     del data
@@ -153,13 +173,7 @@ def simulate_recording(kind: str, *, duration_s: float, events: pd.DataFrame | N
         "bad_channels": bad_channels,
         "artifacts": [s.record(ch_names) for s in planted if s.kind != "conflict"],
         "conflict_source": conflict_source_record(traits),
-        "events": [
-            {"t_eeg_s": round(float(te), 6), "t_robot_s": round(float(tr), 6), "label": str(row.label),
-             "trial": None if pd.isna(row.trial) else int(row.trial), "conflict": _nullable(row.conflict),
-             "prediction_error": None if pd.isna(row.prediction_error) else float(row.prediction_error),
-             "negativity_latency_s": None if np.isnan(lat) else round(float(lat), 6)}
-            for row, te, tr, lat in zip(table.itertuples(index=False), t_eeg, t_robot, latencies)
-        ],
+        "events": _event_records(table, t_eeg, t_robot, latencies),
         "marker_latency_s": {"mean": traits.marker_latency_s, "sd": traits.marker_jitter_s},
         "sources_file": None,
     }
