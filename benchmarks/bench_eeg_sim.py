@@ -4,7 +4,8 @@ Run on one core::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_eeg_sim.py
 
-Prints the wall time of simulation and of writing, and the peak resident memory.
+Prints the wall time of simulation and of writing, the process's CPU time (less sensitive
+to other jobs on a shared machine) and the peak resident memory.
 """
 
 from __future__ import annotations
@@ -56,9 +57,11 @@ def main() -> None:
         write_recording(raw, truth, sources, root, "01", "singularity", "openloop")
         t_total = time.perf_counter() - start
         size = sum(p.stat().st_size for p in Path(root).rglob("*") if p.is_file())
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    peak_mb = usage.ru_maxrss / 1024
+    cpu_s = usage.ru_utime + usage.ru_stime
     print(f"15 min x 32 ch x 1000 Hz: head model {t_head:.2f} s, simulate {t_sim - t_head:.2f} s, "
-          f"write {t_total - t_sim:.2f} s, total {t_total:.2f} s; peak RSS {peak_mb:.0f} MB; "
+          f"write {t_total - t_sim:.2f} s, total {t_total:.2f} s wall ({cpu_s:.2f} s CPU incl. imports); peak RSS {peak_mb:.0f} MB; "
           f"{size / 1e6:.0f} MB on disk")
 
 
