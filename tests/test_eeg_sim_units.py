@@ -7,8 +7,8 @@ import pandas as pd
 import pytest
 
 from pipeline.channels import CH_NAMES_32
-from pipeline.simulate.eeg import EEGTraits, conflict_epoch, simulate_recording
-from pipeline.simulate.eeg.conflict import acc_pattern
+from pipeline.simulate.eeg import ConflictParams, EEGTraits, conflict_epoch, draw_eeg_traits, simulate_recording
+from pipeline.simulate.eeg.conflict import acc_pattern, conflict_response
 from pipeline.simulate.eeg.head import head_model
 from pipeline.simulate.eeg.noise import one_over_f, spectral_noise
 
@@ -57,6 +57,20 @@ def test_conflict_epochs_scale_with_prediction_error():
     baseline = slice(0, 200)
     assert sudden[window].mean() - sudden[baseline].mean() < -4.0
     assert abs(none[window].mean() - none[baseline].mean()) < 2.5
+
+
+def test_prediction_error_scale_sets_the_response_size():
+    traits = EEGTraits(conflict_gain=1.0)
+    small, _ = conflict_response("sudden", 0.25, traits, np.random.default_rng(2))
+    scaled, _ = conflict_response("sudden", 0.25, traits, np.random.default_rng(2),
+                                  ConflictParams(prediction_error_scale=0.25))
+    assert np.isclose(scaled.min(), 4 * small.min())
+
+
+def test_draw_eeg_traits_gives_conflict_epoch_keywords():
+    rng = np.random.default_rng(3)
+    epoch = conflict_epoch("slow", 0.5, rng, **draw_eeg_traits(rng))
+    assert epoch.shape == (32, 1200)
 
 
 def test_conflict_epoch_rejects_unknown_level():

@@ -38,14 +38,19 @@ def _default_jitter() -> dict[str, float]:
 class ConflictParams:
     """How the cingulate source responds to one σ-threshold event."""
 
+    prediction_error_scale: float = 1.0
+    """Prediction error that evokes the responses below (their sizes grow as
+    ``prediction_error / prediction_error_scale``). 1.0 suits errors normalised
+    to 0–1; for an operator model whose errors run on another scale, set it to
+    the size of a clearly conflicting approach."""
     negativity_nam_per_pe: float = 80.0
-    """Peak dipole moment of the negativity per unit prediction error, nA·m (≈ 10 µV at FCz)."""
+    """Peak dipole moment of the negativity per unit (scaled) prediction error, nA·m (≈ 10 µV at FCz)."""
     negativity_width_s: float = 0.035
     """Standard deviation of the negativity's Gaussian time course, s (so it spans ≈ 50–250 ms)."""
     theta_nam_per_pe: float = 60.0
-    """Amplitude of the theta burst per unit prediction error, nA·m."""
+    """Amplitude of the theta burst per unit (scaled) prediction error, nA·m."""
     delta_nam_per_pe: float = 50.0
-    """Amplitude of the delta burst per unit prediction error, nA·m."""
+    """Amplitude of the delta burst per unit (scaled) prediction error, nA·m."""
     delta_freq_hz: float = 3.0
     """Frequency of the delta burst, Hz."""
     burst_latency_s: float = 0.22
@@ -112,7 +117,8 @@ def conflict_response(conflict: str, prediction_error: float, traits: EEGTraits,
     t = np.arange(round(params.window_s * SFREQ)) / SFREQ
     shift = params.latency_jitter_s[conflict] * rng.standard_normal()
     latency = max(traits.negativity_latency_s + shift, 0.0)
-    size = max(float(prediction_error), 0.0) * traits.conflict_gain * rng.lognormal(0.0, params.amplitude_cv, 3)
+    relative_error = max(float(prediction_error), 0.0) / params.prediction_error_scale
+    size = relative_error * traits.conflict_gain * rng.lognormal(0.0, params.amplitude_cv, 3)
     negativity = -size[0] * params.negativity_nam_per_pe * np.exp(-0.5 * ((t - latency) / params.negativity_width_s) ** 2)
     envelope = np.exp(-0.5 * ((t - params.burst_latency_s - shift) / params.burst_width_s) ** 2)
     phase = rng.uniform(0.0, 2 * np.pi, 2)

@@ -103,3 +103,12 @@ class EEGTraits:
             marker_latency_s=u(0.005, 0.030), marker_jitter_s=u(0.0005, 0.002),
             orientation_seed=int(rng.integers(2**31)),
         )
+
+
+def draw_eeg_traits(rng: np.random.Generator) -> dict[str, EEGTraits]:
+    """Keyword arguments of :func:`~pipeline.simulate.eeg.conflict.conflict_epoch` for one new participant.
+
+    ``conflict_epoch(conflict, error, rng, **draw_eeg_traits(rng))`` simulates
+    an epoch of a freshly drawn participant.
+    """
+    return {"traits": EEGTraits.draw(rng)}
