@@ -5,7 +5,9 @@ extension (BrainVision ``.vhdr``, EDF, BDF, EEGLAB ``.set``, FIF ``.fif`` /
 ``.fif.gz``, XDF), checks what MNE's readers do not (a BrainVision data file
 that is missing or shorter than its header says, NaN in the data), turns
 triggers in a stim channel into annotations when the file has no other
-markers, and places the channels on :data:`pipeline.channels.MONTAGE_NAME`
+markers, takes marker labels from a BIDS ``*_events.tsv`` beside the file
+when there is one (BIDS keeps the words there; a ``.vmrk`` holds only codes
+such as ``S 11``), and places the channels on :data:`pipeline.channels.MONTAGE_NAME`
 (:func:`pipeline.io.montage.place_on_montage`). Every problem with the file
 is an :class:`~pipeline.errors.InputError` naming it.
 """
@@ -150,6 +152,42 @@ def stim_events_as_annotations(raw: mne.io.BaseRaw, *, mask: int | None = None) 
     return len(events)
 
 
+def bids_events_path(path: Path) -> Path | None:
+    """The BIDS ``*_events.tsv`` of a recording named ``*_<suffix>.<ext>``, if it exists."""
+    stem, _, _ = path.name.rpartition("_")
+    candidate = path.with_name(f"{stem}_events.tsv") if stem else None
+    return candidate if candidate is not None and candidate.is_file() else None
+
+
+def bids_events_as_annotations(raw: mne.io.BaseRaw, events_tsv: Path) -> None:
+    """Replace the markers of ``raw`` with the labelled events of a BIDS ``events.tsv``.
+
+    Parameters
+    ----------
+    raw : mne.io.BaseRaw
+        The recording the table belongs to.
+    events_tsv : Path
+        A table with ``onset`` (s), ``duration`` (s) and ``trial_type`` columns.
+
+    Raises
+    ------
+    InputError
+        If the table lacks those columns or has an onset outside the recording.
+    """
+    import pandas as pd
+
+    table = pd.read_csv(events_tsv, sep="\t", keep_default_na=False, dtype={"trial_type": str})
+    missing = [c for c in ("onset", "duration", "trial_type") if c not in table.columns]
+    if missing:
+        raise InputError(events_tsv, f"BIDS events table lacks the column(s) {', '.join(missing)}")
+    onset = pd.to_numeric(table["onset"], errors="coerce").to_numpy()
+    duration = pd.to_numeric(table["duration"].replace("n/a", "0"), errors="coerce").fillna(0.0).to_numpy()
+    if np.isnan(onset).any() or (onset < 0).any() or (onset > raw.times[-1] + 1 / raw.info["sfreq"]).any():
+        raise InputError(events_tsv, "an onset is missing or lies outside the recording")
+    raw.set_annotations(mne.Annotations(onset, duration, table["trial_type"].to_list(),
+                                        orig_time=raw.annotations.orig_time))
+
+
 def read_raw(path: str | os.PathLike, *, preload: bool = True) -> mne.io.BaseRaw:
     """Read an EEG recording with its markers and the 10-20 montage set.
 
@@ -190,6 +228,10 @@ def read_raw(path: str | os.PathLike, *, preload: bool = True) -> mne.io.BaseRaw
         n_triggers = stim_events_as_annotations(raw, mask=_BIOSEMI_TRIGGER_MASK if fmt == "BDF" else None)
         if n_triggers:
             logger.info("%s: %d triggers of the stim channel added as annotations", path, n_triggers)
+        events_tsv = bids_events_path(path)
+        if events_tsv is not None:
+            bids_events_as_annotations(raw, events_tsv)
+            logger.info("%s: marker labels from %s", path, events_tsv.name)
     place_on_montage(raw, path)
     logger.info("read %s (%s): %d channels, %g Hz, %d samples, %d annotations", path, fmt,
                 raw.info["nchan"], raw.info["sfreq"], raw.n_times, len(raw.annotations))
