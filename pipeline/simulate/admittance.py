@@ -91,6 +91,8 @@ class AdmittanceParams:
     """σ below which the inverse is damped (below the study's lowest stop, 0.25)."""
     dls_damping_m: float = 0.05
     """μ_max of the damped least-squares inverse, in metres (the units of the arm Jacobian)."""
+    wrist_joints: tuple[float, float, float] = (-math.pi / 2, math.pi / 2, 0.0)
+    """q4–q6, locked: the admittance moves the wrist centre with joints 1–3 (the elbow singularity's joints)."""
 
     @property
     def dt(self) -> float:
