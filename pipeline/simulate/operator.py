@@ -89,11 +89,13 @@ class OperatorParams:
     """Time constant with which the internal model is re-anchored on the felt velocity (s)."""
     abruptness_window_s: float = 0.1
     """Window over which the prediction error's rise rate is measured (s)."""
-    pe_none: float = 0.25
-    """Prediction-error size below which an approach raises no conflict."""
+    pe_none: float = 0.12
+    """Prediction-error size below which an approach raises no conflict (above the ~0.08 of a
+    well-matched σ̄1, below the ~0.15 of a σ̄1 0.06 off the preference)."""
     sudden_rate: float = 4.0
-    """Rise rate of the prediction error (1/s) from which a conflict is sudden."""
-    cocontraction_gain: float = 0.5
+    """Rise rate of the prediction error (1/s) from which a conflict is sudden (a band of σ̄1 − σ̄0 ≲ 0.03
+    ahead of a preference near 0.42 rises at 4–5/s, a band of 0.1 at ~3/s)."""
+    cocontraction_gain: float = 1.0
     """Largest relative stiffness increase from co-contraction (reached as recent surprise grows large)."""
     pe_memory_rate: float = 0.3
     """Weight of the last trial in the running mean of prediction errors."""
