@@ -27,7 +27,7 @@ from pipeline.simulate.policy import Policy, TrialObservation, TrialOutcome
 
 logger = logging.getLogger(__name__)
 
-TrialHook = Callable[[TrialOutcome], "float | Mapping[str, float]"]
+TrialHook = Callable[[TrialOutcome], float | Mapping[str, float]]
 
 EVENT_WINDOW_S = 0.4
 """An event's prediction error is the peak within this long after its marker (the study's epoch, 0–400 ms)."""
