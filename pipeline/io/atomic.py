@@ -15,9 +15,9 @@ from typing import Any
 def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """Yield a temporary path beside ``path``; move it into place on success.
 
-    The temporary name keeps the final suffix (MNE checks FIF names), and the
-    file is removed if the block raises, so a reader never sees a half-written
-    output.
+    The temporary name ends with the final name (MNE checks that FIF names end
+    in ``_eeg.fif``, ``_epo.fif``, ...), and the file is removed if the block
+    raises, so a reader never sees a half-written output.
 
     Parameters
     ----------
@@ -26,7 +26,7 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix="".join(path.suffixes) or ".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=f"-{path.name}")
     os.close(fd)
     tmp_path = Path(tmp)
     try:
