@@ -1,0 +1,353 @@
+"""The data manifest: loading, validation that reports every problem at once, and its description."""
+
+from __future__ import annotations
+
+import re
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from pipeline.cli import main
+from pipeline.errors import InputError
+from pipeline.manifest import ROLES, ManifestError, describe_manifest, load_manifest
+from pipeline.parameters import Parameters
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+
+
+def write_manifest(folder: Path, text: str, name: str = "manifest.yaml") -> Path:
+    path = folder / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def touch(folder: Path, *names: str) -> None:
+    for name in names:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_bytes(b"")
+
+
+def problems_of(path: Path) -> list[str]:
+    with pytest.raises(ManifestError) as info:
+        load_manifest(path)
+    assert str(path) in str(info.value)
+    return list(info.value.problems)
+
+
+def problem_at(problems: list[str], keypath: str) -> str:
+    """The one problem reported at exactly ``keypath``."""
+    matches = [line for line in problems if re.match(rf"{re.escape(keypath)}( \(line \d+\))?: ", line)]
+    assert len(matches) == 1, (keypath, problems)
+    return matches[0]
+
+
+@pytest.fixture
+def dataset(tmp_path: Path) -> Path:
+    """A small dataset folder with two participants' files (empty: the manifest does not read them)."""
+    root = tmp_path / "rec"
+    touch(root, "sub-01/eo.vhdr", "sub-01/ol.vhdr", "sub-01/ol.mcap", "sub-02/eo.vhdr", "q.tsv")
+    return root
+
+
+def test_default_manifest_names_the_bundled_dataset():
+    manifest = load_manifest(PROJECT_ROOT / "data_manifest.yaml")
+    assert manifest.simulate is not None
+    assert (manifest.simulate.preset, manifest.simulate.seed) == ("quick", 42)
+    assert manifest.root == PROJECT_ROOT / "data" / "simulated-quick"
+    assert manifest.derivatives == manifest.root / "derivatives"
+    assert [p.id for p in manifest.participants] == ["01", "02", "03", "04", "05"]
+    assert all(p.exclude is None for p in manifest.participants)
+    for participant in manifest.participants:
+        sub = f"sub-{participant.id}"
+        assert tuple(participant.recordings) == ROLES
+        for role, recording in participant.recordings.items():
+            task = "rest" if role.startswith("eyes") else "singularity"
+            assert recording.eeg == manifest.root / sub / "eeg" / f"{sub}_task-{task}_acq-{role}_eeg.vhdr"
+            expected_robot = (manifest.root / sub / "beh" / f"{sub}_task-{task}_acq-{role}_robot.mcap"
+                              if task == "singularity" else None)
+            assert recording.robot == expected_robot
+    assert manifest.questionnaire == manifest.root / "phenotype" / "questionnaire.tsv"
+    assert len(manifest.input_files()) == 5 * 6 + 1
+    assert manifest.parameters == Parameters()
+
+
+def test_default_manifest_comments_show_the_study_defaults(tmp_path):
+    """Uncommenting the manifest's parameters block changes nothing: it shows the defaults, every section."""
+    text = (PROJECT_ROOT / "data_manifest.yaml").read_text()
+    block = text[text.index("# parameters:"):]
+    assert all(f"#   {section}:" in block for section in vars(Parameters()))
+    uncommented = text.replace(block, "\n".join(line[2:] for line in block.splitlines()))
+    # The copy sits elsewhere, so its dataset is missing: the simulate block allows that.
+    manifest = load_manifest(write_manifest(tmp_path, uncommented))
+    assert "\nparameters:\n" in uncommented
+    assert manifest.parameters == Parameters()
+
+
+def test_paths_resolve_against_the_manifest_folder(tmp_path, dataset, monkeypatch):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec, derivatives: out}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {eeg: sub-01/eo.vhdr}
+              openloop: {eeg: sub-01/ol.vhdr, robot: sub-01/ol.mcap}
+        questionnaire: q.tsv
+    """)
+    monkeypatch.chdir(dataset / "sub-01")
+    manifest = load_manifest(path)
+    assert manifest.root == dataset and manifest.derivatives == tmp_path / "out"
+    recordings = {rec.role: rec for _, rec in manifest.recordings()}
+    assert recordings["openloop"].eeg == dataset / "sub-01" / "ol.vhdr"
+    assert recordings["openloop"].robot == dataset / "sub-01" / "ol.mcap"
+    assert recordings["eyesopen"].robot is None
+    assert manifest.questionnaire == dataset / "q.tsv"
+    assert manifest.missing_files() == []
+    assert manifest.participants[0].missing_roles == ("eyesclosed", "closedloop")
+    assert "sub-01: eyesopen, openloop (+ robot log); no eyesclosed, closedloop recording" in describe_manifest(manifest)
+
+
+def test_every_problem_is_reported_at_once_with_its_key_path(tmp_path, dataset):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {eeg: sub-01/eo.vhdr}
+          - id: "02"
+            recordings:
+              eyesopen: {eeg: sub-02/eo.vhdr}
+          - id: "03"
+            recordings:
+              closedloop: {eeg: sub-03/cl.vhdr, robot: sub-03/cl.mcap}
+          - id: "01"
+            recordings: {eyesopen: {eeg: 5}}
+        parameters:
+          resample: {sfreq: fast}
+    """)
+    problems = problems_of(path)
+    assert len(problems) == 5, problems
+    eeg = problem_at(problems, "participants[2].recordings.closedloop.eeg")
+    assert f"file not found: {dataset / 'sub-03' / 'cl.vhdr'}" in eeg and "(line 12)" in eeg
+    assert str(dataset / "sub-03" / "cl.mcap") in problem_at(problems, "participants[2].recordings.closedloop.robot")
+    assert "duplicate id '01' (also participants[0])" in problem_at(problems, "participants[3].id")
+    assert "must be non-empty text" in problem_at(problems, "participants[3].recordings.eyesopen.eeg")
+    assert "must be a number, not text" in problem_at(problems, "parameters.resample.sfreq")
+
+
+@pytest.mark.parametrize(("block", "keypath", "guess"), [
+    ("paramters: {}", "paramters", "parameters"),
+    ("parameters: {bandpas: {l_freq: 1.0}}", "parameters.bandpas", "bandpass"),
+    ("parameters: {bandpass: {l_frq: 1.0}}", "parameters.bandpass.l_frq", "l_freq"),
+    ("datset: {}", "datset", "dataset"),
+])
+def test_unknown_key_suggests_the_nearest(tmp_path, dataset, block, keypath, guess):
+    path = write_manifest(tmp_path, f"""
+        dataset: {{root: rec}}
+        participants:
+          - id: "01"
+            recordings: {{eyesopen: {{eeg: sub-01/eo.vhdr}}}}
+        {block}
+    """)
+    assert f"did you mean {guess!r}?" in problem_at(problems_of(path), keypath)
+
+
+def test_unknown_role_and_file_kind_suggest_the_nearest(tmp_path, dataset):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {eeg: sub-01/eo.vhdr}
+              closedlop: {eeg: sub-01/ol.vhdr}
+              openloop: {eeg: sub-01/ol.vhdr, robott: sub-01/ol.mcap}
+            exclud: "typo"
+    """)
+    problems = problems_of(path)
+    assert "'closedloop'" in problem_at(problems, "participants[0].recordings.closedlop")
+    assert "'robot'" in problem_at(problems, "participants[0].recordings.openloop.robott")
+    assert "'exclude'" in problem_at(problems, "participants[0].exclud")
+
+
+@pytest.mark.parametrize(("id_text", "message"), [
+    ("1", 'must be quoted text, e.g. id: "01"'),
+    ('"sub-01"', "is not a BIDS label"),
+    ('"0 1"', "is not a BIDS label"),
+])
+def test_participant_ids_are_bids_labels(tmp_path, dataset, id_text, message):
+    path = write_manifest(tmp_path, f"""
+        dataset: {{root: rec}}
+        participants:
+          - id: {id_text}
+            recordings: {{eyesopen: {{eeg: sub-01/eo.vhdr}}}}
+    """)
+    assert message in problem_at(problems_of(path), "participants[0].id")
+
+
+def test_wrong_types_and_required_keys(tmp_path, dataset):
+    path = write_manifest(tmp_path, """
+        dataset: rec
+        participants: {id: "01"}
+        parameters:
+          bands: {theta: [8.0, 4.0], alpha: [8.0]}
+          channel: 3
+          epochs: {n_segments: 3.5}
+    """)
+    problems = problems_of(path)
+    assert "must be a mapping" in problem_at(problems, "dataset")
+    assert "must be a non-empty list" in problem_at(problems, "participants")
+    assert "lower edge 8.0 Hz must be below upper edge 4.0 Hz" in problem_at(problems, "parameters.bands.theta")
+    assert "a list of 2 numbers" in problem_at(problems, "parameters.bands.alpha")
+    assert "must be text" in problem_at(problems, "parameters.channel")
+    assert "must be a whole number" in problem_at(problems, "parameters.epochs.n_segments")
+
+    path = write_manifest(tmp_path, "questionnaire: q.tsv\n")
+    problems = problems_of(path)
+    assert "required key is missing" in problem_at(problems, "dataset")
+    assert "required key is missing" in problem_at(problems, "participants")
+
+
+def test_repeated_key_is_an_error(tmp_path, dataset):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {eeg: sub-01/eo.vhdr}
+              eyesopen: {eeg: sub-02/eo.vhdr}
+    """)
+    line = problem_at(problems_of(path), "participants[0].recordings.eyesopen")
+    assert "given twice" in line and "(line 7)" in line
+
+
+def test_parameters_override_the_study_values(tmp_path, dataset):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+        parameters:
+          bandpass: {l_freq: 1}
+          bands: {theta: [4, 7]}
+    """)
+    manifest = load_manifest(path)
+    assert manifest.parameters.bandpass.l_freq == 1.0 and isinstance(manifest.parameters.bandpass.l_freq, float)
+    assert manifest.parameters.bandpass.h_freq == Parameters().bandpass.h_freq
+    assert manifest.parameters.bands["theta"] == (4.0, 7.0)
+    assert manifest.parameters.bands["alpha"] == Parameters().bands["alpha"]
+    described = describe_manifest(manifest)
+    assert "bandpass.l_freq = 1.0 (study: 2.0)" in described
+    assert "theta" in described.split("except", 1)[1]
+
+
+def test_missing_files_are_fine_when_they_will_be_simulated(tmp_path):
+    path = write_manifest(tmp_path, """
+        dataset: {root: sim}
+        simulate: {preset: quick, seed: 7}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {eeg: sub-01/eo.vhdr}
+              closedloop: {eeg: sub-01/cl.vhdr, robot: sub-01/cl.mcap}
+        questionnaire: phenotype/questionnaire.tsv
+    """)
+    manifest = load_manifest(path)
+    assert manifest.simulate.seed == 7
+    assert manifest.missing_files() == [tmp_path / "sim" / name for name in
+                                        ("sub-01/eo.vhdr", "sub-01/cl.vhdr", "sub-01/cl.mcap",
+                                         "phenotype/questionnaire.tsv")]
+    described = describe_manifest(manifest)
+    assert "4 of 4 input files are missing" in described
+    assert "`snakemake` or `neuroadapt run` will simulate them" in described
+    assert "preset quick, seed 7" in described
+
+    touch(tmp_path / "sim", "sub-01/eo.vhdr", "sub-01/cl.vhdr", "sub-01/cl.mcap", "phenotype/questionnaire.tsv")
+    assert "all 4 input files exist" in describe_manifest(load_manifest(path))
+
+    # Without the simulate block the same manifest is an error naming each file.
+    path.write_text(path.read_text().replace("simulate: {preset: quick, seed: 7}\n", ""))
+    (tmp_path / "sim" / "sub-01" / "cl.mcap").unlink()
+    problems = problems_of(path)
+    assert len(problems) == 1
+    assert str(tmp_path / "sim" / "sub-01" / "cl.mcap") in problem_at(
+        problems, "participants[0].recordings.closedloop.robot")
+
+
+def test_unknown_simulation_preset(tmp_path):
+    path = write_manifest(tmp_path, """
+        dataset: {root: sim}
+        simulate: {preset: quik, seed: -1}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: eo.vhdr}}
+    """)
+    problems = problems_of(path)
+    assert "choose one of quick, paper" in problem_at(problems, "simulate.preset")
+    assert "≥ 0" in problem_at(problems, "simulate.seed")
+
+
+def test_excluded_participants_are_listed_with_their_reason(tmp_path, dataset):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+          - id: "02"
+            recordings: {eyesopen: {eeg: sub-02/lost.vhdr}}
+            exclude: "recording lost"
+    """)
+    manifest = load_manifest(path)
+    assert [p.id for p, _ in manifest.recordings()] == ["01"]
+    assert [p.id for p, _ in manifest.recordings(include_excluded=True)] == ["01", "02"]
+    described = describe_manifest(manifest)
+    assert "sub-02: excluded: recording lost" in described
+    assert "2 (1 included, 1 excluded)" in described
+
+
+def test_ica_override_must_exist(tmp_path, dataset):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+            ica_override: sub-01/ica_override.yaml
+    """)
+    assert str(dataset / "sub-01" / "ica_override.yaml") in problem_at(problems_of(path), "participants[0].ica_override")
+    touch(dataset, "sub-01/ica_override.yaml")
+    assert load_manifest(path).participants[0].ica_override == dataset / "sub-01" / "ica_override.yaml"
+
+
+def test_yaml_syntax_error_names_the_line(tmp_path):
+    path = write_manifest(tmp_path, "dataset:\n  root: rec\nparticipants: [\n  - id: 1\n")
+    with pytest.raises(InputError, match=r"YAML syntax error at line \d+, column \d+") as info:
+        load_manifest(path)
+    assert info.value.path == str(path)
+    with pytest.raises(InputError, match="no such manifest file"):
+        load_manifest(tmp_path / "absent.yaml")
+    with pytest.raises(InputError, match="the manifest is empty"):
+        load_manifest(write_manifest(tmp_path, "# nothing\n", name="empty.yaml"))
+
+
+def test_cli_check_manifest(tmp_path, dataset, capsys):
+    bad = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/absent.vhdr}}
+        paramters: {}
+    """)
+    assert main(["check-manifest", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"neuroadapt check-manifest: error: {bad}: 2 problems in the manifest:")
+    assert "Traceback" not in err
+    assert str(dataset / "sub-01" / "absent.vhdr") in err and "did you mean 'parameters'?" in err
+
+    good = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+    """, name="good.yaml")
+    assert main(["check-manifest", str(good)]) == 0
+    out = capsys.readouterr().out
+    assert "Participants:  1 (1 included, 0 excluded)" in out and "1 EEG, 0 robot logs" in out
