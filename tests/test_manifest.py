@@ -351,3 +351,16 @@ def test_cli_check_manifest(tmp_path, dataset, capsys):
     assert main(["check-manifest", str(good)]) == 0
     out = capsys.readouterr().out
     assert "Participants:  1 (1 included, 0 excluded)" in out and "1 EEG, 0 robot logs" in out
+
+
+def test_readme_example_manifest_is_valid(tmp_path):
+    """The manifest shown in README.md loads once its files exist."""
+    readme = (PROJECT_ROOT / "README.md").read_text()
+    example = readme[readme.index("## Your own recordings"):].split("```yaml\n", 1)[1].split("```", 1)[0]
+    example = example.replace("/data/my-study", str(tmp_path / "my-study"))
+    touch(tmp_path / "my-study", *re.findall(r"(?:eeg|robot): ([^,}]+)", example), "phenotype/questionnaire.tsv")
+    manifest = load_manifest(write_manifest(tmp_path, example))
+    assert [p.id for p in manifest.participants] == ["01", "02"]
+    assert manifest.participants[1].exclude == "electrode cap slipped"
+    assert manifest.participants[1].missing_roles == ("eyesclosed", "closedloop")
+    assert manifest.parameters.bandpass.l_freq == 1.0

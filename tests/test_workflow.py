@@ -1,0 +1,76 @@
+"""The Snakefile and run_workflow: planning, wiring of the manifest, derivative names."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from pipeline.errors import InputError
+from pipeline.manifest import load_manifest
+from pipeline.workflow import SNAKEFILE, recording_output, run_workflow
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_snakemake_dry_run_plans_at_the_repository_root():
+    result = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--cores", "1"], cwd=PROJECT_ROOT,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    manifest = load_manifest(PROJECT_ROOT / "data_manifest.yaml")
+    last_import = recording_output(manifest, "desc-import_eeg.fif", "05", "closedloop")
+    if manifest.missing_files():  # a fresh checkout: the bundled dataset is generated first
+        assert "rule simulate:" in result.stdout
+    if not Path(last_import).exists():
+        assert "rule import_raw:" in result.stdout and last_import in result.stdout
+
+
+def test_recording_output_follows_the_contract(tmp_path):
+    (tmp_path / "eo.vhdr").write_bytes(b"")
+    path = tmp_path / "m.yaml"
+    path.write_text('dataset: {root: ., derivatives: out}\n'
+                    'participants: [{id: "07", recordings: {eyesopen: {eeg: eo.vhdr}}}]\n')
+    manifest = load_manifest(path)
+    assert recording_output(manifest, "desc-import_eeg.fif", "07", "eyesopen") == str(
+        tmp_path / "out" / "neuroadapt" / "sub-07" / "eeg" / "sub-07_acq-eyesopen_desc-import_eeg.fif")
+    assert recording_output(manifest, "qc.json") == str(
+        tmp_path / "out" / "neuroadapt" / "sub-{participant}" / "eeg" / "sub-{participant}_acq-{role}_qc.json")
+
+
+def test_run_workflow_validates_the_manifest_first(tmp_path, monkeypatch):
+    path = tmp_path / "m.yaml"
+    path.write_text("dataset: {root: nowhere}\nparticipants: []\n")
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(InputError, match=str(path)):
+        run_workflow(path, cores=1, extra=["-n"])
+    assert not (tmp_path / ".snakemake").exists()
+
+
+def test_run_workflow_plans_a_simulated_dataset_from_another_folder(tmp_path, monkeypatch, capfd):
+    """The working directory is the caller's; the manifest's simulate block puts `simulate` first."""
+    path = tmp_path / "study" / "m.yaml"
+    path.parent.mkdir()
+    path.write_text(textwrap.dedent("""
+        dataset: {root: sim}
+        simulate: {preset: quick, seed: 3}
+        participants:
+          - id: "A1"
+            recordings:
+              eyesopen: {eeg: sub-A1/eeg/eo.vhdr}
+              openloop: {eeg: sub-A1/eeg/ol.vhdr, robot: sub-A1/beh/ol.mcap}
+    """))
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    assert SNAKEFILE == PROJECT_ROOT / "Snakefile"
+    assert run_workflow(path, cores=1, extra=["-n"]) == 0
+    planned = capfd.readouterr()
+    planned = planned.out + planned.err
+    assert "simulate" in planned and "import_raw" in planned
+    assert str(tmp_path / "study" / "sim" / "derivatives" / "neuroadapt" / "sub-A1" / "eeg"
+               / "sub-A1_acq-openloop_desc-import_eeg.fif") in planned
+    assert (work / ".snakemake").is_dir()
+    assert not (tmp_path / "study" / "sim").exists()  # a dry run writes nothing
