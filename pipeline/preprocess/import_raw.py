@@ -19,7 +19,7 @@ import mne
 
 from pipeline import __version__
 from pipeline.io.atomic import atomic_path, write_json
-from pipeline.io.eeg import read_raw
+from pipeline.io.eeg import read_raw, recording_format
 
 logger = logging.getLogger(__name__)
 
@@ -60,7 +60,8 @@ def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str 
     source : path-like
         An EEG recording in any format ``pipeline.io.eeg.read_raw`` reads. Opened read-only.
     fif_out : path-like
-        The FIF to write (``…_desc-import_eeg.fif``).
+        The FIF to write (``…_desc-import_eeg.fif``), in 32-bit floats (MNE's default: 24 bits
+        of precision, as many as the finest EEG amplifier's converter).
     record_out : path-like
         The JSON record to write (``…_desc-import_record.json``): the source path and the
         SHA-256 of it and of any data file it refers to, channels, sampling rate, number of
@@ -80,7 +81,7 @@ def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str 
     raw = read_raw(source)
     data_files = [Path(name).resolve() for name in raw.filenames if name is not None]
     record = {
-        "source": {"path": str(source), "sha256": sha256_file(source)},
+        "source": {"path": str(source), "format": recording_format(source), "sha256": sha256_file(source)},
         # A header format (BrainVision) keeps its samples in other files: checksum those too.
         "data_files": [{"path": str(path), "sha256": sha256_file(path)} for path in data_files if path != source],
         **describe_raw(raw),

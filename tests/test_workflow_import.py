@@ -1,0 +1,115 @@
+"""The import stage on the shared real recordings: directly, and through the Snakefile."""
+
+from __future__ import annotations
+
+import configparser
+import hashlib
+import json
+import re
+import textwrap
+from collections import Counter
+from pathlib import Path
+
+import mne
+import numpy as np
+import pytest
+
+from pipeline import __version__
+from pipeline.io.eeg import read_raw
+from pipeline.manifest import load_manifest
+from pipeline.preprocess.import_raw import run_import
+from pipeline.workflow import recording_output, run_workflow
+
+
+def sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_import_brainvision_matches_its_header(real_data, tmp_path):
+    vhdr = real_data / "testbva.vhdr"
+    header = configparser.ConfigParser(interpolation=None, strict=False)
+    header.read_string(vhdr.read_text(encoding="latin-1").split("\n", 1)[1])
+    stimuli = re.findall(r"^Mk\d+=Stimulus,([^,]*),", (real_data / "testbva.vmrk").read_text(), flags=re.M)
+
+    fif, record_path = tmp_path / "sub-01_acq-eyesopen_desc-import_eeg.fif", tmp_path / "record.json"
+    record = run_import(vhdr, fif, record_path)
+
+    assert json.loads(record_path.read_text()) == json.loads(json.dumps(record))
+    assert record["source"] == {"path": str(vhdr), "format": "BrainVision", "sha256": sha256(vhdr)}
+    assert record["data_files"] == [{"path": str(real_data / "testbva.dat"), "sha256": sha256(real_data / "testbva.dat")}]
+    assert record["n_channels"] == int(header["Common Infos"]["NumberOfChannels"]) == 32
+    assert record["n_samples"] == int(header["Common Infos"]["DataPoints"])
+    assert record["sfreq"] == 1e6 / float(header["Common Infos"]["SamplingInterval"])
+    assert record["ch_names"][:3] == ["Fp1", "Fp2", "F3"]
+    assert record["n_markers"] == len(stimuli)
+    assert record["marker_counts"] == {f"Stimulus/{label}": n for label, n in sorted(Counter(stimuli).items())}
+    assert record["marker_labels"] == sorted(record["marker_counts"])
+    assert record["software"]["neuroadapt"] == __version__
+    assert record["output"] == str(fif)
+
+    # The FIF holds what MNE's own BrainVision reader gives (to float32 precision), montage and markers included.
+    stored = mne.io.read_raw_fif(fif, preload=True, verbose="error")
+    reference = mne.io.read_raw_brainvision(vhdr, preload=True, verbose="error")
+    np.testing.assert_allclose(stored.get_data(), reference.get_data(), rtol=1e-6, atol=0)
+    assert list(stored.annotations.description) == list(reference.annotations.description)
+    assert stored.get_montage() is not None
+    assert not list(tmp_path.glob(".tmp-*"))  # nothing half-written left behind
+
+
+@pytest.mark.parametrize("name", ["test.edf", "test.bdf", "test.xdf"])
+def test_import_keeps_what_the_reader_gives(real_data, tmp_path, name):
+    source = real_data / name
+    fif = tmp_path / "sub-01_acq-openloop_desc-import_eeg.fif"
+    record = run_import(source, fif, tmp_path / "record.json")
+    raw = read_raw(source)
+    stored = mne.io.read_raw_fif(fif, preload=True, verbose="error")
+    assert record["source"]["sha256"] == sha256(source)
+    assert record["data_files"] == []
+    assert (record["n_channels"], record["sfreq"], record["n_samples"]) == (
+        len(raw.ch_names), raw.info["sfreq"], raw.n_times)
+    assert record["ch_names"] == raw.ch_names == stored.ch_names
+    assert record["ch_types"] == stored.get_channel_types()
+    assert record["n_markers"] == len(raw.annotations) == len(stored.annotations)
+    np.testing.assert_allclose(stored.get_data(), raw.get_data(), rtol=1e-6, atol=0)
+
+
+def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real_data, tmp_path, monkeypatch, capfd):
+    broken = tmp_path / "broken.edf"
+    broken.write_bytes(b"0       this is not an EDF header" * 4)
+    manifest_path = tmp_path / "manifest.yaml"
+    manifest_path.write_text(textwrap.dedent(f"""
+        dataset:
+          root: {real_data}
+          derivatives: {tmp_path / "derivatives"}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {{eeg: testbva.vhdr}}
+              openloop: {{eeg: test.xdf}}
+          - id: "02"
+            recordings:
+              eyesclosed: {{eeg: test.edf}}
+              closedloop: {{eeg: test.bdf}}
+          - id: "03"
+            recordings:
+              eyesopen: {{eeg: {broken}}}
+    """))
+    before = sorted(p.name for p in real_data.rglob("*"))
+    monkeypatch.chdir(tmp_path)
+
+    status = run_workflow(manifest_path, cores=2, extra=["--quiet", "progress"])
+
+    log = capfd.readouterr().err
+    assert status != 0
+    manifest = load_manifest(manifest_path)
+    done = {("01", "eyesopen"): "testbva.vhdr", ("01", "openloop"): "test.xdf",
+            ("02", "eyesclosed"): "test.edf", ("02", "closedloop"): "test.bdf"}
+    for (participant, role), name in done.items():
+        record = json.loads(Path(recording_output(manifest, "desc-import_record.json", participant, role)).read_text())
+        assert record["source"]["path"] == str(real_data / name)
+        assert record["source"]["sha256"] == sha256(real_data / name)
+        assert Path(record["output"]) == Path(recording_output(manifest, "desc-import_eeg.fif", participant, role))
+        assert Path(record["output"]).is_file()
+    assert not Path(recording_output(manifest, "desc-import_eeg.fif", "03", "eyesopen")).exists()
+    assert str(broken) in log  # the failed job names its input
+    assert sorted(p.name for p in real_data.rglob("*")) == before  # inputs untouched
