@@ -135,7 +135,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``neuroadapt`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:  # only `run` takes arguments it does not know: they are Snakemake's (e.g. `run -n`)
+        if not hasattr(args, "snakemake_args"):
+            parser.error(f"unrecognized arguments: {' '.join(unknown)}")
+        args.snakemake_args = unknown + args.snakemake_args
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.cli import main
 from pipeline.errors import InputError
 from pipeline.manifest import load_manifest
 from pipeline.workflow import SNAKEFILE, recording_output, run_workflow
@@ -67,6 +68,14 @@ def test_run_workflow_plans_a_simulated_dataset_from_another_folder(tmp_path, mo
     monkeypatch.chdir(work)
     assert SNAKEFILE == PROJECT_ROOT / "Snakefile"
     assert run_workflow(path, cores=1, extra=["-n"]) == 0
+    _check_plan(capfd, tmp_path, work)
+
+    # The same through the command line: arguments it does not know go to Snakemake.
+    assert main(["run", "--manifest", str(path), "-n", "--cores", "1"]) == 0
+    _check_plan(capfd, tmp_path, work)
+
+
+def _check_plan(capfd, tmp_path: Path, work: Path) -> None:
     planned = capfd.readouterr()
     planned = planned.out + planned.err
     assert "simulate" in planned and "import_raw" in planned
