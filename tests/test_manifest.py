@@ -104,7 +104,8 @@ def test_paths_resolve_against_the_manifest_folder(tmp_path, dataset, monkeypatc
     assert manifest.questionnaire == dataset / "q.tsv"
     assert manifest.missing_files() == []
     assert manifest.participants[0].missing_roles == ("eyesclosed", "closedloop")
-    assert "sub-01: eyesopen, openloop (+ robot log); no eyesclosed, closedloop recording" in describe_manifest(manifest)
+    described = describe_manifest(manifest)
+    assert "sub-01: eyesopen, openloop (+ robot log); no eyesclosed, closedloop recording" in described
 
 
 def test_every_problem_is_reported_at_once_with_its_key_path(tmp_path, dataset):
@@ -312,9 +313,10 @@ def test_ica_override_must_exist(tmp_path, dataset):
             recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
             ica_override: sub-01/ica_override.yaml
     """)
-    assert str(dataset / "sub-01" / "ica_override.yaml") in problem_at(problems_of(path), "participants[0].ica_override")
+    override = dataset / "sub-01" / "ica_override.yaml"
+    assert str(override) in problem_at(problems_of(path), "participants[0].ica_override")
     touch(dataset, "sub-01/ica_override.yaml")
-    assert load_manifest(path).participants[0].ica_override == dataset / "sub-01" / "ica_override.yaml"
+    assert load_manifest(path).participants[0].ica_override == override
 
 
 def test_yaml_syntax_error_names_the_line(tmp_path):

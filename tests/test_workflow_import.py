@@ -36,7 +36,8 @@ def test_import_brainvision_matches_its_header(real_data, tmp_path):
 
     assert json.loads(record_path.read_text()) == json.loads(json.dumps(record))
     assert record["source"] == {"path": str(vhdr), "format": "BrainVision", "sha256": sha256(vhdr)}
-    assert record["data_files"] == [{"path": str(real_data / "testbva.dat"), "sha256": sha256(real_data / "testbva.dat")}]
+    data_file = real_data / "testbva.dat"
+    assert record["data_files"] == [{"path": str(data_file), "sha256": sha256(data_file)}]
     assert record["n_channels"] == int(header["Common Infos"]["NumberOfChannels"]) == 32
     assert record["n_samples"] == int(header["Common Infos"]["DataPoints"])
     assert record["sfreq"] == 1e6 / float(header["Common Infos"]["SamplingInterval"])
