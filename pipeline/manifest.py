@@ -44,6 +44,9 @@ ROLES: tuple[str, ...] = ("eyesopen", "eyesclosed", "openloop", "closedloop")
 #: The presets of ``pipeline.simulate.dataset.simulate_dataset`` (the CLI's ``--preset`` choices).
 SIMULATION_PRESETS: tuple[str, ...] = ("quick", "paper")
 
+#: The seed of a ``simulate:`` block that gives none (the CLI's ``--seed`` default).
+DEFAULT_SIMULATION_SEED = 42
+
 #: Participant ids are BIDS labels: letters and digits only.
 _ID_PATTERN = re.compile(r"[A-Za-z0-9]+")
 
@@ -285,7 +288,7 @@ class _Checker:
 
     def relative_path(self, value: Any, keypath: str, base: Path, line: int | None) -> Path | None:
         text = self.text(value, keypath, line)
-        return None if text is None else (base / text).resolve()
+        return None if text is None else (base / Path(text).expanduser()).resolve()
 
     def existing_file(self, path: Path, keypath: str, line: int | None, may_be_generated: bool) -> None:
         if path.is_dir():
@@ -301,16 +304,18 @@ class _Checker:
         top = self.mapping(data, "<top level>", _TOP_KEYS, 1, required=("dataset", "participants"))
         if top is None:
             raise ManifestError(self.path, self.problems)
-        simulate = self.simulate(top["simulate"], top.key_lines["simulate"]) if "simulate" in top else None
-        root, derivatives = self.dataset(top.get("dataset"), top.key_lines.get("dataset"), simulate is not None)
+        # A simulate block, even a faulty one, means the data files may not exist yet.
+        simulated = "simulate" in top
+        simulate = self.simulate(top["simulate"], top.key_lines["simulate"]) if simulated else None
+        root, derivatives = self.dataset(top.get("dataset"), top.key_lines.get("dataset"), simulated)
         participants = self.participants(top.get("participants"), top.key_lines.get("participants"), root,
-                                         simulate is not None)
+                                         simulated)
         questionnaire = None
         if top.get("questionnaire") is not None and root is not None:
             line = top.key_lines["questionnaire"]
             questionnaire = self.relative_path(top["questionnaire"], "questionnaire", root, line)
             if questionnaire is not None:
-                self.existing_file(questionnaire, "questionnaire", line, simulate is not None)
+                self.existing_file(questionnaire, "questionnaire", line, simulated)
         parameters = self.parameters(top.get("parameters"), top.key_lines.get("parameters"))
         if self.problems:
             return None
@@ -327,7 +332,7 @@ class _Checker:
             self.problem("simulate.preset", f"unknown preset {preset!r}: choose one of {', '.join(SIMULATION_PRESETS)}",
                          block.key_lines["preset"])
             preset = None
-        seed = block.get("seed", 42)
+        seed = block.get("seed", DEFAULT_SIMULATION_SEED)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             self.problem("simulate.seed", f"must be a whole number ≥ 0, not {seed!r}", block.key_lines["seed"])
             seed = None

@@ -283,6 +283,7 @@ def test_unknown_simulation_preset(tmp_path):
             recordings: {eyesopen: {eeg: eo.vhdr}}
     """)
     problems = problems_of(path)
+    assert len(problems) == 2, problems  # the files are still allowed to be missing
     assert "choose one of quick, paper" in problem_at(problems, "simulate.preset")
     assert "≥ 0" in problem_at(problems, "simulate.seed")
 
