@@ -588,12 +588,24 @@ def describe_manifest(manifest: Manifest) -> str:
         sim = f"the bundled simulator (preset {manifest.simulate.preset}, seed {manifest.simulate.seed})"
         if missing_files:
             lines.append(f"To generate:   {len(missing_files)} of {len(manifest.input_files())} input files are "
-                         f"missing; `snakemake` or `neuroadapt run` will simulate them with {sim}")
+                         f"missing ({_whose(manifest, missing_files)}); `snakemake` or `neuroadapt run` will "
+                         f"simulate them with {sim}")
         else:
             lines.append(f"Simulated:     all {len(manifest.input_files())} input files exist (made by {sim})")
     elif missing_files:  # only excluded participants' files can be missing here
         lines.append(f"Missing:       {len(missing_files)} files of excluded participants (not processed)")
     return "\n".join(lines)
+
+
+def _whose(manifest: Manifest, files: list[Path]) -> str:
+    """Which participants (and whether the questionnaire) the given files belong to, in words."""
+    missing = set(files)
+    ids = [participant.id for participant in manifest.participants
+           if any({rec.eeg, rec.robot} & missing for rec in participant.recordings.values())]
+    parts = [f"sub-{', sub-'.join(ids)}"] if ids else []
+    if manifest.questionnaire in missing:
+        parts.append("the questionnaire")
+    return " and ".join(parts)
 
 
 def _parameter_overrides(params: Parameters) -> list[str]:

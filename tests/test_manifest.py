@@ -258,11 +258,13 @@ def test_missing_files_are_fine_when_they_will_be_simulated(tmp_path):
                                         ("sub-01/eo.vhdr", "sub-01/cl.vhdr", "sub-01/cl.mcap",
                                          "phenotype/questionnaire.tsv")]
     described = describe_manifest(manifest)
-    assert "4 of 4 input files are missing" in described
+    assert "4 of 4 input files are missing (sub-01 and the questionnaire)" in described
     assert "`snakemake` or `neuroadapt run` will simulate them" in described
     assert "preset quick, seed 7" in described
 
-    touch(tmp_path / "sim", "sub-01/eo.vhdr", "sub-01/cl.vhdr", "sub-01/cl.mcap", "phenotype/questionnaire.tsv")
+    touch(tmp_path / "sim", "sub-01/eo.vhdr", "sub-01/cl.vhdr", "sub-01/cl.mcap")
+    assert "1 of 4 input files are missing (the questionnaire)" in describe_manifest(load_manifest(path))
+    touch(tmp_path / "sim", "phenotype/questionnaire.tsv")
     assert "all 4 input files exist" in describe_manifest(load_manifest(path))
 
     # Without the simulate block the same manifest is an error naming each file.
