@@ -21,22 +21,28 @@ from pipeline.preprocess.import_raw import run_import
 from pipeline.workflow import recording_output, run_workflow
 
 
+@pytest.fixture
+def real(real_data: Path) -> Path:
+    """The real recordings' folder with symbolic links resolved, as the records name it."""
+    return real_data.resolve()
+
+
 def sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def test_import_brainvision_matches_its_header(real_data, tmp_path):
-    vhdr = real_data / "testbva.vhdr"
+def test_import_brainvision_matches_its_header(real, tmp_path):
+    vhdr = real / "testbva.vhdr"
     header = configparser.ConfigParser(interpolation=None, strict=False)
     header.read_string(vhdr.read_text(encoding="latin-1").split("\n", 1)[1])
-    stimuli = re.findall(r"^Mk\d+=Stimulus,([^,]*),", (real_data / "testbva.vmrk").read_text(), flags=re.M)
+    stimuli = re.findall(r"^Mk\d+=Stimulus,([^,]*),", (real / "testbva.vmrk").read_text(), flags=re.M)
 
     fif, record_path = tmp_path / "sub-01_acq-eyesopen_desc-import_eeg.fif", tmp_path / "record.json"
     record = run_import(vhdr, fif, record_path)
 
     assert json.loads(record_path.read_text()) == json.loads(json.dumps(record))
     assert record["source"] == {"path": str(vhdr), "format": "BrainVision", "sha256": sha256(vhdr)}
-    data_file = real_data / "testbva.dat"
+    data_file = real / "testbva.dat"
     assert record["data_files"] == [{"path": str(data_file), "sha256": sha256(data_file)}]
     assert record["n_channels"] == int(header["Common Infos"]["NumberOfChannels"]) == 32
     assert record["n_samples"] == int(header["Common Infos"]["DataPoints"])
@@ -58,8 +64,8 @@ def test_import_brainvision_matches_its_header(real_data, tmp_path):
 
 
 @pytest.mark.parametrize("name", ["test.edf", "test.bdf", "test.xdf"])
-def test_import_keeps_what_the_reader_gives(real_data, tmp_path, name):
-    source = real_data / name
+def test_import_keeps_what_the_reader_gives(real, tmp_path, name):
+    source = real / name
     fif = tmp_path / "sub-01_acq-openloop_desc-import_eeg.fif"
     record = run_import(source, fif, tmp_path / "record.json")
     raw = read_raw(source)
@@ -74,13 +80,13 @@ def test_import_keeps_what_the_reader_gives(real_data, tmp_path, name):
     np.testing.assert_allclose(stored.get_data(), raw.get_data(), rtol=1e-6, atol=0)
 
 
-def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real_data, tmp_path, monkeypatch, capfd):
+def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_path, monkeypatch, capfd):
     broken = tmp_path / "broken.edf"
     broken.write_bytes(b"0       this is not an EDF header" * 4)
     manifest_path = tmp_path / "manifest.yaml"
     manifest_path.write_text(textwrap.dedent(f"""
         dataset:
-          root: {real_data}
+          root: {real}
           derivatives: {tmp_path / "derivatives"}
         participants:
           - id: "01"
@@ -95,7 +101,7 @@ def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real_data, 
             recordings:
               eyesopen: {{eeg: {broken}}}
     """))
-    before = sorted(p.name for p in real_data.rglob("*"))
+    before = sorted(p.name for p in real.rglob("*"))
     monkeypatch.chdir(tmp_path)
 
     status = run_workflow(manifest_path, cores=2, extra=["--quiet", "progress"])
@@ -107,10 +113,10 @@ def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real_data, 
             ("02", "eyesclosed"): "test.edf", ("02", "closedloop"): "test.bdf"}
     for (participant, role), name in done.items():
         record = json.loads(Path(recording_output(manifest, "desc-import_record.json", participant, role)).read_text())
-        assert record["source"]["path"] == str(real_data / name)
-        assert record["source"]["sha256"] == sha256(real_data / name)
+        assert record["source"]["path"] == str(real / name)
+        assert record["source"]["sha256"] == sha256(real / name)
         assert Path(record["output"]) == Path(recording_output(manifest, "desc-import_eeg.fif", participant, role))
         assert Path(record["output"]).is_file()
     assert not Path(recording_output(manifest, "desc-import_eeg.fif", "03", "eyesopen")).exists()
     assert str(broken) in log  # the failed job names its input
-    assert sorted(p.name for p in real_data.rglob("*")) == before  # inputs untouched
+    assert sorted(p.name for p in real.rglob("*")) == before  # inputs untouched
