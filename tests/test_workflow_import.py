@@ -16,6 +16,7 @@ import pytest
 
 from pipeline import __version__
 from pipeline.io.eeg import read_raw
+from pipeline.io.inspect import inspect_file
 from pipeline.manifest import load_manifest
 from pipeline.preprocess.import_raw import run_import
 from pipeline.workflow import recording_output, run_workflow
@@ -63,7 +64,7 @@ def test_import_brainvision_matches_its_header(real, tmp_path):
     assert not list(tmp_path.glob(".tmp-*"))  # nothing half-written left behind
 
 
-@pytest.mark.parametrize("name", ["test.edf", "test.bdf", "test.xdf"])
+@pytest.mark.parametrize("name", ["test.edf", "test.bdf", "test.xdf", "xdf-examples/clock_resets.xdf"])
 def test_import_keeps_what_the_reader_gives(real, tmp_path, name):
     source = real / name
     fif = tmp_path / "sub-01_acq-openloop_desc-import_eeg.fif"
@@ -76,7 +77,10 @@ def test_import_keeps_what_the_reader_gives(real, tmp_path, name):
         len(raw.ch_names), raw.info["sfreq"], raw.n_times)
     assert record["ch_names"] == raw.ch_names == stored.ch_names
     assert record["ch_types"] == stored.get_channel_types()
-    assert record["n_markers"] == len(raw.annotations) == len(stored.annotations)
+    assert len(stored.annotations) == len(raw.annotations)
+    summary = inspect_file(source)  # what `neuroadapt inspect` reports of the same file
+    assert (record["n_markers"], record["marker_labels"]) == (summary["n_markers"], summary["marker_labels"])
+    assert record["n_markers"] + record["n_boundary_annotations"] == len(raw.annotations)
     np.testing.assert_allclose(stored.get_data(), raw.get_data(), rtol=1e-6, atol=0)
 
 

@@ -20,6 +20,7 @@ import mne
 from pipeline import __version__
 from pipeline.io.atomic import atomic_path, write_json
 from pipeline.io.eeg import read_raw, recording_format
+from pipeline.io.xdf import BOUNDARY_LABELS
 
 logger = logging.getLogger(__name__)
 
@@ -37,8 +38,13 @@ def sha256_file(path: str | PathLike) -> str:
 
 
 def describe_raw(raw: mne.io.BaseRaw) -> dict[str, Any]:
-    """Channels, sampling rate, length and markers of a recording, as a JSON-ready dict."""
-    counts = Counter(raw.annotations.description)
+    """Channels, sampling rate, length and markers of a recording, as a JSON-ready dict.
+
+    Markers are the annotations except the ``BAD boundary``/``EDGE boundary`` pairs that mark
+    gaps (as ``neuroadapt inspect`` counts them); those are counted apart.
+    """
+    descriptions = list(raw.annotations.description)
+    counts = Counter(label for label in descriptions if label not in BOUNDARY_LABELS)
     return {
         "n_channels": len(raw.ch_names),
         "ch_names": list(raw.ch_names),
@@ -46,9 +52,10 @@ def describe_raw(raw: mne.io.BaseRaw) -> dict[str, Any]:
         "sfreq": float(raw.info["sfreq"]),
         "n_samples": int(raw.n_times),
         "duration_s": raw.n_times / raw.info["sfreq"],
-        "n_markers": len(raw.annotations),
+        "n_markers": sum(counts.values()),
         "marker_labels": sorted(counts),
         "marker_counts": dict(sorted(counts.items())),
+        "n_boundary_annotations": sum(label in BOUNDARY_LABELS for label in descriptions),
     }
 
 
