@@ -89,7 +89,9 @@ def _clean(args: argparse.Namespace) -> int:
 
 
 def _simulate_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--preset", choices=("quick", "paper"), default="quick", help="dataset size (default: %(default)s)")
+    from pipeline.simulate.presets import PRESETS
+
+    parser.add_argument("--preset", choices=tuple(PRESETS), default="quick", help="dataset size (default: %(default)s)")
     parser.add_argument("--out", required=True, help="folder for the BIDS dataset")
     parser.add_argument("--seed", type=int, default=42, help="random seed (default: %(default)s)")
 

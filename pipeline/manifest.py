@@ -37,12 +37,13 @@ import yaml
 
 from pipeline.errors import InputError
 from pipeline.parameters import Parameters, field_names, parameters_from_mapping, section_names
+from pipeline.simulate.presets import PRESETS
 
 #: The recording roles, in the order of a session.
 ROLES: tuple[str, ...] = ("eyesopen", "eyesclosed", "openloop", "closedloop")
 
 #: The presets of ``pipeline.simulate.dataset.simulate_dataset`` (the CLI's ``--preset`` choices).
-SIMULATION_PRESETS: tuple[str, ...] = ("quick", "paper")
+SIMULATION_PRESETS: tuple[str, ...] = tuple(PRESETS)
 
 #: The seed of a ``simulate:`` block that gives none (the CLI's ``--seed`` default).
 DEFAULT_SIMULATION_SEED = 42

@@ -21,7 +21,7 @@ import logging
 import os
 import shutil
 import tempfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -29,15 +29,18 @@ import pandas as pd
 import yaml
 from tqdm import tqdm
 
+from pipeline import __version__
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json, write_tsv
 from pipeline.io.robot import write_robot_log
-from pipeline.simulate.closed_loop import simulate_closed_loop
+from pipeline.simulate.agent import CCDDPGPolicy
+from pipeline.simulate.closed_loop import make_closed_loop_hook
 from pipeline.simulate.conflict_net import (ConflictClassifier, load_conflict_net, save_conflict_net,
                                             train_conflict_net)
 from pipeline.simulate.eeg import EEGTraits, simulate_recording, write_recording
 from pipeline.simulate.operator import OperatorTraits
 from pipeline.simulate.policy import OpenLoopPolicy
+from pipeline.simulate.presets import PRESETS, Preset, conflict_net_path
 from pipeline.simulate.pretraining import PretrainingParams, simulate_pretraining_set
 from pipeline.simulate.questionnaire import questionnaire_rows, write_questionnaire
 from pipeline.simulate.session import ConditionResult, simulate_condition
@@ -50,75 +53,12 @@ ROLES = ("eyesopen", "eyesclosed", "openloop", "closedloop")
 _TASKS = {"eyesopen": "rest", "eyesclosed": "rest", "openloop": "singularity", "closedloop": "singularity"}
 
 
-@dataclass(frozen=True)
-class Preset:
-    """The size of a simulated study.
-
-    Attributes
-    ----------
-    name : str
-        ``quick`` or ``paper``.
-    n_participants : int
-        Simulated participants.
-    n_female : int
-        How many of them are female (the rest male).
-    age_range : tuple of int
-        Youngest and oldest participant, years.
-    n_corrupted : int
-        Participants whose condition EEG is a recording a lab would discard.
-    baseline_s : float
-        Length of each baseline (eyes open, eyes closed), s.
-    openloop_s : float
-        Length of the open-loop condition, s (whole trials that fit).
-    closedloop_trials : int
-        Trials of the closed-loop condition (the agent's learning budget).
-    pretraining : PretrainingParams
-        Size of the simulated earlier study the DeepConvNet learns from.
-    """
-
-    name: str
-    n_participants: int
-    n_female: int
-    age_range: tuple[int, int]
-    n_corrupted: int
-    baseline_s: float
-    openloop_s: float
-    closedloop_trials: int
-    pretraining: PretrainingParams = field(default_factory=PretrainingParams)
-
-
-PRESETS: dict[str, Preset] = {
-    # The study: 14 participants (3 F, 11 M, 18-42 y), two with corrupted EEG,
-    # ~1-min baselines, ~15-min conditions, 100 closed-loop trials.
-    "paper": Preset("paper", n_participants=14, n_female=3, age_range=(18, 42), n_corrupted=2,
-                    baseline_s=60.0, openloop_s=900.0, closedloop_trials=100),
-    # CI-sized: every stage still meets what it must handle (a corrupted
-    # recording, enough samples for a 32-channel ICA, thirds with epochs).
-    "quick": Preset("quick", n_participants=5, n_female=2, age_range=(18, 42), n_corrupted=1,
-                    baseline_s=60.0, openloop_s=150.0, closedloop_trials=16,
-                    pretraining=PretrainingParams(n_participants=6, n_per_class=30)),
-}
-
 SESSION_CLOCK_START_S = 5000.0
 """LSL clock (s) at the start of the first baseline; LSL clocks count from the host's boot."""
 GAP_S = 30.0
 """Time between two recordings of a session (instructions, cap check), s."""
 EEG_MARGIN_S = 3.0
 """The EEG of a condition starts this long before its robot log and stops this long after it, s."""
-
-
-def conflict_net_path(out: str | os.PathLike, preset: str, seed: int) -> Path:
-    """Where the DeepConvNet of a simulated dataset is cached: beside the dataset folder.
-
-    Parameters
-    ----------
-    out : path-like
-        The dataset's root.
-    preset, seed
-        What the network was trained for (the earlier study depends on both).
-    """
-    out = Path(out)
-    return out.parent / f"{out.name}-conflict-net" / f"conflict_net_{preset}_seed-{seed}.pt"
 
 
 def participant_ids(preset: Preset) -> list[str]:
@@ -164,7 +104,8 @@ def train_or_load_conflict_net(path: str | os.PathLike, preset: Preset, seed: in
     if path.exists():
         return load_conflict_net(path)
     rng = np.random.default_rng([seed, 0xC0FF1C7])
-    training = simulate_pretraining_set(rng, preset.pretraining)
+    training = simulate_pretraining_set(rng, PretrainingParams(n_participants=preset.pretraining_participants,
+                                                               n_per_class=preset.pretraining_per_class))
     classifier, report = train_conflict_net(training.X, training.y, training.groups, rng=rng)
     logger.info("conflict classifier: held-out balanced accuracy %.3f", report["test_balanced_accuracy"])
     save_conflict_net(classifier, path)
@@ -212,8 +153,8 @@ def _write_condition(result: ConditionResult, role: str, participant: str, root:
 def _simulate_participant(participant: str, preset: Preset, root: Path, classifier: ConflictClassifier,
                           seed_sequence: np.random.SeedSequence, corrupted: bool) -> dict[str, pd.DataFrame]:
     """Simulate and write one participant's session; return their trials per condition."""
-    streams = [np.random.default_rng(s) for s in seed_sequence.spawn(6)]
-    operator_rng, eeg_traits_rng, rest_rng, open_rng, closed_rng, eeg_rng = streams
+    streams = [np.random.default_rng(s) for s in seed_sequence.spawn(8)]
+    operator_rng, eeg_traits_rng, rest_rng, open_rng, closed_rng, agent_rng, epoch_rng, eeg_rng = streams
     traits = OperatorTraits.draw(operator_rng)
     eeg_traits = EEGTraits.draw(eeg_traits_rng)
     clock = SESSION_CLOCK_START_S
@@ -227,8 +168,9 @@ def _simulate_participant(participant: str, preset: Preset, root: Path, classifi
                                 t0=clock, metadata={**metadata, "condition": "openloop"})
     _write_condition(opened, "openloop", participant, root, eeg_traits, eeg_rng, corrupted)
     clock = float(opened.log.state["t"].iloc[-1]) + GAP_S
-    closed = simulate_closed_loop(traits, eeg_traits, classifier, n_trials=preset.closedloop_trials,
-                                  rng=closed_rng, t0=clock, metadata={**metadata, "condition": "closedloop"})
+    closed = simulate_condition(CCDDPGPolicy(agent_rng), traits, n_trials=preset.closedloop_trials, rng=closed_rng,
+                                t0=clock, trial_hook=make_closed_loop_hook(classifier, eeg_traits, epoch_rng),
+                                metadata={**metadata, "condition": "closedloop"})
     _write_condition(closed, "closedloop", participant, root, eeg_traits, eeg_rng, corrupted)
     truth = {"participant": participant, "corrupted": corrupted, "operator_traits": asdict(traits),
              "eeg_traits": asdict(eeg_traits)}
@@ -296,6 +238,13 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
         })
         rows = questionnaire_rows(experiences, np.random.default_rng(questionnaire_sequence))
         write_questionnaire(rows, work)
+        write_json(work / "derivatives" / "simulation" / "dataset_description.json", {
+            "Name": f"neuroadapt simulation ground truth ({preset} preset, seed {seed})",
+            "BIDSVersion": "1.9.0", "DatasetType": "derivative",
+            "GeneratedBy": [{"Name": "neuroadapt", "Version": __version__,
+                             "Description": "the planted truth: bad channels, artifact sources, conflict "
+                                            "source, every event's conflict level, corrupted recordings"}],
+        })
         manifest = work / "data_manifest.yaml"
         with atomic_path(manifest) as tmp:
             tmp.write_text(f"# Simulated by `neuroadapt simulate --preset {preset} --seed {seed}`.\n"

@@ -1,10 +1,30 @@
 # Generate the bundled simulated dataset when the manifest has a `simulate:` block.
-# Its outputs are every input file the manifest lists (so the workflow simulates
-# exactly when one is missing) and the ground-truth folder's description.
+# The DeepConvNet is trained first on a simulated "earlier study" and cached beside
+# the dataset; the dataset's outputs are every input file the manifest lists (so the
+# workflow simulates exactly when one is missing) and the ground-truth folder's
+# description.
 
 if MANIFEST.simulate is not None:
+    from pipeline.simulate.presets import conflict_net_path
+
+    CONFLICT_NET = str(conflict_net_path(MANIFEST.root, MANIFEST.simulate.preset, MANIFEST.simulate.seed))
+
+    rule train_conflict_net:
+        output:
+            net=CONFLICT_NET,
+        params:
+            preset=MANIFEST.simulate.preset,
+            seed=MANIFEST.simulate.seed,
+        threads: workflow.cores
+        run:
+            from pipeline.simulate.dataset import train_or_load_conflict_net
+            from pipeline.simulate.presets import PRESETS
+
+            train_or_load_conflict_net(output.net, PRESETS[params.preset], params.seed)
 
     rule simulate:
+        input:
+            net=CONFLICT_NET,
         output:
             [str(path) for path in MANIFEST.input_files()],
             truth=str(MANIFEST.root / "derivatives" / "simulation" / "dataset_description.json"),
@@ -15,4 +35,4 @@ if MANIFEST.simulate is not None:
         run:
             from pipeline.simulate.dataset import simulate_dataset
 
-            simulate_dataset(params.preset, MANIFEST.root, seed=params.seed)
+            simulate_dataset(params.preset, MANIFEST.root, seed=params.seed, conflict_net=input.net)

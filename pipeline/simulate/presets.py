@@ -1,0 +1,77 @@
+"""The sizes of simulated studies (``neuroadapt simulate --preset``).
+
+Kept apart from :mod:`pipeline.simulate.dataset` so that the manifest and the
+command line can name the presets without importing the simulator.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass(frozen=True)
+class Preset:
+    """The size of a simulated study.
+
+    Attributes
+    ----------
+    name : str
+        ``quick`` or ``paper``.
+    n_participants : int
+        Simulated participants.
+    n_female : int
+        How many of them are female (the rest male).
+    age_range : tuple of int
+        Youngest and oldest participant, years.
+    n_corrupted : int
+        Participants whose condition EEG is a recording a lab would discard.
+    baseline_s : float
+        Length of each baseline (eyes open, eyes closed), s.
+    openloop_s : float
+        Length of the open-loop condition, s (whole trials that fit).
+    closedloop_trials : int
+        Trials of the closed-loop condition (the agent's learning budget).
+    pretraining_participants, pretraining_per_class : int
+        Size of the simulated earlier study the DeepConvNet learns from
+        (participants, epochs per participant and conflict class).
+    """
+
+    name: str
+    n_participants: int
+    n_female: int
+    age_range: tuple[int, int]
+    n_corrupted: int
+    baseline_s: float
+    openloop_s: float
+    closedloop_trials: int
+    pretraining_participants: int = 8
+    pretraining_per_class: int = 40
+
+
+PRESETS: dict[str, Preset] = {
+    # The study: 14 participants (3 F, 11 M, 18-42 y), two with corrupted EEG,
+    # ~1-min baselines, ~15-min conditions, 100 closed-loop trials.
+    "paper": Preset("paper", n_participants=14, n_female=3, age_range=(18, 42), n_corrupted=2,
+                    baseline_s=60.0, openloop_s=900.0, closedloop_trials=100),
+    # CI-sized: every stage still meets what it must handle (a corrupted
+    # recording, enough samples for a 32-channel ICA, thirds with epochs).
+    "quick": Preset("quick", n_participants=5, n_female=2, age_range=(18, 42), n_corrupted=1,
+                    baseline_s=60.0, openloop_s=150.0, closedloop_trials=16,
+                    pretraining_participants=6, pretraining_per_class=30),
+}
+
+
+def conflict_net_path(out: str | os.PathLike, preset: str, seed: int) -> Path:
+    """Where the DeepConvNet of a simulated dataset is cached: beside the dataset folder.
+
+    Parameters
+    ----------
+    out : path-like
+        The dataset's root.
+    preset, seed
+        What the network was trained for (the earlier study depends on both).
+    """
+    out = Path(out)
+    return out.parent / f"{out.name}-conflict-net" / f"conflict_net_{preset}_seed-{seed}.pt"
