@@ -82,6 +82,52 @@ class EpochParams:
     """Epochs run from the marker to +400 ms (the study)."""
     n_segments: int = 3
     """The session is split into thirds T1, T2, T3 (the study)."""
+    segment_span: str = "trials"
+    """What is split into thirds: ``"trials"``, the span from the first ``trial_start``
+    to the last ``trial_end`` marker (the task itself, without the set-up minutes
+    before and after it), or ``"recording"``, the whole recording. The study says
+    only "the first 1/3, second 1/3 and third 1/3"."""
+    alignment_tolerance_s: float = 0.05
+    """How far (s) an EEG/robot pair of equal markers may lie from the common offset
+    to count as the same event. LSL marker latencies are a few ms; markers of one
+    trial are hundreds of ms apart, so 50 ms keeps the two apart."""
+
+
+@dataclass(frozen=True)
+class PSDParams:
+    """Power spectra of the 400-ms epochs.
+
+    A 100-sample epoch at 250 Hz has a Rayleigh resolution of 1/0.4 s = 2.5 Hz.
+    The default is what EEGLAB's ``spectopo`` does on epochs this short (the
+    study's tool): Welch's method with one Hamming window spanning the whole
+    epoch, zero-padded. Zero-padding to 250 points puts the bins on a 1-Hz grid
+    (so the band edges fall on bins) without improving the 2.5-Hz resolution.
+    ``method="multitaper"`` (DPSS tapers, half-bandwidth ``mt_bandwidth / 2``)
+    trades resolution for lower variance.
+    """
+
+    method: str = "welch"
+    """``"welch"`` (one zero-padded window per epoch) or ``"multitaper"``."""
+    window: str = "hamming"
+    """Welch window (``spectopo`` uses Hamming)."""
+    n_fft: int = 250
+    """FFT length in samples; 250 at 250 Hz gives 1-Hz bins."""
+    mt_bandwidth: float = 5.0
+    """Full bandwidth of the multitaper method in Hz (time-half-bandwidth 1, one taper
+    at 0.4 s, would be 2.5 Hz; 5 Hz gives three tapers)."""
+    fmin: float = 1.0
+    fmax: float = 50.0
+    """Frequency range kept in the spectra, in Hz (the pass-band is 2–50 Hz)."""
+    epochs_per_chunk: int = 500
+    """Epochs passed to the array PSD at once: bounds memory at paper size."""
+
+
+@dataclass(frozen=True)
+class StatsParams:
+    """Group statistics."""
+
+    alpha: float = 0.05
+    """Significance level of the sentences ("there was a significant difference")."""
 
 
 def _default_bands() -> dict[str, tuple[float, float]]:
@@ -99,6 +145,8 @@ class Parameters:
     ica: ICAParams = field(default_factory=ICAParams)
     adjust: ADJUSTParams = field(default_factory=ADJUSTParams)
     epochs: EpochParams = field(default_factory=EpochParams)
+    psd: PSDParams = field(default_factory=PSDParams)
+    stats: StatsParams = field(default_factory=StatsParams)
     bands: dict[str, tuple[float, float]] = field(default_factory=_default_bands)
     """Band edges in Hz. The study names the bands but prints no edges."""
     channel: str = "Fz"

@@ -1,0 +1,239 @@
+"""Epochs after the σ-threshold markers, their thirds, and the EEG/robot alignment.
+
+Each of the four σ-threshold crossings (``sigma_q``, ``sigma_half``,
+``sigma_quarter``, ``sigma_eighth``) opens an epoch from the marker to +400 ms:
+at 250 Hz, 100 samples covering [0, 400) ms. Each epoch is put in T1, T2 or T3
+by the third of the session its marker falls in (:mod:`.segments`).
+
+The EEG and the robot log carry the same markers. They are aligned by
+matching equal labels whose time differences agree (:func:`align_markers`; a
+marker lost from one stream does not shift the rest) and taking the median of
+the differences of the matched pairs; the spread is the scaled median absolute
+deviation. The offset maps EEG time to robot time: ``t_robot = t_eeg + offset``.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass
+from os import PathLike
+from pathlib import Path
+
+import mne
+import numpy as np
+import pandas as pd
+
+from pipeline.errors import InputError
+from pipeline.io.atomic import atomic_path, write_json
+from pipeline.parameters import Parameters
+from pipeline.preprocess.segments import TRIAL_END, TRIAL_START, assign_segments, segment_edges, segment_names
+
+logger = logging.getLogger(__name__)
+
+#: The σ-threshold crossings that open an epoch (docs/contracts.md).
+SIGMA_MARKERS: tuple[str, ...] = ("sigma_q", "sigma_half", "sigma_quarter", "sigma_eighth")
+#: Every marker label shared by the EEG and the robot log.
+MARKER_LABELS: tuple[str, ...] = (*SIGMA_MARKERS, TRIAL_START, TRIAL_END)
+
+_MAD_TO_SD = 1.4826
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """How the EEG clock maps onto the robot log's: ``t_robot = t_eeg + offset_s``."""
+
+    offset_s: float
+    """Median time difference (robot − EEG) of the matched marker pairs."""
+    spread_s: float
+    """Scaled median absolute deviation of those differences (an SD if they are normal)."""
+    n_matched: int
+    n_eeg_markers: int
+    n_robot_markers: int
+    max_abs_residual_s: float
+
+
+def markers_from_raw(raw: mne.io.BaseRaw) -> pd.DataFrame:
+    """The shared markers in a recording's annotations.
+
+    Returns
+    -------
+    markers : DataFrame
+        Columns ``t`` (s from the first sample), ``sample`` (index from the first
+        sample) and ``label``, in time order; other annotations (``BAD_…``) are left out.
+    """
+    annotations = raw.annotations
+    keep = np.isin(annotations.description, MARKER_LABELS)
+    onsets = annotations.onset[keep]
+    # onsets count from meas_date (or from the first sample when there is none);
+    # either way, first_time is where the first sample lies on that axis
+    samples = np.round((onsets - raw.first_time) * raw.info["sfreq"]).astype(int)
+    markers = pd.DataFrame({"t": samples / raw.info["sfreq"], "sample": samples,
+                            "label": [str(d) for d in annotations.description[keep]]})
+    return markers.sort_values("sample", kind="stable").reset_index(drop=True)
+
+
+def align_markers(eeg_markers: pd.DataFrame, robot_markers: pd.DataFrame, tolerance_s: float,
+                  path: str | PathLike | None = None) -> Alignment:
+    """Align two marker streams by their labels and the timing between them.
+
+    Every trial repeats the same labels, so the label sequence alone is periodic
+    and matches itself shifted by whole trials. The pairs of equal labels are
+    therefore matched by their time differences too: each same-label pair
+    proposes an offset; the offset proposed by most pairs (within
+    ``±tolerance_s``) wins, and those pairs are the matches. The offset is the
+    median of their differences and the spread the scaled median absolute
+    deviation.
+
+    Parameters
+    ----------
+    eeg_markers, robot_markers : DataFrame
+        Columns ``t`` (s, each on its own clock) and ``label``.
+    tolerance_s : float
+        How far a pair's difference may lie from the offset to count as a match.
+    path : path-like | None
+        The file named in the error if nothing matches.
+
+    Returns
+    -------
+    alignment : Alignment
+
+    Raises
+    ------
+    InputError
+        If no marker label of one stream occurs in the other.
+    """
+    eeg_t, robot_t = [], []
+    for label in MARKER_LABELS:
+        e = eeg_markers.loc[eeg_markers["label"] == label, "t"].to_numpy(float)
+        r = robot_markers.loc[robot_markers["label"] == label, "t"].to_numpy(float)
+        eeg_t.append(np.repeat(e, len(r)))
+        robot_t.append(np.tile(r, len(e)))
+    diffs = np.sort(np.concatenate(robot_t) - np.concatenate(eeg_t))
+    if diffs.size == 0:
+        raise InputError(path, f"no marker of the EEG ({len(eeg_markers)}) has the label of one in "
+                               f"the robot log ({len(robot_markers)})")
+    support = np.searchsorted(diffs, diffs + 2 * tolerance_s, side="right") - np.arange(diffs.size)
+    start = int(np.argmax(support))
+    coarse = float(np.median(diffs[start:start + support[start]]))
+    matched = diffs[np.abs(diffs - coarse) <= tolerance_s]
+    offset = float(np.median(matched))
+    residuals = np.abs(matched - offset)
+    return Alignment(offset_s=offset, spread_s=float(_MAD_TO_SD * np.median(residuals)),
+                     n_matched=len(matched), n_eeg_markers=len(eeg_markers), n_robot_markers=len(robot_markers),
+                     max_abs_residual_s=float(residuals.max()))
+
+
+def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parameters,
+                path: str | PathLike | None = None) -> tuple[mne.Epochs, dict]:
+    """Epochs after every σ-threshold marker, each labelled with its third.
+
+    Parameters
+    ----------
+    raw : mne.io.Raw
+        A clean, preloaded recording whose annotations hold the markers.
+    robot_markers : DataFrame
+        The robot log's markers (``t``, ``label``), for the alignment.
+    params : Parameters
+        ``params.epochs`` gives the window, the number of segments and the span.
+    path : path-like | None
+        The recording, named in errors.
+
+    Returns
+    -------
+    epochs : mne.Epochs
+        With metadata columns ``label``, ``trial``, ``t_eeg``, ``t_robot``, ``segment``.
+    record : dict
+        The alignment, the segment edges, counts per label and segment, drops.
+    """
+    p = params.epochs
+    sfreq = raw.info["sfreq"]
+    markers = markers_from_raw(raw)
+    sigma = markers[markers["label"].isin(SIGMA_MARKERS)].reset_index(drop=True)
+    if sigma.empty:
+        seen = sorted(set(raw.annotations.description))
+        raise InputError(path, f"no σ-threshold markers {SIGMA_MARKERS} in the annotations (found {seen})")
+    alignment = align_markers(markers, robot_markers, p.alignment_tolerance_s, path)
+    span_markers = markers
+    if p.segment_span == "trials" and not markers["label"].isin([TRIAL_START]).any():
+        span_markers = robot_markers.assign(t=robot_markers["t"] - alignment.offset_s)
+        logger.info("%s: no trial markers in the EEG, the session span comes from the robot log", path)
+    try:
+        edges = segment_edges(span_markers, 0.0, raw.times[-1], p.n_segments, p.segment_span)
+    except ValueError as err:
+        raise InputError(path, str(err)) from None
+    names = np.array(segment_names(p.n_segments))
+    index = assign_segments(sigma["t"].to_numpy(), edges)
+    inside = index >= 0
+    sigma = sigma[inside].reset_index(drop=True)
+    starts = np.sort(markers.loc[markers["label"] == TRIAL_START, "t"].to_numpy())
+    metadata = pd.DataFrame({
+        "label": sigma["label"],
+        "trial": np.searchsorted(starts, sigma["t"].to_numpy(), side="right"),
+        "t_eeg": sigma["t"],
+        "t_robot": sigma["t"] + alignment.offset_s,
+        "segment": names[index[inside]],
+    })
+    event_id = {label: code for code, label in enumerate(SIGMA_MARKERS, start=1)}
+    events = np.column_stack([sigma["sample"] + raw.first_samp, np.zeros(len(sigma), int),
+                              sigma["label"].map(event_id)]).astype(int)
+    n_times = int(round((p.tmax - p.tmin) * sfreq))
+    epochs = mne.Epochs(raw, events, event_id, tmin=p.tmin, tmax=p.tmin + (n_times - 1) / sfreq,
+                        baseline=None, preload=True, reject_by_annotation=True, metadata=metadata,
+                        event_repeated="drop", on_missing="ignore", verbose="error")
+    if len(epochs) == 0:
+        raise InputError(path, "every epoch was dropped (bad annotations or past the end)")
+    dropped = [reason for log in epochs.drop_log for reason in log]
+    counts = epochs.metadata.groupby(["label", "segment"]).size()
+    record = {
+        "sfreq": sfreq,
+        "window_s": [p.tmin, p.tmin + n_times / sfreq],
+        "n_times": n_times,
+        "alignment": asdict(alignment),
+        "segment_span": p.segment_span,
+        "segment_edges_s": edges.tolist(),
+        "n_markers_outside_span": int(np.sum(~inside)),
+        "n_epochs": len(epochs),
+        "n_dropped": int(sum(1 for log in epochs.drop_log if log)),
+        "drop_reasons": {reason: dropped.count(reason) for reason in sorted(set(dropped))},
+        "counts": {f"{label}/{segment}": int(n) for (label, segment), n in counts.items()},
+    }
+    logger.info("%s: %d epochs, robot offset %.4f s (spread %.4f s, %d pairs)", path, len(epochs),
+                alignment.offset_s, alignment.spread_s, alignment.n_matched)
+    return epochs, record
+
+
+def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: str | PathLike,
+               record_out: str | PathLike, params: Parameters) -> dict[str, Path]:
+    """The epochs stage: clean recording + robot log → ``…_epo.fif`` and ``…_epochs.json``.
+
+    Parameters
+    ----------
+    clean_fif : path-like
+        The cleaned recording (``…_desc-clean_eeg.fif``), markers in its annotations.
+    robot_mcap : path-like
+        The robot log of the same session (``…_robot.mcap``).
+    epo_out, record_out : path-like
+        Where the epochs (FIF, ending ``_epo.fif``) and the record (JSON) go.
+    params : Parameters
+        The manifest's parameters.
+
+    Returns
+    -------
+    outputs : dict
+        ``{"epochs": epo_out, "record": record_out}``.
+    """
+    from pipeline.io.robot import read_robot_log
+
+    clean_fif = Path(clean_fif)
+    try:
+        raw = mne.io.read_raw_fif(clean_fif, preload=True, verbose="error")
+    except (OSError, ValueError) as err:
+        raise InputError(clean_fif, f"cannot read the recording: {err}") from None
+    robot = read_robot_log(robot_mcap)
+    epochs, record = make_epochs(raw, robot.markers, params, path=clean_fif)
+    record = {"input": {"eeg": str(clean_fif), "robot": str(robot_mcap)}, **record,
+              "parameters": params.to_dict()["epochs"]}
+    with atomic_path(epo_out) as tmp:
+        epochs.save(tmp, overwrite=True, verbose="error")
+    write_json(record_out, record)
+    return {"epochs": Path(epo_out), "record": Path(record_out)}
