@@ -12,8 +12,8 @@ import pytest
 from pipeline.errors import InputError
 from pipeline.parameters import Parameters, PSDParams
 from pipeline.preprocess.epochs import SIGMA_MARKERS, align_markers, make_epochs, markers_from_raw
-from pipeline.preprocess.psd import (band_power, baseline_epochs, names_from_path, normalised_spectra,
-                                     psd_array, run_psd)
+from pipeline.naming import names_from_path
+from pipeline.preprocess.psd import band_power, baseline_epochs, normalised_spectra, psd_array, run_psd
 from pipeline.preprocess.segments import assign_segments, segment_edges
 
 SFREQ = 250.0

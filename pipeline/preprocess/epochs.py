@@ -202,6 +202,14 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
     return epochs, record
 
 
+def read_clean_raw(path: str | PathLike) -> mne.io.Raw:
+    """Read a clean FIF recording, preloaded; any failure is an :class:`InputError` naming it."""
+    try:
+        return mne.io.read_raw_fif(path, preload=True, verbose="error")
+    except Exception as err:  # MNE raises many kinds on a foreign or truncated file
+        raise InputError(path, f"cannot read the recording as FIF: {err!r}") from None
+
+
 def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: str | PathLike,
                record_out: str | PathLike, params: Parameters) -> dict[str, Path]:
     """The epochs stage: clean recording + robot log → ``…_epo.fif`` and ``…_epochs.json``.
@@ -225,10 +233,7 @@ def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: s
     from pipeline.io.robot import read_robot_log
 
     clean_fif = Path(clean_fif)
-    try:
-        raw = mne.io.read_raw_fif(clean_fif, preload=True, verbose="error")
-    except (OSError, ValueError) as err:
-        raise InputError(clean_fif, f"cannot read the recording: {err}") from None
+    raw = read_clean_raw(clean_fif)
     robot = read_robot_log(robot_mcap)
     epochs, record = make_epochs(raw, robot.markers, params, path=clean_fif)
     record = {"input": {"eeg": str(clean_fif), "robot": str(robot_mcap)}, **record,

@@ -22,7 +22,6 @@ numbers as :meth:`mne.Epochs.compute_psd`, without its per-object overhead.
 from __future__ import annotations
 
 import logging
-import re
 from os import PathLike
 from pathlib import Path
 
@@ -33,7 +32,9 @@ from mne.time_frequency import psd_array_multitaper, psd_array_welch
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_tsv
+from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters, PSDParams
+from pipeline.preprocess.epochs import read_clean_raw
 from pipeline.preprocess.segments import segment_names
 
 logger = logging.getLogger(__name__)
@@ -41,8 +42,6 @@ logger = logging.getLogger(__name__)
 #: Columns of a recording's ``…_psd.tsv``: spectra per third, before and after normalisation.
 SPECTRA_COLUMNS = ("participant", "condition", "segment", "channel", "freq", "n_epochs",
                    "psd", "baseline_psd", "power_db")
-
-_NAME_PATTERN = re.compile(r"sub-(?P<participant>[^_]+)_(?:.*_)?acq-(?P<condition>[^_]+)_")
 
 
 def psd_array(data: np.ndarray, sfreq: float, params: PSDParams) -> tuple[np.ndarray, np.ndarray]:
@@ -172,14 +171,6 @@ def band_power(spectra: pd.DataFrame, bands: dict[str, tuple[float, float]]) -> 
     return pd.concat(frames, ignore_index=True)[[*keys, "band", "power_db"]]
 
 
-def names_from_path(path: str | PathLike) -> tuple[str, str]:
-    """Participant and condition from a derivative's name (``sub-01_…acq-closedloop_…``)."""
-    match = _NAME_PATTERN.search(Path(path).name)
-    if match is None:
-        raise InputError(path, "the name holds no sub-<id> and acq-<condition> (pass them explicitly)")
-    return match["participant"], match["condition"]
-
-
 def run_psd(epo_fif: str | PathLike, baseline_fif: str | PathLike, psd_out: str | PathLike,
             params: Parameters, *, participant: str | None = None, condition: str | None = None) -> Path:
     """The PSD stage: epochs + clean eyes-open baseline → ``…_psd.tsv`` (spectra per third).
@@ -206,15 +197,11 @@ def run_psd(epo_fif: str | PathLike, baseline_fif: str | PathLike, psd_out: str 
         participant, condition = participant or parsed[0], condition or parsed[1]
     try:
         epochs = mne.read_epochs(epo_fif, preload=True, verbose="error")
-    except (OSError, ValueError) as err:
-        raise InputError(epo_fif, f"cannot read the epochs: {err}") from None
+    except Exception as err:  # MNE raises many kinds on a foreign or truncated file
+        raise InputError(epo_fif, f"cannot read the epochs: {err!r}") from None
     if epochs.metadata is None or "segment" not in epochs.metadata:
         raise InputError(epo_fif, "the epochs have no 'segment' metadata (made by run_epochs?)")
-    try:
-        raw = mne.io.read_raw_fif(baseline_fif, preload=True, verbose="error")
-    except (OSError, ValueError) as err:
-        raise InputError(baseline_fif, f"cannot read the baseline: {err}") from None
-    base = baseline_epochs(raw, len(epochs.times))
+    base = baseline_epochs(read_clean_raw(baseline_fif), len(epochs.times))
     if len(base) == 0:
         raise InputError(baseline_fif, "no clean baseline window of the epoch's length")
     try:
