@@ -1,0 +1,121 @@
+"""Repeated-measures ANOVAs of band power and behaviour (pingouin), as the study ran them.
+
+Every ANOVA returns rows with the columns :data:`ANOVA_COLUMNS`: the effect,
+its uncorrected degrees of freedom, F, the uncorrected p, the
+Greenhouse–Geisser ε and corrected p, and partial η². The study prints the
+uncorrected form, ``F (2, 20) = 4.431, p = .026``.
+
+The analyses (DESIGN §4):
+
+:func:`channel_anova`
+    4 bands × 3 segments at one channel (Fz), participants as units.
+:func:`topography_anova`
+    the same design over all channels with channels as units, each channel's
+    value the mean over participants (the study's topoplot ANOVA, whose error
+    df, e.g. F (3, 90), count channels).
+:func:`behaviour_anova`
+    force or acceleration over the 3 segments, participants as units (each
+    participant's mean per third).
+:func:`behaviour_sample_anova`
+    the same with samples as units, as the study did: its error df
+    (F (2, 9154), F (2, 14562) …) are all even, which is what a repeated-measures
+    ANOVA gives when the rows are sample indices with one value per third
+    (df = 2 (n − 1)), the three thirds side by side as SPSS columns. Here the
+    k-th sample of T1, T2 and T3 of each participant form one row.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import pandas as pd
+import pingouin as pg
+
+#: Columns of every ANOVA table.
+ANOVA_COLUMNS = ("effect", "df1", "df2", "F", "p", "eps_gg", "p_gg", "np2", "n_units")
+
+
+def rm_anova(frame: pd.DataFrame, dv: str, within: Sequence[str], subject: str) -> pd.DataFrame:
+    """One- or two-way repeated-measures ANOVA with the Greenhouse–Geisser correction.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Long table, one row per unit × cell (complete: see :mod:`stats.checks`).
+    dv : str
+        The dependent variable.
+    within : sequence of str
+        One or two within-unit factors.
+    subject : str
+        The column naming the units.
+
+    Returns
+    -------
+    table : DataFrame
+        Columns :data:`ANOVA_COLUMNS`; one row per main effect and the interaction
+        (named like ``"band * segment"``). ε is 1 and ``p_gg = p`` for a two-level effect.
+    """
+    within = list(within)
+    result = pg.rm_anova(data=frame, dv=dv, within=within if len(within) > 1 else within[0], subject=subject,
+                         correction=True, effsize="np2", detailed=False)
+    p_gg = result["p_GG_corr"] if "p_GG_corr" in result else result["p_unc"]  # absent for two levels
+    table = pd.DataFrame({
+        "effect": result["Source"].astype(str),
+        "df1": result["ddof1"].astype(float),
+        "df2": result["ddof2"].astype(float),
+        "F": result["F"].astype(float),
+        "p": result["p_unc"].astype(float),
+        "eps_gg": result["eps"].astype(float),
+        "p_gg": p_gg.astype(float),
+        "np2": result["np2"].astype(float),
+        "n_units": frame[subject].nunique(),
+    })
+    return table[list(ANOVA_COLUMNS)]
+
+
+def channel_anova(bandpower: pd.DataFrame, condition: str, channel: str) -> pd.DataFrame:
+    """Bands × segments at one channel, participants as units (the study's Fz ANOVA)."""
+    rows = bandpower[(bandpower["condition"] == condition) & (bandpower["channel"] == channel)]
+    return rm_anova(rows, "power_db", ["band", "segment"], "participant")
+
+
+def channel_means(bandpower: pd.DataFrame, condition: str) -> pd.DataFrame:
+    """Each channel's power per band × segment, averaged over participants."""
+    rows = bandpower[bandpower["condition"] == condition]
+    return rows.groupby(["channel", "band", "segment"], as_index=False)["power_db"].mean()
+
+
+def topography_anova(bandpower: pd.DataFrame, condition: str) -> pd.DataFrame:
+    """Bands × segments over all channels, channels as units (the study's topoplot ANOVA)."""
+    return rm_anova(channel_means(bandpower, condition), "power_db", ["band", "segment"], "channel")
+
+
+def behaviour_anova(behaviour: pd.DataFrame, condition: str, measure: str) -> pd.DataFrame:
+    """One measure over the segments, participants as units (each participant's mean per third)."""
+    rows = behaviour[(behaviour["condition"] == condition) & (behaviour["measure"] == measure)]
+    return rm_anova(rows, "value", ["segment"], "participant")
+
+
+def paired_samples(samples: pd.DataFrame, condition: str, measure: str) -> pd.DataFrame:
+    """Rows of the samples-as-units design: the k-th sample of each third of each participant.
+
+    Each participant contributes as many rows as its shortest third has samples
+    (the thirds differ by at most a sample or two); the unit is ``participant:k``.
+
+    Returns
+    -------
+    long : DataFrame
+        Columns ``unit, segment, value``.
+    """
+    rows = samples.loc[samples["condition"] == condition, ["participant", "segment", "t", measure]]
+    rows = rows.sort_values(["participant", "segment", "t"], kind="stable")
+    k = rows.groupby(["participant", "segment"]).cumcount()
+    shortest = rows.groupby(["participant", "segment"]).size().groupby(level="participant").min()
+    keep = k.to_numpy() < rows["participant"].map(shortest).to_numpy()
+    return pd.DataFrame({"unit": rows["participant"][keep] + ":" + k[keep].astype(str),
+                         "segment": rows["segment"][keep], "value": rows[measure][keep].astype(float)})
+
+
+def behaviour_sample_anova(samples: pd.DataFrame, condition: str, measure: str) -> pd.DataFrame:
+    """One measure over the segments, samples as units (the study's form; see the module notes)."""
+    return rm_anova(paired_samples(samples, condition, measure), "value", ["segment"], "unit")

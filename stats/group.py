@@ -1,0 +1,283 @@
+"""The group stage: tidy tables of all participants → every test of the study, as tables and sentences.
+
+:func:`collect_bandpower` and :func:`collect_behaviour` gather the
+per-recording outputs into ``group/bandpower.tsv`` and ``group/behaviour.tsv``
+(DESIGN §3). :func:`run_group_stats` reads them, leaves out the participants
+excluded in the manifest, those whose recordings failed, and any whose table
+lacks a level (each listed with the reason), and writes:
+
+``anova.tsv``
+    every ANOVA (:data:`stats.anova.ANOVA_COLUMNS` with ``analysis, condition, target``)
+``posthoc.tsv``
+    every LSD comparison with Holm's p (:data:`stats.posthoc.POSTHOC_COLUMNS`, same keys)
+``descriptives.tsv``
+    mean, SEM and n per condition × band or measure × segment
+``excluded.tsv``
+    participant, condition, reason
+``summary.md``
+    the study's sentences with this data's numbers
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterable, Mapping
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline.io.atomic import atomic_path, write_tsv
+from pipeline.parameters import Parameters
+from pipeline.preprocess.psd import SPECTRA_COLUMNS, band_power
+from pipeline.preprocess.segments import segment_names
+from stats.anova import (ANOVA_COLUMNS, behaviour_anova, behaviour_sample_anova, channel_anova, channel_means,
+                         paired_samples, topography_anova)
+from stats.checks import (BANDPOWER_LEVELS, BANDPOWER_VALUES, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES, SAMPLE_LEVELS,
+                          SAMPLE_VALUES, check_levels, incomplete_units, read_table)
+from stats.posthoc import POSTHOC_COLUMNS, lsd_posthoc
+from stats.report import anova_paragraph
+
+logger = logging.getLogger(__name__)
+
+#: Columns of ``group/bandpower.tsv`` (DESIGN §3).
+BANDPOWER_COLUMNS = ("participant", "condition", "segment", "band", "channel", "power_db")
+_KEYS = ("analysis", "condition", "target")
+_CONDITION_WORDS = {"openloop": "open-loop", "closedloop": "closed-loop"}
+_SAMPLES_NOTE = (
+    "The study's force and acceleration ANOVAs treat samples as observations: "
+    "their error df (e.g. F (2, 9154)) count thousands of samples, not the "
+    "participants. Samples of one participant are strongly autocorrelated and "
+    "are not independent units, so that test's p-values are far too small; the "
+    "participant-level ANOVA (each participant's mean per third, df = 2 (n − 1)) "
+    "is the test whose units match the inference to people. Both are reported."
+)
+
+
+def collect_bandpower(psd_tsvs: Iterable[str | PathLike], bands: Mapping[str, tuple[float, float]]) -> pd.DataFrame:
+    """Band power of every recording's spectra (``…_psd.tsv``) in one tidy table.
+
+    Parameters
+    ----------
+    psd_tsvs : iterable of path-like
+        Outputs of :func:`pipeline.preprocess.psd.run_psd`.
+    bands : mapping
+        ``{name: (low, high)}`` Hz (``Parameters.bands``).
+
+    Returns
+    -------
+    bandpower : DataFrame
+        Columns :data:`BANDPOWER_COLUMNS`.
+    """
+    levels = ("participant", "condition", "segment", "channel")
+    values = [c for c in SPECTRA_COLUMNS if c not in levels]
+    frames = [band_power(read_table(path, levels, values)[list(SPECTRA_COLUMNS)], dict(bands)) for path in psd_tsvs]
+    if not frames:
+        return pd.DataFrame(columns=list(BANDPOWER_COLUMNS))
+    return pd.concat(frames, ignore_index=True)[list(BANDPOWER_COLUMNS)]
+
+
+def collect_behaviour(behaviour_tsvs: Iterable[str | PathLike]) -> pd.DataFrame:
+    """Every recording's per-third behaviour (:func:`pipeline.behaviour.run_behaviour`) in one table."""
+    return _concat(read_table(path, BEHAVIOUR_LEVELS, (*BEHAVIOUR_VALUES, "n_samples")) for path in behaviour_tsvs)
+
+
+def collect_behaviour_samples(sample_tsvs: Iterable[str | PathLike]) -> pd.DataFrame:
+    """Every recording's per-sample behaviour in one table."""
+    return _concat(read_table(path, SAMPLE_LEVELS, SAMPLE_VALUES) for path in sample_tsvs)
+
+
+def _concat(frames: Iterable[pd.DataFrame]) -> pd.DataFrame:
+    frames = list(frames)
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def _leave_out(frame: pd.DataFrame, excluded: dict[tuple[str, str], str], factors: list[str], dv: str,
+               table: str) -> pd.DataFrame:
+    """Drop excluded participants, then any whose conditions lack a level (recorded in ``excluded``)."""
+    out = []
+    for condition, rows in frame.groupby("condition", sort=True):
+        rows = rows[~rows["participant"].map(lambda p: (p, "*") in excluded or (p, condition) in excluded)]
+        for participant, problem in incomplete_units(rows, "participant", factors, dv).items():
+            excluded[(participant, condition)] = f"{table}: {problem}"
+            logger.warning("leaving out %s (%s): %s", participant, condition, problem)
+        out.append(rows[~rows["participant"].map(lambda p: (p, condition) in excluded)])
+    return pd.concat(out, ignore_index=True) if out else frame.iloc[:0]
+
+
+def _keyed(table: pd.DataFrame, analysis: str, condition: str, target: str) -> pd.DataFrame:
+    return table.assign(analysis=analysis, condition=condition, target=target)
+
+
+def _describe(frame: pd.DataFrame, analysis: str, target_column: str, dv: str, unit: str) -> pd.DataFrame:
+    grouped = frame.groupby(["condition", target_column, "segment"])[dv]
+    table = grouped.agg(mean="mean", sd="std", n="count").reset_index()
+    table["sem"] = table["sd"] / np.sqrt(table["n"])
+    return table.rename(columns={target_column: "target"}).assign(analysis=analysis, unit=unit)[
+        ["analysis", "condition", "target", "segment", "mean", "sem", "n", "unit"]]
+
+
+def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike, out_dir: str | PathLike,
+                    exclusions: Mapping[str, str], params: Parameters, *,
+                    behaviour_samples_tsv: str | PathLike | None = None) -> dict[str, Path]:
+    """Every test of the study's Results on the group tables.
+
+    Parameters
+    ----------
+    bandpower_tsv : path-like
+        ``group/bandpower.tsv`` (:data:`BANDPOWER_COLUMNS`).
+    behaviour_tsv : path-like
+        ``group/behaviour.tsv`` (participant, condition, segment, measure, value).
+    out_dir : path-like
+        ``group/stats/``.
+    exclusions : mapping
+        ``{participant: reason}``: excluded in the manifest or whose recordings
+        failed. They are left out of every analysis and listed.
+    params : Parameters
+        ``params.channel``, ``params.bands``, ``params.epochs.n_segments``, ``params.stats.alpha``.
+    behaviour_samples_tsv : path-like | None
+        The per-sample behaviour table; when given, the study's samples-as-units
+        ANOVAs of force and acceleration are run beside the participant-level ones.
+
+    Returns
+    -------
+    outputs : dict
+        ``{"anova", "posthoc", "descriptives", "excluded", "summary"}`` → paths.
+    """
+    segments = segment_names(params.epochs.n_segments)
+    alpha = params.stats.alpha
+    bandpower = read_table(bandpower_tsv, BANDPOWER_LEVELS, BANDPOWER_VALUES)
+    check_levels(bandpower, {"segment": segments, "band": list(params.bands), "channel": [params.channel]},
+                 bandpower_tsv)
+    behaviour = read_table(behaviour_tsv, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES)
+    check_levels(behaviour, {"segment": segments}, behaviour_tsv)
+    excluded: dict[tuple[str, str], str] = {(str(p), "*"): reason for p, reason in exclusions.items()}
+    bandpower = _leave_out(bandpower, excluded, ["band", "segment", "channel"], "power_db", "band power")
+    behaviour = _leave_out(behaviour, excluded, ["measure", "segment"], "value", "behaviour")
+    samples = None
+    if behaviour_samples_tsv is not None:
+        samples = read_table(behaviour_samples_tsv, SAMPLE_LEVELS, SAMPLE_VALUES)
+        samples = samples[samples.set_index(["participant", "condition"]).index.isin(
+            behaviour.set_index(["participant", "condition"]).index.unique())]
+
+    anovas, posthocs, paragraphs = [], [], {"behaviour": [], "channel": [], "topography": []}
+    bands_text = f"{len(params.bands)} (power bands) x {len(segments)} (time-segments)"
+    for condition in sorted(bandpower["condition"].unique()):
+        words = _CONDITION_WORDS.get(condition, condition)
+        at_channel = bandpower[(bandpower["condition"] == condition) & (bandpower["channel"] == params.channel)]
+        n = at_channel["participant"].nunique()
+        if n < 2:
+            paragraphs["channel"].append(f"{words}: fewer than two participants with complete data; no test.")
+            continue
+        for analysis, anova, post, intro in (
+            ("channel", channel_anova(bandpower, condition, params.channel),
+             lsd_posthoc(at_channel, "power_db", "segment", "participant", by="band"),
+             f"A repeated-measures ANOVA compared {bands_text} at {params.channel} for the {words} "
+             f"condition ({n} participants as units)."),
+            ("topography", topography_anova(bandpower, condition),
+             lsd_posthoc(channel_means(bandpower, condition), "power_db", "segment", "channel", by="band"),
+             f"A repeated-measures ANOVA compared PSD for topoplots in {bands_text} for the {words} condition "
+             f"({bandpower.loc[bandpower['condition'] == condition, 'channel'].nunique()} channels as units, "
+             f"each the mean of {n} participants)."),
+        ):
+            target = params.channel if analysis == "channel" else "all"
+            anovas.append(_keyed(anova, analysis, condition, target))
+            posthocs.append(_keyed(post, analysis, condition, target))
+            paragraphs[analysis].append(anova_paragraph(
+                intro, anova, {"band": "power bands", "segment": "time-segments", "band * segment": "their interaction"},
+                post, "time-segments", "bands", alpha))
+
+    for condition in sorted(behaviour["condition"].unique()):
+        words = _CONDITION_WORDS.get(condition, condition)
+        for measure in sorted(behaviour["measure"].unique()):
+            rows = behaviour[(behaviour["condition"] == condition) & (behaviour["measure"] == measure)]
+            n = rows["participant"].nunique()
+            if samples is not None and not samples[samples["condition"] == condition].empty:
+                pairs = paired_samples(samples, condition, measure)
+                anova = behaviour_sample_anova(samples, condition, measure)
+                post = lsd_posthoc(pairs, "value", "segment", "unit")
+                anovas.append(_keyed(anova, "behaviour_samples", condition, measure))
+                posthocs.append(_keyed(post, "behaviour_samples", condition, measure))
+                paragraphs["behaviour"].append(anova_paragraph(
+                    f"As in the study (samples as units): a repeated-measures ANOVA compared 1 ({measure} data) x "
+                    f"{len(segments)} (time-segments) for the {words} condition ({len(pairs) // len(segments)} "
+                    f"samples per third, from {n} participants).",
+                    anova, {"segment": "the time-segments"}, post, "time-segments", "", alpha))
+            if n < 2:
+                paragraphs["behaviour"].append(f"{measure}, {words}: fewer than two participants; no test.")
+                continue
+            anova = behaviour_anova(behaviour, condition, measure)
+            post = lsd_posthoc(rows, "value", "segment", "participant")
+            anovas.append(_keyed(anova, "behaviour_participants", condition, measure))
+            posthocs.append(_keyed(post, "behaviour_participants", condition, measure))
+            paragraphs["behaviour"].append(anova_paragraph(
+                f"At participant level (each participant's mean per third): a repeated-measures ANOVA compared "
+                f"1 ({measure} data) x {len(segments)} (time-segments) for the {words} condition "
+                f"({n} participants as units).",
+                anova, {"segment": "the time-segments"}, post, "time-segments", "", alpha))
+
+    anova_table = _ordered(anovas, ANOVA_COLUMNS)
+    posthoc_table = _ordered(posthocs, POSTHOC_COLUMNS)
+    descriptives = pd.concat([
+        _describe(bandpower[bandpower["channel"] == params.channel], "channel", "band", "power_db", "participant"),
+        _describe(behaviour, "behaviour_participants", "measure", "value", "participant"),
+    ], ignore_index=True)
+    excluded_table = pd.DataFrame([{"participant": p, "condition": "all" if c == "*" else c, "reason": r}
+                                   for (p, c), r in sorted(excluded.items())],
+                                  columns=["participant", "condition", "reason"])
+    out_dir = Path(out_dir)
+    outputs = {name: out_dir / f"{name}.tsv" for name in ("anova", "posthoc", "descriptives", "excluded")}
+    write_tsv(outputs["anova"], anova_table)
+    write_tsv(outputs["posthoc"], posthoc_table)
+    write_tsv(outputs["descriptives"], descriptives)
+    write_tsv(outputs["excluded"], excluded_table)
+    outputs["summary"] = out_dir / "summary.md"
+    summary = _summary(bandpower, behaviour, excluded_table, descriptives, paragraphs, params, samples is not None)
+    with atomic_path(outputs["summary"]) as tmp:
+        tmp.write_text(summary)
+    return outputs
+
+
+def _ordered(frames: list[pd.DataFrame], columns: Iterable[str]) -> pd.DataFrame:
+    columns = [*_KEYS, *columns]
+    return pd.concat(frames, ignore_index=True)[columns] if frames else pd.DataFrame(columns=columns)
+
+
+def _summary(bandpower: pd.DataFrame, behaviour: pd.DataFrame, excluded: pd.DataFrame, descriptives: pd.DataFrame,
+             paragraphs: dict[str, list[str]], params: Parameters, with_samples: bool) -> str:
+    lines = ["# Group statistics", ""]
+    for condition in sorted(bandpower["condition"].unique()):
+        ids = sorted(bandpower.loc[bandpower["condition"] == condition, "participant"].unique())
+        lines.append(f"- EEG, {_CONDITION_WORDS.get(condition, condition)}: {len(ids)} participants ({', '.join(ids)})")
+    lines.append("")
+    if excluded.empty:
+        lines.append("No participant was left out.")
+    else:
+        lines.append("Left out:")
+        lines.extend(f"- {r.participant} ({r.condition}): {r.reason}" for r in excluded.itertuples())
+    sections = (("Force and acceleration over the time-segments", "behaviour"),
+                (f"EEG band power at {params.channel}", "channel"),
+                ("EEG band power over all channels (topoplots)", "topography"))
+    for title, key in sections:
+        lines += ["", f"## {title}", ""]
+        lines += [f"{p}\n" for p in paragraphs[key]] or ["No data.\n"]
+    if with_samples:
+        lines += ["", "Note. " + _SAMPLES_NOTE]
+    lines += ["", f"## Band power at {params.channel} (dB relative to the eyes-open baseline, mean ± SEM)", ""]
+    fz = descriptives[descriptives["analysis"] == "channel"]
+    segments = segment_names(params.epochs.n_segments)
+    lines.append("| condition | band | " + " | ".join(segments) + " |")
+    lines.append("| --- | --- | " + " | ".join("---" for _ in segments) + " |")
+    for (condition, band), rows in fz.groupby(["condition", "target"], sort=True):
+        cells = rows.set_index("segment")
+        lines.append(f"| {condition} | {band} | " + " | ".join(
+            f"{cells.loc[s, 'mean']:.2f} ± {cells.loc[s, 'sem']:.2f}" for s in segments) + " |")
+    lines += ["", "## Notes", "",
+              "- p below .0005 is printed \"p < .001\" (the study prints \"p = .000\").",
+              "- LSD post-hoc tests are uncorrected paired t-tests on each unit's marginal means (df = n − 1), "
+              "SPSS `COMPARE ADJ(LSD)`; Holm's p adjusts within each band's three comparisons.",
+              "- F and df are uncorrected, as the study prints them; GG ε and p_GG are the Greenhouse–Geisser "
+              "correction; ηp² is partial eta squared.",
+              f"- Significance level {params.stats.alpha}.", ""]
+    return "\n".join(lines)
