@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.behaviour import MEASURES
 from pipeline.io.atomic import atomic_path, write_tsv
 from pipeline.parameters import Parameters
 from pipeline.preprocess.psd import SPECTRA_COLUMNS, band_power
@@ -44,6 +45,9 @@ logger = logging.getLogger(__name__)
 #: Columns of ``group/bandpower.tsv`` (DESIGN §3).
 BANDPOWER_COLUMNS = ("participant", "condition", "segment", "band", "channel", "power_db")
 _KEYS = ("analysis", "condition", "target")
+_BAND_EFFECTS = {"band": "difference between power bands", "segment": "difference between time-segments",
+                 "band * segment": "interaction of power bands and time-segments"}
+_SEGMENT_EFFECT = {"segment": "difference between the time-segments"}
 _CONDITION_WORDS = {"openloop": "open-loop", "closedloop": "closed-loop"}
 _SAMPLES_NOTE = (
     "The study's force and acceleration ANOVAs treat samples as observations: "
@@ -185,12 +189,13 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
             anovas.append(_keyed(anova, analysis, condition, target))
             posthocs.append(_keyed(post, analysis, condition, target))
             paragraphs[analysis].append(anova_paragraph(
-                intro, anova, {"band": "power bands", "segment": "time-segments", "band * segment": "their interaction"},
+                intro, anova, _BAND_EFFECTS,
                 post, "time-segments", "bands", alpha))
 
-    for condition in sorted(behaviour["condition"].unique()):
-        words = _CONDITION_WORDS.get(condition, condition)
-        for measure in sorted(behaviour["measure"].unique()):
+    measures = [m for m in MEASURES if m in set(behaviour["measure"])]  # force first, as the study
+    for measure in measures:
+        for condition in sorted(behaviour["condition"].unique()):
+            words = _CONDITION_WORDS.get(condition, condition)
             rows = behaviour[(behaviour["condition"] == condition) & (behaviour["measure"] == measure)]
             n = rows["participant"].nunique()
             if samples is not None and not samples[samples["condition"] == condition].empty:
@@ -203,7 +208,7 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
                     f"As in the study (samples as units): a repeated-measures ANOVA compared 1 ({measure} data) x "
                     f"{len(segments)} (time-segments) for the {words} condition ({len(pairs) // len(segments)} "
                     f"samples per third, from {n} participants).",
-                    anova, {"segment": "the time-segments"}, post, "time-segments", "", alpha))
+                    anova, _SEGMENT_EFFECT, post, "time-segments", "", alpha))
             if n < 2:
                 paragraphs["behaviour"].append(f"{measure}, {words}: fewer than two participants; no test.")
                 continue
@@ -215,7 +220,7 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
                 f"At participant level (each participant's mean per third): a repeated-measures ANOVA compared "
                 f"1 ({measure} data) x {len(segments)} (time-segments) for the {words} condition "
                 f"({n} participants as units).",
-                anova, {"segment": "the time-segments"}, post, "time-segments", "", alpha))
+                anova, _SEGMENT_EFFECT, post, "time-segments", "", alpha))
 
     anova_table = _ordered(anovas, ANOVA_COLUMNS)
     posthoc_table = _ordered(posthocs, POSTHOC_COLUMNS)

@@ -50,10 +50,13 @@ def join_phrases(phrases: Sequence[str]) -> str:
     return ", ".join(phrases[:-1]) + ", and " + phrases[-1]
 
 
-def effect_clause(row: Mapping, between: str, alpha: float) -> str:
-    """``"a significant difference between time-segments (F (2, 20) = 4.431, p = .026; …)"``."""
+def effect_clause(row: Mapping, phrase: str, alpha: float) -> str:
+    """``"a significant difference between time-segments (F (2, 20) = 4.431, p = .026; …)"``.
+
+    ``phrase`` names the effect, e.g. "difference between time-segments".
+    """
     significant = "a significant" if row["p"] < alpha else "no significant"
-    return f"{significant} difference between {between} ({format_effect(row)})"
+    return f"{significant} {phrase} ({format_effect(row)})"
 
 
 def comparison(row: Mapping) -> str:
@@ -85,7 +88,8 @@ def anova_paragraph(intro: str, anova: pd.DataFrame, effect_names: Mapping[str, 
     anova : DataFrame
         Rows of :func:`stats.anova.rm_anova`.
     effect_names : mapping
-        ``{effect: words}``, e.g. ``{"band": "power bands", "segment": "time-segments"}``;
+        ``{effect: phrase}``, e.g. ``{"segment": "difference between time-segments",
+        "band * segment": "interaction of power bands and time-segments"}``;
         effects not named are left out of the text (they stay in the tables).
     posthoc : DataFrame
         Rows of :func:`stats.posthoc.lsd_posthoc`.
@@ -98,7 +102,7 @@ def anova_paragraph(intro: str, anova: pd.DataFrame, effect_names: Mapping[str, 
         Significance level.
     """
     effects = anova.set_index("effect")
-    clauses = [effect_clause(effects.loc[name], words, alpha) for name, words in effect_names.items()
+    clauses = [effect_clause(effects.loc[name], phrase, alpha) for name, phrase in effect_names.items()
                if name in effects.index]
     text = f"{intro} There was {join_phrases(clauses)}."
     families = []

@@ -34,7 +34,8 @@ def test_paragraph_lists_significant_and_other_pairs():
                           "n_units": 11})
     posthoc = pd.DataFrame({"by": ["delta"] * 3, "A": ["T1", "T1", "T2"], "B": ["T2", "T3", "T3"],
                             "p_lsd": [0.043, 0.030, 0.682], "p_holm": [0.086, 0.090, 0.682]})
-    text = anova_paragraph("An ANOVA.", anova, {"band": "power bands", "segment": "time-segments"},
+    text = anova_paragraph("An ANOVA.", anova, {"band": "difference between power bands",
+                                           "segment": "difference between time-segments"},
                            posthoc, "time-segments", "bands", 0.05)
     assert "no significant difference between power bands (F (3, 30) = 0.747, p = .532; GG ε = 0.800, " \
            "p_GG = .500; ηp² = 0.070)" in text
