@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import pandas as pd
 import pingouin as pg
 
@@ -100,20 +101,23 @@ def paired_samples(samples: pd.DataFrame, condition: str, measure: str) -> pd.Da
     """Rows of the samples-as-units design: the k-th sample of each third of each participant.
 
     Each participant contributes as many rows as its shortest third has samples
-    (the thirds differ by at most a sample or two); the unit is ``participant:k``.
+    (the thirds differ by at most a sample or two).
 
     Returns
     -------
     long : DataFrame
-        Columns ``unit, segment, value``.
+        Columns ``participant, unit, segment, value``; ``unit`` is an integer
+        numbering the (participant, k) rows.
     """
     rows = samples.loc[samples["condition"] == condition, ["participant", "segment", "t", measure]]
     rows = rows.sort_values(["participant", "segment", "t"], kind="stable")
-    k = rows.groupby(["participant", "segment"]).cumcount()
+    k = rows.groupby(["participant", "segment"], sort=False).cumcount().to_numpy()
     shortest = rows.groupby(["participant", "segment"]).size().groupby(level="participant").min()
-    keep = k.to_numpy() < rows["participant"].map(shortest).to_numpy()
-    return pd.DataFrame({"unit": rows["participant"][keep] + ":" + k[keep].astype(str),
-                         "segment": rows["segment"][keep], "value": rows[measure][keep].astype(float)})
+    keep = k < rows["participant"].map(shortest).to_numpy()
+    codes, _ = pd.factorize(rows["participant"], sort=True)
+    unit = codes.astype(np.int64) * (int(shortest.max()) if len(shortest) else 0) + k
+    return pd.DataFrame({"participant": rows["participant"].to_numpy()[keep], "unit": unit[keep],
+                         "segment": rows["segment"].to_numpy()[keep], "value": rows[measure].to_numpy(float)[keep]})
 
 
 def behaviour_sample_anova(samples: pd.DataFrame, condition: str, measure: str) -> pd.DataFrame:

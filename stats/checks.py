@@ -52,23 +52,34 @@ def read_table(path: str | PathLike, levels: Sequence[str], values: Sequence[str
         value that is not a number.
     """
     try:
-        frame = pd.read_csv(path, sep="\t", keep_default_na=False, na_values=[], dtype=str)
+        header = pd.read_csv(path, sep="\t", nrows=0).columns
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
         raise InputError(path, f"cannot read the table: {err}") from None
-    missing = [c for c in (*levels, *values) if c not in frame.columns]
+    missing = [c for c in (*levels, *values) if c not in header]
     if missing:
-        raise InputError(path, f"lacks the columns {missing} (has {list(frame.columns)})")
+        raise InputError(path, f"lacks the columns {missing} (has {list(header)})")
+    try:
+        frame = pd.read_csv(path, sep="\t", keep_default_na=False, na_values={c: [_MISSING] for c in values},
+                            dtype={**{c: str for c in levels}, **{c: float for c in values}})
+    except (OSError, pd.errors.ParserError, UnicodeDecodeError) as err:  # ParserError is a ValueError: first
+        raise InputError(path, f"cannot read the table: {err}") from None
+    except ValueError:
+        raise InputError(path, _first_non_number(path, values)) from None
     for column in levels:
         if (frame[column] == "").any():
             raise InputError(path, f"empty {column!r} in {int((frame[column] == '').sum())} rows")
+    return frame
+
+
+def _first_non_number(path: str | PathLike, values: Sequence[str]) -> str:
+    """Describe the first value column holding text that is not a number."""
+    frame = pd.read_csv(path, sep="\t", keep_default_na=False, dtype=str, usecols=list(values))
     for column in values:
         text = frame[column].str.strip()
-        number = pd.to_numeric(text.where(text != _MISSING), errors="coerce")
-        bad = number.isna() & (text != _MISSING)
+        bad = pd.to_numeric(text.where(text != _MISSING), errors="coerce").isna() & (text != _MISSING)
         if bad.any():
-            raise InputError(path, f"{column!r} is not a number in {int(bad.sum())} rows, e.g. {text[bad].iloc[0]!r}")
-        frame[column] = number.astype(float)
-    return frame
+            return f"{column!r} is not a number in {int(bad.sum())} rows, e.g. {text[bad].iloc[0]!r}"
+    return f"a value column {list(values)} is not numeric"
 
 
 def check_levels(frame: pd.DataFrame, expected: Mapping[str, Sequence[str]], path: str | PathLike | None = None) -> None:

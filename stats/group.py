@@ -33,8 +33,8 @@ from pipeline.io.atomic import atomic_path, write_tsv
 from pipeline.parameters import Parameters
 from pipeline.preprocess.psd import SPECTRA_COLUMNS, band_power
 from pipeline.preprocess.segments import segment_names
-from stats.anova import (ANOVA_COLUMNS, behaviour_anova, behaviour_sample_anova, channel_anova, channel_means,
-                         paired_samples, topography_anova)
+from stats.anova import (ANOVA_COLUMNS, behaviour_anova, channel_anova, channel_means, paired_samples, rm_anova,
+                         topography_anova)
 from stats.checks import (BANDPOWER_LEVELS, BANDPOWER_VALUES, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES, SAMPLE_LEVELS,
                           SAMPLE_VALUES, check_levels, incomplete_units, read_table)
 from stats.posthoc import POSTHOC_COLUMNS, lsd_posthoc
@@ -200,13 +200,13 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
             n = rows["participant"].nunique()
             if samples is not None and not samples[samples["condition"] == condition].empty:
                 pairs = paired_samples(samples, condition, measure)
-                anova = behaviour_sample_anova(samples, condition, measure)
+                anova = rm_anova(pairs, "value", ["segment"], "unit")
                 post = lsd_posthoc(pairs, "value", "segment", "unit")
                 anovas.append(_keyed(anova, "behaviour_samples", condition, measure))
                 posthocs.append(_keyed(post, "behaviour_samples", condition, measure))
                 paragraphs["behaviour"].append(anova_paragraph(
                     f"As in the study (samples as units): a repeated-measures ANOVA compared 1 ({measure} data) x "
-                    f"{len(segments)} (time-segments) for the {words} condition ({len(pairs) // len(segments)} "
+                    f"{len(segments)} (time-segments) for the {words} condition ({pairs['unit'].nunique()} "
                     f"samples per third, from {n} participants).",
                     anova, _SEGMENT_EFFECT, post, "time-segments", "", alpha))
             if n < 2:

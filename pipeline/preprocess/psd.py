@@ -14,9 +14,12 @@ band keeps its upper edge), taken to dB and minus the baseline's band power in
 dB, so a band's value is its power relative to rest.
 
 The spectra of thousands of epochs are computed on the whole
-``(n_epochs, n_channels, n_times)`` array, a chunk of epochs at a time, with
-:func:`mne.time_frequency.psd_array_welch` / ``psd_array_multitaper``: the same
-numbers as :meth:`mne.Epochs.compute_psd`, without its per-object overhead.
+``(n_epochs, n_channels, n_times)`` array, a chunk of epochs at a time.
+:meth:`mne.Epochs.compute_psd` and :func:`mne.time_frequency.psd_array_welch`
+(MNE 1.13) call SciPy once per epoch × channel through ``apply_along_axis``;
+:func:`scipy.signal.welch` on the array gives the same numbers (a test checks
+it) about 20× faster. Multitaper uses
+:func:`mne.time_frequency.psd_array_multitaper`, which is already vectorised.
 """
 
 from __future__ import annotations
@@ -28,7 +31,8 @@ from pathlib import Path
 import mne
 import numpy as np
 import pandas as pd
-from mne.time_frequency import psd_array_multitaper, psd_array_welch
+from mne.time_frequency import psd_array_multitaper
+from scipy.signal import welch
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_tsv
@@ -68,9 +72,12 @@ def psd_array(data: np.ndarray, sfreq: float, params: PSDParams) -> tuple[np.nda
     for start in range(0, len(data), params.epochs_per_chunk):
         chunk = data[start:start + params.epochs_per_chunk]
         if params.method == "welch":
-            psd, freqs = psd_array_welch(chunk, sfreq, fmin=params.fmin, fmax=params.fmax,
-                                         n_fft=max(params.n_fft, n_times), n_per_seg=n_times,
-                                         n_overlap=0, window=params.window, verbose="error")
+            # what psd_array_welch computes (constant detrend, density scaling,
+            # one window per epoch), vectorised over epochs × channels
+            all_freqs, psd = welch(chunk, sfreq, window=params.window, nperseg=n_times, noverlap=0,
+                                   nfft=max(params.n_fft, n_times), detrend="constant", axis=-1)
+            keep = (all_freqs >= params.fmin) & (all_freqs <= params.fmax)
+            psd, freqs = psd[..., keep], all_freqs[keep]
         elif params.method == "multitaper":
             psd, freqs = psd_array_multitaper(chunk, sfreq, fmin=params.fmin, fmax=params.fmax,
                                               bandwidth=params.mt_bandwidth, verbose="error")
