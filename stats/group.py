@@ -38,7 +38,7 @@ from stats.anova import (ANOVA_COLUMNS, behaviour_anova, channel_anova, channel_
 from stats.checks import (BANDPOWER_LEVELS, BANDPOWER_VALUES, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES, SAMPLE_LEVELS,
                           SAMPLE_VALUES, check_levels, incomplete_units, read_table)
 from stats.posthoc import POSTHOC_COLUMNS, lsd_posthoc
-from stats.report import anova_paragraph
+from stats.report import anova_paragraph, format_p
 
 logger = logging.getLogger(__name__)
 
@@ -238,7 +238,7 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
     write_tsv(outputs["descriptives"], descriptives)
     write_tsv(outputs["excluded"], excluded_table)
     outputs["summary"] = out_dir / "summary.md"
-    summary = _summary(bandpower, behaviour, excluded_table, descriptives, paragraphs, params, samples is not None)
+    summary = _summary(bandpower, excluded_table, descriptives, posthoc_table, paragraphs, params, samples is not None)
     with atomic_path(outputs["summary"]) as tmp:
         tmp.write_text(summary)
     return outputs
@@ -249,7 +249,23 @@ def _ordered(frames: list[pd.DataFrame], columns: Iterable[str]) -> pd.DataFrame
     return pd.concat(frames, ignore_index=True)[columns] if frames else pd.DataFrame(columns=columns)
 
 
-def _summary(bandpower: pd.DataFrame, behaviour: pd.DataFrame, excluded: pd.DataFrame, descriptives: pd.DataFrame,
+def _changes(descriptives: pd.DataFrame, posthoc: pd.DataFrame, params: Parameters) -> list[str]:
+    """One line per condition × band: how power at the channel moved from the first to the last third."""
+    segments = segment_names(params.epochs.n_segments)
+    first, last = segments[0], segments[-1]
+    means = descriptives[descriptives["analysis"] == "channel"].set_index(["condition", "target", "segment"])["mean"]
+    tests = posthoc[posthoc["analysis"] == "channel"].set_index(["condition", "by", "A", "B"])["p_lsd"]
+    lines = []
+    for condition, band in sorted({(c, b) for c, b, _ in means.index}):
+        change = means[condition, band, last] - means[condition, band, first]
+        p = tests.get((condition, band, first, last), float("nan"))
+        verdict = ("fell" if change < 0 else "rose") if p < params.stats.alpha else "no significant change"
+        lines.append(f"- {_CONDITION_WORDS.get(condition, condition)}, {band}: {first} {means[condition, band, first]:.2f} "
+                     f"→ {last} {means[condition, band, last]:.2f} dB ({change:+.2f} dB, LSD {format_p(p)}): {verdict}")
+    return lines
+
+
+def _summary(bandpower: pd.DataFrame, excluded: pd.DataFrame, descriptives: pd.DataFrame, posthoc: pd.DataFrame,
              paragraphs: dict[str, list[str]], params: Parameters, with_samples: bool) -> str:
     lines = ["# Group statistics", ""]
     for condition in sorted(bandpower["condition"].unique()):
@@ -278,6 +294,8 @@ def _summary(bandpower: pd.DataFrame, behaviour: pd.DataFrame, excluded: pd.Data
         cells = rows.set_index("segment")
         lines.append(f"| {condition} | {band} | " + " | ".join(
             f"{cells.loc[s, 'mean']:.2f} ± {cells.loc[s, 'sem']:.2f}" for s in segments) + " |")
+    lines += ["", f"## Change from the first to the last third at {params.channel}", "",
+              *_changes(descriptives, posthoc, params)]
     lines += ["", "## Notes", "",
               "- p below .0005 is printed \"p < .001\" (the study prints \"p = .000\").",
               "- LSD post-hoc tests are uncorrected paired t-tests on each unit's marginal means (df = n − 1), "

@@ -69,6 +69,9 @@ def test_run_group_stats_writes_every_test_and_lists_who_was_left_out(group_file
     assert "LSD post-hoc tests on time-segments revealed" in closed and "for delta bands" in closed
     assert "As in the study (samples as units)" in summary and "autocorrelated" in summary
     assert "| closedloop | delta |" in summary
+    changes = [line for line in summary.splitlines() if "→ T3" in line]
+    assert len(changes) == 2 * 4
+    assert next(line for line in changes if line.startswith("- closed-loop, delta:")).endswith(": fell")
 
 
 def test_group_stats_refuses_a_table_that_lost_a_band(group_files, tmp_path):
