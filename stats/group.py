@@ -136,8 +136,8 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
     out_dir : path-like
         ``group/stats/``.
     exclusions : mapping
-        ``{participant: reason}``: excluded in the manifest or whose recordings
-        failed. They are left out of every analysis and listed.
+        ``{participant: reason}`` (``"01"`` or ``"sub-01"``): excluded in the
+        manifest or whose recordings failed. They are left out of every analysis and listed.
     params : Parameters
         ``params.channel``, ``params.bands``, ``params.epochs.n_segments``, ``params.stats.alpha``.
     behaviour_samples_tsv : path-like | None
@@ -156,7 +156,7 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
                  bandpower_tsv)
     behaviour = read_table(behaviour_tsv, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES)
     check_levels(behaviour, {"segment": segments}, behaviour_tsv)
-    excluded: dict[tuple[str, str], str] = {(str(p), "*"): reason for p, reason in exclusions.items()}
+    excluded: dict[tuple[str, str], str] = {(str(p).removeprefix("sub-"), "*"): reason for p, reason in exclusions.items()}
     bandpower = _leave_out(bandpower, excluded, ["band", "segment", "channel"], "power_db", "band power")
     behaviour = _leave_out(behaviour, excluded, ["measure", "segment"], "value", "behaviour")
     samples = None

@@ -33,7 +33,7 @@ def group_files(tmp_path):
 
 def test_run_group_stats_writes_every_test_and_lists_who_was_left_out(group_files):
     paths, out = group_files
-    outputs = run_group_stats(paths["bandpower"], paths["behaviour"], out, {"05": "corrupted EEG"}, Parameters(),
+    outputs = run_group_stats(paths["bandpower"], paths["behaviour"], out, {"sub-05": "corrupted EEG"}, Parameters(),
                               behaviour_samples_tsv=paths["samples"])
     anova = pd.read_csv(outputs["anova"], sep="\t", keep_default_na=False)
     counts = anova.groupby(["analysis", "condition"]).size()

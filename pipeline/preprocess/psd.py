@@ -18,7 +18,7 @@ The spectra of thousands of epochs are computed on the whole
 :meth:`mne.Epochs.compute_psd` and :func:`mne.time_frequency.psd_array_welch`
 (MNE 1.13) call SciPy once per epoch × channel through ``apply_along_axis``;
 :func:`scipy.signal.welch` on the array gives the same numbers (a test checks
-it) about 20× faster. Multitaper uses
+it) 10–20× faster on a paper-size condition (benchmarks/bench_epochs_stats.py). Multitaper uses
 :func:`mne.time_frequency.psd_array_multitaper`, which is already vectorised.
 """
 
