@@ -11,19 +11,42 @@ passes). The stages' code lives in the ``pipeline`` package; each rule is a
 thin call of its ``run_<stage>`` function.
 """
 
+import json
 import sys
+from pathlib import Path
 
 # The package beside this Snakefile, whether or not it is installed.
 sys.path.insert(0, workflow.basedir)
 
+from pipeline.io.atomic import write_tsv
 from pipeline.manifest import ROLES, load_manifest
-from pipeline.workflow import recording_output
+from pipeline.workflow import group_output, recording_output, simulation_truth
 
 MANIFEST = load_manifest(config.get("manifest", "data_manifest.yaml"))
+PARAMS = MANIFEST.parameters
+
+#: The conditions with a robot log.
+TASK_ROLES = ("openloop", "closedloop")
+#: The study's figures.
+FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8")
 
 #: EEG file of every recording to process, by (participant, role).
 EEG_INPUTS = {(participant.id, recording.role): str(recording.eeg)
               for participant, recording in MANIFEST.recordings() if recording.eeg is not None}
+#: Robot log of every task recording, by (participant, role).
+ROBOT_INPUTS = {(participant.id, recording.role): str(recording.robot)
+                for participant, recording in MANIFEST.recordings() if recording.robot is not None}
+#: Task recordings with both EEG and a robot log: the units of the EEG analysis.
+TASK_UNITS = [key for key in ROBOT_INPUTS if key in EEG_INPUTS]
+#: Participants the manifest excludes, with the reason.
+EXCLUDED = {participant.id: participant.exclude for participant in MANIFEST.participants if participant.exclude}
+OVERRIDES = {participant.id: participant.ica_override for participant in MANIFEST.participants}
+
+
+def ica_override(participant, role):
+    """The manifest's component-rejection override of a participant, if any."""
+    path = OVERRIDES.get(participant)
+    return None if path is None else str(path)
 
 wildcard_constraints:
     participant="|".join(sorted({participant for participant, _ in EEG_INPUTS})) or "(?!)",
@@ -33,8 +56,19 @@ wildcard_constraints:
 rule all:
     default_target: True
     input:
-        [recording_output(MANIFEST, "desc-import_eeg.fif", participant, role) for participant, role in EEG_INPUTS],
+        group_output(MANIFEST, "report.html"),
 
 
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/import.smk"
+include: "workflow/rules/clean.smk"
+include: "workflow/rules/epochs.smk"
+include: "workflow/rules/group.smk"
+
+
+onsuccess:
+    outputs = MANIFEST.derivatives / "neuroadapt"
+    print("\nneuroadapt: done. Outputs:")
+    for what in ("report.html", "group/stats/summary.md", "group/bandpower.tsv", "group/behaviour.tsv",
+                 "group/dipoles.tsv", "figures/"):
+        print(f"  {outputs / what}")

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import logging
 import os
-import re
 from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
@@ -43,6 +42,7 @@ import pandas as pd
 from numpy.typing import NDArray
 
 from pipeline.errors import InputError
+from pipeline.naming import names_from_path
 from pipeline.io.atomic import write_tsv
 from pipeline.parameters import DipoleParams
 from pipeline.talairach import in_anterior_cingulate, mni_to_talairach
@@ -59,7 +59,6 @@ FIT_COLUMNS: tuple[str, ...] = (
     "head_x", "head_y", "head_z", "x", "y", "z", "tal_x", "tal_y", "tal_z", "rv", "in_acc",
 )
 
-_ICA_NAME = re.compile(r"sub-(?P<participant>[^_]+)_(?:.*_)?acq-(?P<condition>[^_]+)_(?:.*_)?ica\.fif$")
 
 
 @lru_cache(maxsize=1)
@@ -153,14 +152,6 @@ def fit_ica_dipoles(ica: mne.preprocessing.ICA, info: mne.Info | None = None,
     return fits
 
 
-def parse_ica_name(path: str | os.PathLike) -> tuple[str, str]:
-    """Participant and condition of an ICA file named ``sub-<id>_…acq-<role>_…ica.fif``."""
-    match = _ICA_NAME.search(Path(path).name)
-    if match is None:
-        raise InputError(path, "not an ICA derivative name (expected sub-<id>_acq-<role>_ica.fif)")
-    return match["participant"], match["condition"]
-
-
 def run_dipoles(ica_files: Iterable[str | os.PathLike], out_tsv: str | os.PathLike,
                 params: DipoleParams | None = None) -> pd.DataFrame:
     """Fit dipoles to the kept components of every ICA and write ``group/dipoles.tsv``.
@@ -183,7 +174,7 @@ def run_dipoles(ica_files: Iterable[str | os.PathLike], out_tsv: str | os.PathLi
     """
     frames = []
     for path in ica_files:
-        participant, condition = parse_ica_name(path)
+        participant, condition = names_from_path(path)
         if not Path(path).is_file():
             raise InputError(path, "the ICA file does not exist")
         try:

@@ -167,6 +167,22 @@ def _default_bands() -> dict[str, tuple[float, float]]:
 
 
 @dataclass(frozen=True)
+class ScreenParams:
+    """Screening: is a recording worth cleaning at all (the study excluded two for corrupted data)?"""
+
+    window_s: float = 1.0
+    """Length of the windows a recording is judged in, s."""
+    max_rms_uv: float = 100.0
+    """A window whose median channel RMS (after removing each channel's linear trend) exceeds this
+    holds no usable EEG (a floating input, an amplifier fault), µV. Scalp EEG is tens of µV;
+    a blink raises only the frontal channels, not the median."""
+    min_rms_uv: float = 0.1
+    """A window whose median channel RMS is below this is flat (amplifier off or saturated), µV."""
+    max_bad_share: float = 0.5
+    """A recording with more than this share of unusable windows is excluded from EEG analysis."""
+
+
+@dataclass(frozen=True)
 class Parameters:
     """All parameters, by stage. ``Parameters()`` holds the study's values."""
 
@@ -185,6 +201,7 @@ class Parameters:
     """The channel of the study's per-channel ANOVA."""
     dipoles: DipoleParams = field(default_factory=DipoleParams)
     figures: FigureParams = field(default_factory=FigureParams)
+    screen: ScreenParams = field(default_factory=ScreenParams)
 
     def to_dict(self) -> dict[str, Any]:
         """A plain, JSON-ready copy (for the records stages write)."""

@@ -24,7 +24,7 @@ SNAKEFILE = Path(__file__).resolve().parents[1] / "Snakefile"
 
 
 def recording_output(manifest: Manifest, what: str, participant: str = "{participant}",
-                     role: str = "{role}") -> str:
+                     role: str = "{role}", datatype: str = "eeg") -> str:
     """The path of one derivative of a recording, or its Snakemake pattern.
 
     Parameters
@@ -36,14 +36,44 @@ def recording_output(manifest: Manifest, what: str, participant: str = "{partici
     participant, role : str
         The participant id and recording role; by default the wildcards ``{participant}``
         and ``{role}``.
+    datatype : str
+        The BIDS data type folder: ``eeg``, or ``beh`` for what comes from the robot log.
 
     Returns
     -------
     str
-        ``<derivatives>/neuroadapt/sub-<id>/eeg/sub-<id>_acq-<role>_<what>``.
+        ``<derivatives>/neuroadapt/sub-<id>/<datatype>/sub-<id>_acq-<role>_<what>``.
     """
-    folder = manifest.derivatives / "neuroadapt" / f"sub-{participant}" / "eeg"
+    folder = manifest.derivatives / "neuroadapt" / f"sub-{participant}" / datatype
     return str(folder / f"sub-{participant}_acq-{role}_{what}")
+
+
+def group_output(manifest: Manifest, what: str) -> str:
+    """The path of a group output: ``<derivatives>/neuroadapt/<what>`` (e.g. ``group/bandpower.tsv``)."""
+    return str(manifest.derivatives / "neuroadapt" / what)
+
+
+def simulation_truth(manifest: Manifest, participant: str, role: str) -> str | None:
+    """The simulator's ground truth of a recording, when the manifest names a simulated dataset.
+
+    Parameters
+    ----------
+    manifest : Manifest
+        A manifest with a ``simulate:`` block (else there is no truth).
+    participant, role : str
+        The recording.
+
+    Returns
+    -------
+    str | None
+        ``<root>/derivatives/simulation/sub-<id>/<recording>_truth.json`` (DESIGN §3), or None.
+    """
+    if manifest.simulate is None:
+        return None
+    eeg = next(rec.eeg for p, rec in manifest.recordings(include_excluded=True)
+               if p.id == participant and rec.role == role)
+    name = eeg.name.rsplit("_", 1)[0] + "_truth.json"
+    return str(manifest.root / "derivatives" / "simulation" / f"sub-{participant}" / name)
 
 
 def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] = ()) -> int:

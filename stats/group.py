@@ -124,7 +124,8 @@ def _describe(frame: pd.DataFrame, analysis: str, target_column: str, dv: str, u
 
 def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike, out_dir: str | PathLike,
                     exclusions: Mapping[str, str], params: Parameters, *,
-                    behaviour_samples_tsv: str | PathLike | None = None) -> dict[str, Path]:
+                    behaviour_samples_tsv: str | PathLike | None = None,
+                    eeg_exclusions: Mapping[tuple[str, str], str] | None = None) -> dict[str, Path]:
     """Every test of the study's Results on the group tables.
 
     Parameters
@@ -143,6 +144,10 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
     behaviour_samples_tsv : path-like | None
         The per-sample behaviour table; when given, the study's samples-as-units
         ANOVAs of force and acceleration are run beside the participant-level ones.
+    eeg_exclusions : mapping | None
+        ``{(participant, condition): reason}``: recordings left out of the EEG
+        analyses only (a corrupted EEG recording; the robot log still counts),
+        listed beside the other exclusions.
 
     Returns
     -------
@@ -157,8 +162,12 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
     behaviour = read_table(behaviour_tsv, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES)
     check_levels(behaviour, {"segment": segments}, behaviour_tsv)
     excluded: dict[tuple[str, str], str] = {(str(p).removeprefix("sub-"), "*"): reason for p, reason in exclusions.items()}
-    bandpower = _leave_out(bandpower, excluded, ["band", "segment", "channel"], "power_db", "band power")
+    eeg_excluded = {**excluded, **{(str(p).removeprefix("sub-"), c): reason
+                                   for (p, c), reason in (eeg_exclusions or {}).items()}}
+    bandpower = _leave_out(bandpower, eeg_excluded, ["band", "segment", "channel"], "power_db", "band power")
     behaviour = _leave_out(behaviour, excluded, ["measure", "segment"], "value", "behaviour")
+    for key, reason in eeg_excluded.items():
+        excluded.setdefault(key, f"EEG analysis: {reason}")
     samples = None
     if behaviour_samples_tsv is not None:
         samples = read_table(behaviour_samples_tsv, SAMPLE_LEVELS, SAMPLE_VALUES)

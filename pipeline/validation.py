@@ -1,0 +1,175 @@
+"""Score a whole run on simulated data against what the simulator planted.
+
+Only the workflow's validation rule and the tests read the simulator's ground
+truth; no stage does. This module gathers, for the report's validation
+section, one verdict per stage:
+
+- screening: the recordings the simulator corrupted are the ones excluded;
+- cleaning: planted bad channels found (recall, precision over all
+  recordings), the blink component rejected with an eye label, the
+  anterior-cingulate component kept, ASR leaving clean stretches untouched
+  and shrinking EMG (each recording's ``qc["validation"]``, pooled);
+- dipoles: the kept component that matches the planted cingulate source is
+  localised near it and flagged in the anterior cingulate;
+- effects: whether the closed loop shows the fall of delta and theta at the
+  study's channel from the first to the last third, and the open loop does not.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Iterable
+from os import PathLike
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline.io.atomic import write_json
+from pipeline.manifest import Manifest
+from pipeline.naming import names_from_path
+from pipeline.parameters import Parameters
+from pipeline.workflow import simulation_truth
+
+logger = logging.getLogger(__name__)
+
+BLINK_MIN_ABS_R = 0.8
+"""A blink component must correlate at least this well with the planted blink (issue 6)."""
+ASR_MIN_CLEAN_CORRELATION = 0.99
+"""ASR must leave artifact-free stretches at least this correlated with its input (issue 6)."""
+DIPOLE_MAX_DISTANCE_MM = 15.0
+"""The cingulate component's dipole must lie within this distance of the planted source (issue 8)."""
+PLANTED_FALL_BANDS = ("delta", "theta")
+"""The bands whose fall over the closed loop the simulator's mechanism produces (DESIGN §5)."""
+
+
+def _read_json(path: str | PathLike) -> dict:
+    with open(path) as handle:
+        return json.load(handle)
+
+
+def score_screening(manifest: Manifest, screen_files: Iterable[str | PathLike]) -> dict:
+    """The corrupted recordings against those that screening excluded."""
+    rows = []
+    for path in screen_files:
+        participant, role = names_from_path(path)
+        truth = _read_json(simulation_truth(manifest, participant, role))
+        rows.append({"participant": participant, "condition": role, "corrupted": bool(truth["corrupted"]),
+                     "excluded": not _read_json(path)["usable"]})
+    table = pd.DataFrame(rows)
+    hits = int((table["corrupted"] & table["excluded"]).sum())
+    return {"recordings": len(table), "corrupted": int(table["corrupted"].sum()),
+            "excluded": int(table["excluded"].sum()), "true_positives": hits,
+            "passed": bool((table["corrupted"] == table["excluded"]).all())}
+
+
+def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
+    """Pool the per-recording cleaning scores (``qc["validation"]``) into the issue's criteria."""
+    planted = found = hits = 0
+    blinks, conflicts, correlations, emg = [], [], [], []
+    for path in qc_files:
+        scores = _read_json(path).get("validation")
+        if not scores:
+            continue
+        channels = scores["bad_channels"]
+        planted += len(channels["planted"])
+        found += len(channels["found"])
+        hits += channels["true_positives"]
+        if scores.get("blink"):
+            blink = scores["blink"]
+            blinks.append(blink["abs_r"] >= BLINK_MIN_ABS_R and blink["rejected"] and blink["eye_label"])
+        if scores.get("conflict"):
+            conflicts.append(bool(scores["conflict"]["kept"]))
+        if scores["asr"]["clean_correlation_min"] is not None:
+            correlations.append(scores["asr"]["clean_correlation_min"])
+        emg += scores["asr"]["emg_rms_ratio"]
+    recall = hits / planted if planted else None
+    precision = hits / found if found else None
+    return {
+        "bad_channels": {"planted": planted, "found": found, "true_positives": hits, "recall": recall,
+                         "precision": precision,
+                         "passed": (recall is None or recall >= 0.9) and (precision is None or precision >= 0.9)},
+        "blink": {"recordings": len(blinks), "rejected_as_eye": int(sum(blinks)), "passed": all(blinks)},
+        "conflict_component": {"recordings": len(conflicts), "kept": int(sum(conflicts)), "passed": all(conflicts)},
+        "asr": {"clean_correlation_min": min(correlations) if correlations else None,
+                "emg_rms_ratio_median": float(np.median(emg)) if emg else None,
+                "passed": bool(correlations) and min(correlations) >= ASR_MIN_CLEAN_CORRELATION
+                and (not emg or float(np.median(emg)) < 1.0)},
+    }
+
+
+def score_dipoles(manifest: Manifest, qc_files: Iterable[str | PathLike], dipoles_tsv: str | PathLike) -> dict:
+    """Distance of each cingulate component's dipole from the planted source, and its ACC flag."""
+    dipoles = pd.read_csv(dipoles_tsv, sep="\t", dtype={"participant": str})
+    rows = []
+    for path in qc_files:
+        scores = _read_json(path).get("validation") or {}
+        conflict = scores.get("conflict")
+        participant, role = names_from_path(path)
+        if not conflict or role not in ("openloop", "closedloop"):
+            continue
+        planted = np.array(_read_json(simulation_truth(manifest, participant, role))["conflict_source"]["pos_mni_mm"])
+        match = dipoles[(dipoles["participant"] == participant) & (dipoles["condition"] == role)
+                        & (dipoles["ic"] == conflict["component"])]
+        if match.empty:  # the component was rejected: nothing was fitted
+            rows.append({"participant": participant, "condition": role, "ic": conflict["component"],
+                         "distance_mm": None, "in_acc": False})
+            continue
+        fitted = match[["x", "y", "z"]].to_numpy(float)[0]
+        rows.append({"participant": participant, "condition": role, "ic": conflict["component"],
+                     "distance_mm": float(np.linalg.norm(fitted - planted)), "in_acc": bool(match["in_acc"].iloc[0]),
+                     "rv": float(match["rv"].iloc[0])})
+    ok = [r["distance_mm"] is not None and r["distance_mm"] <= DIPOLE_MAX_DISTANCE_MM and r["in_acc"] for r in rows]
+    return {"components": rows, "within_distance_and_in_acc": int(sum(ok)), "n": len(rows),
+            "max_distance_mm": DIPOLE_MAX_DISTANCE_MM, "passed": bool(rows) and all(ok)}
+
+
+def score_effects(posthoc_tsv: str | PathLike, params: Parameters) -> dict:
+    """Does the closed loop show the planted fall of delta/theta at the study's channel, and the open loop not?"""
+    posthoc = pd.read_csv(posthoc_tsv, sep="\t", keep_default_na=False, na_values=["n/a"])
+    at_channel = posthoc[posthoc["analysis"] == "channel"]
+    first, last = "T1", f"T{params.epochs.n_segments}"
+    verdicts = {}
+    for condition in ("closedloop", "openloop"):
+        for band in PLANTED_FALL_BANDS:
+            row = at_channel[(at_channel["condition"] == condition) & (at_channel["by"] == band)
+                             & (at_channel["A"] == first) & (at_channel["B"] == last)]
+            if row.empty:
+                verdicts[f"{condition}_{band}"] = {"tested": False}
+                continue
+            diff, p = float(row["mean_diff"].iloc[0]), float(row["p_lsd"].iloc[0])
+            verdicts[f"{condition}_{band}"] = {"tested": True, "change_db": -diff, "p_lsd": p,
+                                               "fell": bool(diff > 0 and p < params.stats.alpha)}
+    closed = [verdicts[f"closedloop_{b}"].get("fell", False) for b in PLANTED_FALL_BANDS]
+    opened = [verdicts[f"openloop_{b}"].get("fell", False) for b in PLANTED_FALL_BANDS]
+    statement = (f"The simulated closed loop {'shows' if all(closed) else 'does not show'} the planted fall of "
+                 f"{' and '.join(PLANTED_FALL_BANDS)} at {params.channel} from {first} to {last}; the open loop "
+                 f"{'shows no such fall' if not any(opened) else 'shows a fall too'}.")
+    return {"bands": verdicts, "statement": statement, "passed": all(closed) and not any(opened)}
+
+
+def run_validation(manifest: Manifest, qc_files: Iterable[str | PathLike], screen_files: Iterable[str | PathLike],
+                   dipoles_tsv: str | PathLike, posthoc_tsv: str | PathLike, out_json: str | PathLike,
+                   params: Parameters) -> dict:
+    """Write ``group/validation.json``: every stage scored against the simulator's ground truth.
+
+    Parameters
+    ----------
+    manifest : Manifest
+        A manifest of a simulated dataset (``simulate:`` block), which locates the truth.
+    qc_files, screen_files : iterable of path-like
+        The cleaning QC records (with their ``validation`` scores) and the screening records.
+    dipoles_tsv, posthoc_tsv : path-like
+        ``group/dipoles.tsv`` and ``group/stats/posthoc.tsv``.
+    out_json : path-like
+        Where to write the scores.
+    params : Parameters
+        The run's parameters.
+    """
+    qc_files = [Path(p) for p in qc_files]
+    record = {"screening": score_screening(manifest, screen_files), "cleaning": score_cleaning_runs(qc_files),
+              "dipoles": score_dipoles(manifest, qc_files, dipoles_tsv), "effects": score_effects(posthoc_tsv, params)}
+    logger.info("validation: %s", {name: part.get("passed") for name, part in record.items()})
+    write_json(out_json, record)
+    return record
