@@ -1,0 +1,124 @@
+"""The simulated "earlier study": labelled no / slow / sudden conflict epochs.
+
+The study trained its DeepConvNet on conflict data collected before (its
+ref. 55) with three conditions: no conflict, slow conflict and sudden
+conflict. This module simulates such a set with the project's EEG generator
+(:func:`pipeline.simulate.eeg.conflict_epoch`): several simulated
+participants, each with their own EEG traits, and for every epoch a
+prediction error drawn from the range of its condition. The classifier then
+learns the mechanism (the conflict source's response, scaled by the
+prediction error) and is scored on participants it never saw.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from pipeline.simulate.conflict_net import CONFLICT_CLASSES
+
+logger = logging.getLogger(__name__)
+
+EpochGenerator = Callable[..., np.ndarray]
+"""``(conflict, prediction_error, rng, **traits) -> ndarray (n_channels, n_samples)``."""
+
+TraitsFactory = Callable[[np.random.Generator], Mapping[str, Any]]
+"""Draws one simulated participant's EEG traits (keyword arguments of the generator)."""
+
+
+def _default_prediction_error_ranges() -> dict[str, tuple[float, float]]:
+    return {"none": (0.0, 0.1), "slow": (0.35, 0.6), "sudden": (0.75, 1.0)}
+
+
+@dataclass(frozen=True)
+class PretrainingParams:
+    """Size and design of the simulated earlier study."""
+
+    n_participants: int = 8
+    """Simulated participants (two are held out when the classifier is scored)."""
+    n_per_class: int = 40
+    """Epochs per participant and conflict class."""
+    prediction_error_ranges: dict[str, tuple[float, float]] = field(default_factory=_default_prediction_error_ranges)
+    """Uniform range of the normalised prediction error (0–1) of each condition.
+
+    The earlier study induced its conditions by design (no mismatch, a slow
+    mismatch, a sudden one); the gaps between the ranges make the three
+    conditions distinct, as designed conditions are."""
+
+
+@dataclass(frozen=True)
+class PretrainingSet:
+    """Epochs with their labels.
+
+    Attributes
+    ----------
+    X : ndarray, shape (n_epochs, n_channels, n_samples)
+    y : ndarray of int, shape (n_epochs,)
+        0 none, 1 slow, 2 sudden.
+    groups : ndarray of str, shape (n_epochs,)
+        Participant label of each epoch (``"pre01"``, …).
+    prediction_error : ndarray, shape (n_epochs,)
+    """
+
+    X: np.ndarray
+    y: np.ndarray
+    groups: np.ndarray
+    prediction_error: np.ndarray
+
+
+def _real_generator() -> tuple[EpochGenerator, TraitsFactory | None]:
+    from pipeline.simulate import eeg
+
+    return eeg.conflict_epoch, getattr(eeg, "draw_eeg_traits", None)
+
+
+def simulate_pretraining_set(
+    rng: np.random.Generator,
+    params: PretrainingParams = PretrainingParams(),
+    *,
+    epoch_generator: EpochGenerator | None = None,
+    traits_factory: TraitsFactory | None = None,
+) -> PretrainingSet:
+    """Simulate the earlier study's labelled conflict epochs.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The only source of randomness (traits, prediction errors, EEG).
+    params : PretrainingParams
+        Participants, epochs per class and prediction-error ranges.
+    epoch_generator : callable, optional
+        ``(conflict, prediction_error, rng, **traits) -> (n_channels, n_samples)``;
+        defaults to :func:`pipeline.simulate.eeg.conflict_epoch`.
+    traits_factory : callable, optional
+        ``rng -> traits`` for each participant; defaults to the EEG module's
+        trait sampler when ``epoch_generator`` is the default, else none.
+
+    Returns
+    -------
+    PretrainingSet
+        Epochs in participant order, classes shuffled within each participant.
+    """
+    if epoch_generator is None:
+        epoch_generator, default_traits = _real_generator()
+        traits_factory = traits_factory or default_traits
+    X, y, groups, errors = [], [], [], []
+    labels = np.repeat(np.arange(len(CONFLICT_CLASSES)), params.n_per_class)
+    for index in tqdm(range(params.n_participants), desc="earlier study", unit="participant", disable=None):
+        participant = f"pre{index + 1:02d}"
+        traits = dict(traits_factory(rng)) if traits_factory is not None else {}
+        for label in rng.permutation(labels):
+            conflict = CONFLICT_CLASSES[label]
+            low, high = params.prediction_error_ranges[conflict]
+            error = float(rng.uniform(low, high))
+            X.append(np.asarray(epoch_generator(conflict, error, rng, **traits), dtype=np.float32))
+            y.append(label)
+            groups.append(participant)
+            errors.append(error)
+    logger.info("earlier study: %d epochs from %d participants", len(y), params.n_participants)
+    return PretrainingSet(np.stack(X), np.asarray(y, dtype=np.int64), np.asarray(groups), np.asarray(errors))

@@ -1,0 +1,111 @@
+"""DeepConvNet conflict classifier: training, held-out scoring, saving, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from pipeline.errors import InputError
+from pipeline.simulate.conflict_net import (
+    ConflictNetParams,
+    DeepConvNet,
+    balanced_accuracy,
+    load_conflict_net,
+    prepare_epochs,
+    save_conflict_net,
+    split_participants,
+    train_conflict_net,
+)
+from pipeline.simulate.pretraining import PretrainingParams, simulate_pretraining_set
+
+from _fake_conflict_eeg import fake_conflict_epoch, fake_traits
+
+FAST = ConflictNetParams(epochs=8)
+
+
+@pytest.fixture(scope="module")
+def fake_set():
+    params = PretrainingParams(n_participants=4, n_per_class=20)
+    return simulate_pretraining_set(
+        np.random.default_rng(3), params, epoch_generator=fake_conflict_epoch, traits_factory=fake_traits
+    )
+
+
+@pytest.fixture(scope="module")
+def trained(fake_set):
+    return train_conflict_net(fake_set.X, fake_set.y, fake_set.groups, rng=np.random.default_rng(0), params=FAST)
+
+
+def test_network_shapes():
+    net = DeepConvNet(32, 300)
+    assert net(torch.zeros(5, 32, 300)).shape == (5, 3)
+    with pytest.raises(ValueError, match="too few"):
+        DeepConvNet(32, 100)
+
+
+def test_prepare_epochs_bandpass_and_decimate():
+    t = np.arange(1200) / 1000.0
+    slow_drift, alpha, fast = (np.sin(2 * np.pi * f * t) for f in (0.5, 10.0, 120.0))
+    prepared = prepare_epochs(np.tile(slow_drift + alpha + fast, (32, 1)))
+    assert prepared.shape == (1, 32, 300) and prepared.dtype == np.float32
+    middle = prepared[0, 0, 50:250]
+    expected = alpha[::4][50:250]
+    assert np.corrcoef(middle, expected)[0, 1] > 0.99
+    assert abs(middle.std() - expected.std()) < 0.05
+    with pytest.raises(ValueError, match="1200 samples"):
+        prepare_epochs(np.zeros((32, 1000)))
+
+
+def test_split_holds_out_whole_participants():
+    groups = np.repeat(["a", "b", "c", "d"], 3)
+    train, test = split_participants(groups, 0.25, np.random.default_rng(1))
+    assert len(test) == 1 and set(train) | set(test) == {"a", "b", "c", "d"} and not set(train) & set(test)
+    with pytest.raises(ValueError):
+        split_participants(np.array(["a", "a"]), 0.25, np.random.default_rng(1))
+
+
+def test_balanced_accuracy():
+    assert balanced_accuracy([0, 0, 0, 1], [0, 0, 0, 0]) == 0.5
+    assert balanced_accuracy([0, 1, 2], [0, 1, 2]) == 1.0
+
+
+def test_held_out_balanced_accuracy(trained, fake_set):
+    classifier, report = trained
+    assert report["n_test"] == 60 and len(report["test_participants"]) == 1
+    assert report["test_participants"][0] not in report["train_participants"]
+    assert report["test_balanced_accuracy"] >= 0.8
+    assert np.sum(report["test_confusion"]) == report["n_test"]
+    assert report["loss_per_epoch"][-1] < report["loss_per_epoch"][0]
+    held_out = fake_set.groups == report["test_participants"][0]
+    predicted = classifier.predict_many(fake_set.X[held_out])
+    assert balanced_accuracy(fake_set.y[held_out], predicted) == pytest.approx(report["test_balanced_accuracy"])
+    assert classifier.predict(fake_set.X[held_out][0]) == predicted[0]
+
+
+def test_same_seed_same_weights(fake_set, trained):
+    again, report = train_conflict_net(fake_set.X, fake_set.y, fake_set.groups, rng=np.random.default_rng(0), params=FAST)
+    first = trained[0].model.state_dict()
+    for name, value in again.model.state_dict().items():
+        assert torch.equal(value, first[name]), name
+    assert report["loss_per_epoch"] == trained[1]["loss_per_epoch"]
+
+
+def test_save_load_roundtrip(tmp_path, trained, fake_set):
+    classifier, _ = trained
+    path = tmp_path / "conflict_net.pt"
+    save_conflict_net(classifier, path)
+    assert (tmp_path / "conflict_net.json").is_file()
+    loaded = load_conflict_net(path)
+    np.testing.assert_allclose(loaded.predict_proba(fake_set.X[:10]), classifier.predict_proba(fake_set.X[:10]), atol=1e-6)
+    assert loaded.report["test_balanced_accuracy"] == classifier.report["test_balanced_accuracy"]
+
+
+def test_load_errors_name_the_file(tmp_path, trained):
+    with pytest.raises(InputError, match="missing"):
+        load_conflict_net(tmp_path / "absent.pt")
+    path = tmp_path / "net.pt"
+    save_conflict_net(trained[0], path)
+    path.write_bytes(b"not a state dict")
+    with pytest.raises(InputError, match="net.pt"):
+        load_conflict_net(path)
