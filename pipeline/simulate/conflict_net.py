@@ -33,8 +33,6 @@ import json
 import logging
 import os
 import pickle
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,6 +44,7 @@ from torch import nn
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json
+from pipeline.simulate.determinism import deterministic_torch
 
 logger = logging.getLogger(__name__)
 
@@ -180,20 +179,6 @@ def prepare_epochs(epochs: np.ndarray, params: ConflictNetParams = ConflictNetPa
     return np.ascontiguousarray(filtered[..., :: params.decimate], dtype=np.float32)
 
 
-@contextmanager
-def _torch_threads(n_threads: int) -> Iterator[None]:
-    """Run a block with ``n_threads`` torch threads and deterministic kernels, then restore."""
-    previous_threads = torch.get_num_threads()
-    previous_deterministic = torch.are_deterministic_algorithms_enabled()
-    torch.set_num_threads(n_threads)
-    torch.use_deterministic_algorithms(True)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous_threads)
-        torch.use_deterministic_algorithms(previous_deterministic)
-
-
 @dataclass
 class ConflictClassifier:
     """A trained DeepConvNet with its preprocessing, ready for single epochs.
@@ -308,8 +293,7 @@ def train_conflict_net(
     x_train, y_train = torch.from_numpy(scaled[is_train]), torch.from_numpy(y[is_train])
     torch_seed = int(rng.integers(2**31 - 1))
 
-    with _torch_threads(params.n_threads):
-        torch.manual_seed(torch_seed)
+    with deterministic_torch(params.n_threads, seed=torch_seed):
         generator = torch.Generator().manual_seed(torch_seed)
         model = DeepConvNet(
             prepared.shape[1],

@@ -1,0 +1,260 @@
+"""CC-DDPG: the study's deep deterministic policy gradient agent that sets σ̄1.
+
+The study (its eqs. 1–4) uses DDPG (Lillicrap et al., 2016): an actor π(s|μ)
+gives the action, a critic Q(s, a|θ) is trained on the reward-prediction error
+δ = r + γ Q′(s′, π′(s′)) − Q(s, a) with the loss L = 1/N Σ (y − Q(s, a))², and
+the actor follows the deterministic policy gradient ∇_a Q(s, a) ∇_μ π(s).
+Target networks π′, Q′ follow the learnt ones by soft updates with rate τ, and
+transitions are replayed from a buffer.
+
+Here one step is one trial. The state is the last trial's |position|,
+|velocity|, |force| and σ values (normalised by the caller, see
+:mod:`pipeline.simulate.closed_loop`), the action is σ̄1 within
+``sigma_1_bounds`` (σ̄0 stays at 0.25), and the reward is eq. 5,
+r = r′ + r_CNN (:func:`trial_reward`). The study gives no hyper-parameters;
+the defaults of :class:`AgentParams` are chosen so that the agent learns
+within the study's 100 trials: small networks, Gaussian exploration noise
+that decays over the first trials, learning from the first trial on, and
+several gradient steps per trial on the (small) replay buffer. Rewards are
+scaled by ``reward_scale`` for learning only; the study's values are what the
+caller logs.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from pipeline.simulate.conflict_net import CONFLICT_CLASSES, R_CNN
+from pipeline.simulate.determinism import deterministic_torch
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    """DDPG settings (the study prints none; these learn within 100 trials)."""
+
+    sigma_bar_0: float = 0.25
+    """σ̄0 in closed loop (the study's fixed 0.25)."""
+    sigma_1_bounds: tuple[float, float] = (0.35, 0.45)
+    """Bounds of the action σ̄1 (the study's 0.35–0.45)."""
+    hidden: int = 32
+    """Units in each of the two hidden layers of actor and critic."""
+    actor_lr: float = 1e-3
+    critic_lr: float = 3e-3
+    """Adam step sizes."""
+    gamma: float = 0.5
+    """Discount γ of eq. 1. Short horizon: a trial's damping mostly shapes that trial."""
+    tau: float = 0.05
+    """Soft-update rate of the target networks."""
+    buffer_size: int = 10_000
+    batch_size: int = 32
+    """Replayed transitions per gradient step (all of them while fewer are stored)."""
+    updates_per_trial: int = 20
+    """Gradient steps after each trial, so learning starts with the first trial."""
+    noise_sd_start: float = 0.6
+    noise_sd_end: float = 0.05
+    """Exploration: Gaussian noise on the action in units of half the bound range."""
+    noise_decay_trials: float = 30.0
+    """Trials over which the noise falls by a factor e toward ``noise_sd_end``."""
+    reward_scale: float = 0.01
+    """Rewards are multiplied by this for learning (r_CNN ±100 → ±1)."""
+    n_threads: int = 1
+    """Torch threads during updates; one makes the actions reproducible."""
+
+
+@dataclass(frozen=True)
+class RewardParams:
+    """r′ of eq. 5 (the study does not define it)."""
+
+    jerk_weight: float = 50.0
+    """r′ = −jerk_weight · (peak jerk / reference jerk): a smooth trial loses little."""
+    reference_jerk: float = 50.0
+    """Peak end-effector jerk (m/s³) that costs ``jerk_weight``."""
+
+
+def r_cnn(conflict_class: int) -> float:
+    """The study's reward for a classified conflict level (0 none, 1 slow, 2 sudden)."""
+    return R_CNN[CONFLICT_CLASSES[conflict_class]]
+
+
+def r_prime(peak_jerk: float, params: RewardParams = RewardParams()) -> float:
+    """Smoothness reward r′: minus the trial's peak jerk, normalised (see :class:`RewardParams`)."""
+    return -params.jerk_weight * float(peak_jerk) / params.reference_jerk
+
+
+def trial_reward(conflict_class: int, peak_jerk: float, params: RewardParams = RewardParams()) -> tuple[float, float, float]:
+    """Eq. 5: ``(r, r′, r_CNN)`` of one trial, in the study's units."""
+    prime, cnn = r_prime(peak_jerk, params), r_cnn(conflict_class)
+    return prime + cnn, prime, cnn
+
+
+def _mlp(n_in: int, hidden: int, n_out: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, n_out))
+
+
+class Actor(nn.Module):
+    """π(s|μ): state → action in (−1, 1) (tanh), mapped to σ̄1 by the agent."""
+
+    def __init__(self, state_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.net = _mlp(state_dim, hidden, 1)
+
+    def forward(self, state: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.net(state))
+
+
+class Critic(nn.Module):
+    """Q(s, a|θ): state and action (in (−1, 1)) → expected return."""
+
+    def __init__(self, state_dim: int, hidden: int) -> None:
+        super().__init__()
+        self.net = _mlp(state_dim + 1, hidden, 1)
+
+    def forward(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat([state, action], dim=1))
+
+
+class ReplayBuffer:
+    """Transitions (s, a, r, s′, done) in fixed-size arrays, oldest overwritten first."""
+
+    def __init__(self, state_dim: int, size: int) -> None:
+        self.states = np.zeros((size, state_dim), dtype=np.float32)
+        self.actions = np.zeros((size, 1), dtype=np.float32)
+        self.rewards = np.zeros((size, 1), dtype=np.float32)
+        self.next_states = np.zeros((size, state_dim), dtype=np.float32)
+        self.dones = np.zeros((size, 1), dtype=np.float32)
+        self.size, self.count = size, 0
+
+    def __len__(self) -> int:
+        return min(self.count, self.size)
+
+    def add(self, state: np.ndarray, action: float, reward: float, next_state: np.ndarray, done: bool) -> None:
+        i = self.count % self.size
+        self.states[i], self.actions[i], self.rewards[i] = state, action, reward
+        self.next_states[i], self.dones[i] = next_state, float(done)
+        self.count += 1
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...]:
+        """A batch drawn with replacement, or every stored transition while fewer than ``batch_size``."""
+        n = len(self)
+        index = np.arange(n) if n <= batch_size else rng.integers(0, n, size=batch_size)
+        arrays = (self.states, self.actions, self.rewards, self.next_states, self.dones)
+        return tuple(torch.from_numpy(array[index]) for array in arrays)
+
+
+class DDPGAgent:
+    """DDPG on plain arrays: ``act(state) -> σ̄1``, ``learn(...) -> losses``.
+
+    Parameters
+    ----------
+    state_dim : int
+        Length of the (normalised) state vector.
+    rng : numpy.random.Generator
+        Exploration noise, replay sampling and (through a derived seed) the
+        initial weights. Same generator state, same actions.
+    params : AgentParams
+        Bounds, network size, learning rates, noise schedule.
+    """
+
+    def __init__(self, state_dim: int, rng: np.random.Generator, params: AgentParams = AgentParams()) -> None:
+        self.params, self.rng, self.state_dim = params, rng, state_dim
+        low, high = params.sigma_1_bounds
+        if not low < high:
+            raise ValueError(f"sigma_1_bounds must be increasing, got {params.sigma_1_bounds}")
+        self._centre, self._half_range = (low + high) / 2, (high - low) / 2
+        with deterministic_torch(params.n_threads, seed=int(rng.integers(2**31 - 1))):
+            self.actor = Actor(state_dim, params.hidden)
+            self.critic = Critic(state_dim, params.hidden)
+        self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
+        self.actor_optimiser = torch.optim.Adam(self.actor.parameters(), lr=params.actor_lr)
+        self.critic_optimiser = torch.optim.Adam(self.critic.parameters(), lr=params.critic_lr)
+        self.buffer = ReplayBuffer(state_dim, params.buffer_size)
+        self.n_trials = 0
+
+    def to_sigma_1(self, unit_action: float) -> float:
+        """σ̄1 of an action in [−1, 1]."""
+        low, high = self.params.sigma_1_bounds
+        return float(np.clip(self._centre + self._half_range * unit_action, low, high))
+
+    def to_unit(self, sigma_1: float) -> float:
+        """The action in [−1, 1] of a σ̄1 within the bounds."""
+        return float(np.clip((sigma_1 - self._centre) / self._half_range, -1.0, 1.0))
+
+    def noise_sd(self) -> float:
+        """Exploration noise for the coming trial (decays with the trials already learnt from)."""
+        p = self.params
+        return p.noise_sd_end + (p.noise_sd_start - p.noise_sd_end) * float(np.exp(-self.n_trials / p.noise_decay_trials))
+
+    def _check_state(self, state: np.ndarray) -> np.ndarray:
+        state = np.asarray(state, dtype=np.float32).reshape(-1)
+        if state.size != self.state_dim or not np.all(np.isfinite(state)):
+            raise ValueError(f"state must be {self.state_dim} finite values, got {state}")
+        return state
+
+    def act(self, state: np.ndarray, *, explore: bool = True) -> float:
+        """σ̄1 for the next trial: π(s), plus decaying Gaussian noise when exploring, within the bounds."""
+        state = self._check_state(state)
+        with torch.no_grad():
+            unit = float(self.actor(torch.from_numpy(state[np.newaxis]))[0, 0])
+        if explore:
+            unit += self.noise_sd() * float(self.rng.standard_normal())
+        return self.to_sigma_1(unit)
+
+    def learn(self, state: np.ndarray, sigma_1: float, reward: float, next_state: np.ndarray, done: bool = False) -> dict[str, float]:
+        """Store one trial's transition and take ``updates_per_trial`` gradient steps.
+
+        Parameters
+        ----------
+        state, next_state : ndarray
+            Normalised states before and after the trial.
+        sigma_1 : float
+            The σ̄1 the trial ran with.
+        reward : float
+            Eq. 5's r in the study's units (scaled here by ``reward_scale``).
+        done : bool
+            The last trial of the session (no bootstrap from ``next_state``).
+
+        Returns
+        -------
+        dict
+            ``actor_loss`` (−mean Q(s, π(s))) and ``critic_loss`` (eq. 2), each the
+            mean over this trial's gradient steps, in scaled reward units.
+        """
+        p = self.params
+        self.buffer.add(self._check_state(state), self.to_unit(sigma_1), reward * p.reward_scale, self._check_state(next_state), done)
+        self.n_trials += 1
+        critic_losses, actor_losses = [], []
+        with deterministic_torch(p.n_threads):
+            for _ in range(p.updates_per_trial):
+                s, a, r, s_next, d = self.buffer.sample(p.batch_size, self.rng)
+                with torch.no_grad():
+                    y = r + p.gamma * (1.0 - d) * self.critic_target(s_next, self.actor_target(s_next))
+                critic_loss = torch.mean((y - self.critic(s, a)) ** 2)
+                self.critic_optimiser.zero_grad()
+                critic_loss.backward()
+                self.critic_optimiser.step()
+
+                actor_loss = -torch.mean(self.critic(s, self.actor(s)))
+                self.actor_optimiser.zero_grad()
+                actor_loss.backward()
+                self.actor_optimiser.step()
+
+                self._soft_update(self.actor_target, self.actor)
+                self._soft_update(self.critic_target, self.critic)
+                critic_losses.append(float(critic_loss.detach()))
+                actor_losses.append(float(actor_loss.detach()))
+        losses = {"actor_loss": float(np.mean(actor_losses)), "critic_loss": float(np.mean(critic_losses))}
+        logger.debug("trial %d: σ̄1 %.3f, reward %.1f, %s", self.n_trials, sigma_1, reward, losses)
+        return losses
+
+    def _soft_update(self, target: nn.Module, source: nn.Module) -> None:
+        with torch.no_grad():
+            for target_param, param in zip(target.parameters(), source.parameters()):
+                target_param.mul_(1.0 - self.params.tau).add_(param, alpha=self.params.tau)
