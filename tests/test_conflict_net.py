@@ -26,7 +26,8 @@ FAST = ConflictNetParams(epochs=8)
 
 @pytest.fixture(scope="module")
 def fake_set():
-    params = PretrainingParams(n_participants=4, n_per_class=20)
+    separated = {"none": (0.0, 0.1), "slow": (0.4, 0.6), "sudden": (0.9, 1.1)}
+    params = PretrainingParams(n_participants=4, n_per_class=20, prediction_error_ranges=separated)
     return simulate_pretraining_set(
         np.random.default_rng(3), params, epoch_generator=fake_conflict_epoch, traits_factory=fake_traits
     )

@@ -30,8 +30,10 @@ import numpy as np
 import torch
 from torch import nn
 
+from pipeline.simulate.admittance import DampingSetting
 from pipeline.simulate.conflict_net import CONFLICT_CLASSES, R_CNN
 from pipeline.simulate.determinism import deterministic_torch
+from pipeline.simulate.policy import TrialObservation, TrialOutcome
 
 logger = logging.getLogger(__name__)
 
@@ -67,6 +69,12 @@ class AgentParams:
     """Rewards are multiplied by this for learning (r_CNN ±100 → ±1)."""
     n_threads: int = 1
     """Torch threads during updates; one makes the actions reproducible."""
+    state_scale: tuple[float, float, float, float] = (1.0, 0.1, 10.0, 0.4)
+    """Typical |position| (m), |velocity| (m/s), |force| (N) and σ of a trial; the
+    policy divides the observed state by these so that every input is of order one."""
+    away_setting: tuple[float, float] = (0.25, 0.45)
+    """(σ̄0, σ̄1) while moving away from the singularity, which the agent does not set
+    (the study's open-loop range for moving away, at its widest)."""
 
 
 @dataclass(frozen=True)
@@ -258,3 +266,54 @@ class DDPGAgent:
         with torch.no_grad():
             for target_param, param in zip(target.parameters(), source.parameters()):
                 target_param.mul_(1.0 - self.params.tau).add_(param, alpha=self.params.tau)
+
+
+class CCDDPGPolicy:
+    """The closed loop's policy: a :class:`DDPGAgent` behind the simulator's ``Policy`` protocol.
+
+    ``select`` shows the agent the last trial's state (divided by
+    ``params.state_scale``) and returns σ̄0 = ``params.sigma_bar_0`` and the
+    agent's σ̄1 for the approach (moving away uses ``params.away_setting``);
+    ``update`` stores the trial as a transition toward the next trial's state
+    and learns from it. The session never ends an episode: trials are one
+    continuing task, so every transition bootstraps (γ of eq. 1).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        The agent's randomness (initial weights, exploration, replay).
+    params : AgentParams
+    """
+
+    def __init__(self, rng: np.random.Generator, params: AgentParams = AgentParams()) -> None:
+        self.params = params
+        self.agent = DDPGAgent(len(params.state_scale), rng, params)
+        self._scale = np.asarray(params.state_scale, dtype=float)
+        self._pending: np.ndarray | None = None
+
+    def state(self, observation: TrialObservation) -> np.ndarray:
+        """The agent's normalised state of an observation."""
+        return observation.as_array() / self._scale
+
+    def select(self, observation: TrialObservation) -> DampingSetting:
+        """σ̄1 from the actor (with exploration noise) for the next trial."""
+        self._pending = self.state(observation)
+        sigma_1 = self.agent.act(self._pending)
+        return DampingSetting(self.params.sigma_bar_0, sigma_1, *self.params.away_setting)
+
+    def update(self, outcome: TrialOutcome, reward: float | None) -> dict[str, float]:
+        """Learn from the trial just run; returns ``actor_loss`` and ``critic_loss``.
+
+        Raises
+        ------
+        ValueError
+            Without a reward (the agent needs the closed loop's trial hook), or
+            when no trial was selected first.
+        """
+        if reward is None:
+            raise ValueError("the CC-DDPG policy needs a reward: run it with the closed loop's trial hook")
+        if self._pending is None:
+            raise ValueError("update called before select")
+        losses = self.agent.learn(self._pending, outcome.setting.approach_sigma_1, reward, self.state(outcome.observation))
+        self._pending = None
+        return losses

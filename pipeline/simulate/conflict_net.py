@@ -79,7 +79,7 @@ class ConflictNetParams:
     """Max-pool length and stride (Schirrmeister et al.'s 3)."""
     dropout: float = 0.5
     """Dropout before blocks 2–4 (Schirrmeister et al.'s 0.5)."""
-    epochs: int = 30
+    epochs: int = 15
     """Passes over the training participants' epochs."""
     batch_size: int = 32
     learning_rate: float = 1e-3

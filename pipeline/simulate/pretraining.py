@@ -21,18 +21,19 @@ import numpy as np
 from tqdm import tqdm
 
 from pipeline.simulate.conflict_net import CONFLICT_CLASSES
+from pipeline.simulate.eeg import EEGTraits, conflict_epoch
 
 logger = logging.getLogger(__name__)
 
 EpochGenerator = Callable[..., np.ndarray]
-"""``(conflict, prediction_error, rng, **traits) -> ndarray (n_channels, n_samples)``."""
+"""``(conflict, prediction_error, rng, *, tmin, **traits) -> ndarray (n_channels, n_samples)``."""
 
 TraitsFactory = Callable[[np.random.Generator], Mapping[str, Any]]
 """Draws one simulated participant's EEG traits (keyword arguments of the generator)."""
 
 
 def _default_prediction_error_ranges() -> dict[str, tuple[float, float]]:
-    return {"none": (0.0, 0.1), "slow": (0.35, 0.6), "sudden": (0.75, 1.0)}
+    return {"none": (0.03, 0.12), "slow": (0.12, 0.5), "sudden": (0.5, 1.5)}
 
 
 @dataclass(frozen=True)
@@ -44,11 +45,12 @@ class PretrainingParams:
     n_per_class: int = 40
     """Epochs per participant and conflict class."""
     prediction_error_ranges: dict[str, tuple[float, float]] = field(default_factory=_default_prediction_error_ranges)
-    """Uniform range of the normalised prediction error (0–1) of each condition.
-
-    The earlier study induced its conditions by design (no mismatch, a slow
-    mismatch, a sudden one); the gaps between the ranges make the three
-    conditions distinct, as designed conditions are."""
+    """Uniform range of the prediction error (the operator model's units: the reach's
+    peak speed) of each condition, spanning what the robot simulator gives: below its
+    no-conflict limit of 0.12, σ̄1 off the preference (0.12–0.5), and the abrupt stops
+    of the open loop's narrow bands (0.5–1.5)."""
+    epoch_tmin_s: float = -0.2
+    """Start of each 1.2-s epoch relative to its event (s): 200 ms before, 1 s after."""
 
 
 @dataclass(frozen=True)
@@ -71,18 +73,17 @@ class PretrainingSet:
     prediction_error: np.ndarray
 
 
-def _real_generator() -> tuple[EpochGenerator, TraitsFactory | None]:
-    from pipeline.simulate import eeg
-
-    return eeg.conflict_epoch, getattr(eeg, "draw_eeg_traits", None)
+def draw_eeg_traits(rng: np.random.Generator) -> dict[str, Any]:
+    """One simulated participant for :func:`pipeline.simulate.eeg.conflict_epoch`: ``{"traits": EEGTraits}``."""
+    return {"traits": EEGTraits.draw(rng)}
 
 
 def simulate_pretraining_set(
     rng: np.random.Generator,
     params: PretrainingParams = PretrainingParams(),
     *,
-    epoch_generator: EpochGenerator | None = None,
-    traits_factory: TraitsFactory | None = None,
+    epoch_generator: EpochGenerator = conflict_epoch,
+    traits_factory: TraitsFactory = draw_eeg_traits,
 ) -> PretrainingSet:
     """Simulate the earlier study's labelled conflict epochs.
 
@@ -92,31 +93,26 @@ def simulate_pretraining_set(
         The only source of randomness (traits, prediction errors, EEG).
     params : PretrainingParams
         Participants, epochs per class and prediction-error ranges.
-    epoch_generator : callable, optional
-        ``(conflict, prediction_error, rng, **traits) -> (n_channels, n_samples)``;
-        defaults to :func:`pipeline.simulate.eeg.conflict_epoch`.
-    traits_factory : callable, optional
-        ``rng -> traits`` for each participant; defaults to the EEG module's
-        trait sampler when ``epoch_generator`` is the default, else none.
+    epoch_generator : callable
+        ``(conflict, prediction_error, rng, *, tmin, **traits) -> (n_channels, n_samples)``.
+    traits_factory : callable
+        ``rng -> traits`` (keyword arguments of the generator) for each participant.
 
     Returns
     -------
     PretrainingSet
         Epochs in participant order, classes shuffled within each participant.
     """
-    if epoch_generator is None:
-        epoch_generator, default_traits = _real_generator()
-        traits_factory = traits_factory or default_traits
     X, y, groups, errors = [], [], [], []
     labels = np.repeat(np.arange(len(CONFLICT_CLASSES)), params.n_per_class)
     for index in tqdm(range(params.n_participants), desc="earlier study", unit="participant", disable=None):
         participant = f"pre{index + 1:02d}"
-        traits = dict(traits_factory(rng)) if traits_factory is not None else {}
+        traits = dict(traits_factory(rng))
         for label in rng.permutation(labels):
             conflict = CONFLICT_CLASSES[label]
             low, high = params.prediction_error_ranges[conflict]
             error = float(rng.uniform(low, high))
-            X.append(np.asarray(epoch_generator(conflict, error, rng, **traits), dtype=np.float32))
+            X.append(np.asarray(epoch_generator(conflict, error, rng, tmin=params.epoch_tmin_s, **traits), dtype=np.float32))
             y.append(label)
             groups.append(participant)
             errors.append(error)

@@ -1,0 +1,104 @@
+"""CC-DDPG behind the robot simulator's Policy protocol, and the closed-loop trial hook."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.simulate.agent import AgentParams, CCDDPGPolicy, trial_reward
+from pipeline.simulate.closed_loop import make_closed_loop_hook
+from pipeline.simulate.conflict_net import CONFLICT_CLASSES
+from pipeline.simulate.eeg import EEGTraits
+from pipeline.simulate.operator import OperatorTraits
+from pipeline.simulate.policy import Policy, TrialObservation
+from pipeline.simulate.session import simulate_condition
+
+N_TRIALS = 100
+
+
+def true_conflict_hook(outcome):
+    """r = r′ + r_CNN with a perfect classifier: the reward the agent would get if the EEG were read without error."""
+    level = CONFLICT_CLASSES.index(outcome.conflict)
+    reward, prime, cnn = trial_reward(level, outcome.peak_jerk)
+    return {"reward": reward, "r_prime": prime, "r_cnn": cnn, "conflict_class": level}
+
+
+def closed_loop(seed: int, preferred: float, hook=true_conflict_hook, n_trials: int = N_TRIALS):
+    traits = OperatorTraits(preferred_sigma_1=preferred, stiffness_n_per_m=350.0, learning_rate=0.005)
+    policy = CCDDPGPolicy(np.random.default_rng(seed))
+    return simulate_condition(policy, traits, n_trials=n_trials, rng=np.random.default_rng(seed + 50), trial_hook=hook)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {(seed, preferred): closed_loop(seed, preferred) for seed, preferred in ((0, 0.37), (1, 0.42), (2, 0.44))}
+
+
+def test_policy_protocol():
+    policy = CCDDPGPolicy(np.random.default_rng(0))
+    assert isinstance(policy, Policy)
+    setting = policy.select(TrialObservation(trial=0, position=1.0, velocity=0.0, force=0.0, sigma=0.9))
+    assert setting.approach_sigma_0 == 0.25 and 0.35 <= setting.approach_sigma_1 <= 0.45
+    assert (setting.away_sigma_0, setting.away_sigma_1) == AgentParams().away_setting
+    with pytest.raises(ValueError, match="needs a reward"):
+        policy.update(None, None)
+
+
+@pytest.mark.parametrize("key", [(0, 0.37), (1, 0.42), (2, 0.44)])
+def test_sigma_1_moves_toward_preference(runs, key):
+    _, preferred = key
+    actions = runs[key].log.rl_trials["action"].to_numpy()
+    distance = np.abs(actions - preferred)
+    assert distance[-20:].mean() < distance[:20].mean()
+    assert distance[-20:].mean() < 0.02
+
+
+def test_conflict_falls_over_thirds(runs):
+    shares = []
+    for result in runs.values():
+        conflict = result.trials["conflict"].to_numpy() != "none"
+        shares.append((conflict[:33].mean(), conflict[-33:].mean()))
+    first, last = np.mean(shares, axis=0)
+    assert last < first
+
+
+def test_rl_trials_log_every_trial(runs):
+    for result in runs.values():
+        rl = result.log.rl_trials
+        assert len(rl) == N_TRIALS and list(rl["trial"]) == list(range(N_TRIALS))
+        assert rl[["actor_loss", "critic_loss", "reward", "r_prime", "r_cnn"]].notna().all().all()
+        assert set(rl["r_cnn"]) <= {100.0, 50.0, -100.0}
+        np.testing.assert_allclose(rl["reward"], rl["r_prime"] + rl["r_cnn"])
+        assert np.all((rl["action"] >= 0.35) & (rl["action"] <= 0.45))
+
+
+def test_same_seed_same_actions(runs):
+    again = closed_loop(0, 0.37, n_trials=25)
+    np.testing.assert_array_equal(again.log.rl_trials["action"], runs[(0, 0.37)].log.rl_trials["action"][:25])
+
+
+@pytest.fixture(scope="module")
+def small_classifier():
+    """A DeepConvNet trained briefly on the real EEG generator's epochs (mechanics, not accuracy)."""
+    from pipeline.simulate.conflict_net import ConflictNetParams, train_conflict_net
+    from pipeline.simulate.pretraining import PretrainingParams, simulate_pretraining_set
+
+    data = simulate_pretraining_set(np.random.default_rng(0), PretrainingParams(n_participants=3, n_per_class=6))
+    classifier, _ = train_conflict_net(data.X, data.y, data.groups, rng=np.random.default_rng(0), params=ConflictNetParams(epochs=1))
+    return classifier
+
+
+def test_closed_loop_hook_reads_the_eeg(small_classifier):
+    from pipeline.simulate.eeg import conflict_epoch
+
+    traits = EEGTraits.draw(np.random.default_rng(4))
+    hook = make_closed_loop_hook(small_classifier, traits, np.random.default_rng(8))
+    result = closed_loop(3, 0.42, hook=hook, n_trials=6)
+    rl, trials = result.log.rl_trials, result.trials
+    replay = np.random.default_rng(8)
+    for row, trial in zip(rl.itertuples(), trials.itertuples()):
+        epoch = conflict_epoch(trial.conflict, trial.prediction_error, replay, traits=traits, tmin=-0.2)
+        decided = small_classifier.predict(epoch)
+        assert row.conflict_class == decided
+        reward, prime, cnn = trial_reward(decided, trial.peak_jerk)
+        assert (row.reward, row.r_prime, row.r_cnn) == pytest.approx((reward, prime, cnn))
