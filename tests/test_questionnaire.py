@@ -9,12 +9,16 @@ import pandas as pd
 import pytest
 
 from pipeline.errors import InputError
+from pipeline.simulate.admittance import DampingSetting
+from pipeline.simulate.operator import OperatorTraits
+from pipeline.simulate.policy import FixedPolicy, OpenLoopPolicy
 from pipeline.simulate.questionnaire import (
     BACKGROUND_QUESTIONS,
     experience_burdens,
     questionnaire_rows,
     write_questionnaire,
 )
+from pipeline.simulate.session import simulate_condition
 
 
 def trials(rng, n, sudden_share, jerk, force, sigma_sd):
@@ -91,3 +95,15 @@ def test_write_questionnaire(tmp_path):
         assert dictionary[column]["Levels"] == {"yes": "yes", "no": "no"}
     with pytest.raises(InputError, match="preference"):
         write_questionnaire(rows.drop(columns="preference"), tmp_path)
+
+
+def test_answers_from_simulated_sessions():
+    traits = OperatorTraits(preferred_sigma_1=0.42, stiffness_n_per_m=350.0, learning_rate=0.01)
+    rng = np.random.default_rng(0)
+    open_loop = simulate_condition(OpenLoopPolicy(rng), traits, n_trials=12, rng=rng)
+    matched = simulate_condition(FixedPolicy(DampingSetting(0.25, 0.42, 0.25, 0.45)), traits, n_trials=12, rng=rng)
+    burdens = {name: experience_burdens(result.trials) for name, result in (("open", open_loop), ("matched", matched))}
+    assert burdens["matched"]["jerk"] < burdens["open"]["jerk"]
+    assert burdens["matched"]["sudden"] < burdens["open"]["sudden"]
+    rows = questionnaire_rows({"01": {"openloop": open_loop.trials, "closedloop": matched.trials}}, np.random.default_rng(1))
+    assert rows.loc[0, ["openloop_smoothness", "closedloop_smoothness"]].notna().all()

@@ -158,7 +158,8 @@ def questionnaire_rows(
     experiences : mapping
         ``{participant: {condition: trials}}`` with conditions among
         ``openloop`` / ``closedloop`` and trial tables holding
-        :data:`TRIAL_COLUMNS`. A condition a participant did not do is left
+        :data:`TRIAL_COLUMNS` (a :class:`~pipeline.simulate.session.ConditionResult`'s
+        ``trials`` table has them). A condition a participant did not do is left
         out and its ratings are ``n/a``.
     rng : numpy.random.Generator
         Traits and rating noise; participants are answered in sorted order.
