@@ -24,6 +24,16 @@ class ResampleParams:
 
     sfreq: float = 250.0
     """Target rate in Hz (the study's 250 Hz)."""
+    min_sfreq: float = 100.0
+    """Lowest input rate accepted, in Hz. Rates between this and ``sfreq`` are
+    upsampled: that adds no information but keeps every later stage (window
+    lengths, filters, the 1200-sample classifier epochs) at the study's rate.
+    At 100 Hz the input's Nyquist frequency equals the band-pass's upper edge
+    (50 Hz), so the whole analysed band is still present; below it part of the
+    band would be missing, and the chain refuses the recording."""
+    method: str = "polyphase"
+    """``mne.io.Raw.resample`` method; polyphase filtering is faster and lighter
+    than FFT resampling for the rational ratios of EEG rates (1000/250, 200/250)."""
 
 
 @dataclass(frozen=True)
@@ -34,6 +44,9 @@ class BandpassParams:
     """Lower pass-band edge in Hz (the study's 2 Hz)."""
     h_freq: float = 50.0
     """Upper pass-band edge in Hz (the study's 50 Hz)."""
+    fir_design: str = "firwin"
+    """Window-method FIR design with MNE's automatic transition bands and length
+    (MNE's default; the study names no design)."""
 
 
 @dataclass(frozen=True)
@@ -42,10 +55,39 @@ class BadChannelParams:
 
     flatline_s: float = 5.0
     """A channel constant for longer than this is flat (clean_rawdata's FlatlineCriterion)."""
+    flat_jitter: float = 20 * 2.220446049250313e-16
+    """Largest sample-to-sample change, in volts, that still counts as constant
+    (clean_rawdata's MaxJitter of 20 machine epsilons)."""
+    flat_amplitude_ratio: float = 0.05
+    """A channel whose robust amplitude (scaled MAD after high-pass) is below this
+    fraction of the median channel's is also flat: a disconnected electrode
+    that only picks up amplifier noise. Not in clean_rawdata, which only sees
+    exactly constant channels."""
+    highpass_hz: float = 0.5
+    """High-pass applied (to a copy) before the correlation and noise criteria;
+    clean_rawdata's 0.25–0.75 Hz transition, centred."""
     correlation: float = 0.8
     """Minimum correlation with the robust prediction from the other channels (ChannelCriterion)."""
+    correlation_window_s: float = 5.0
+    """Window in which the correlation with the prediction is computed (clean_rawdata's 5 s)."""
+    max_bad_time: float = 0.5
+    """Share of windows a channel may fall below ``correlation`` before it is bad (MaxBadTime)."""
+    ransac_samples: int = 50
+    """Number of random channel subsets whose spherical-spline predictions are pooled (median)."""
+    ransac_fraction: float = 0.25
+    """Share of channels in each random subset (clean_rawdata's 25 %)."""
+    ransac_seed: int = 435656
+    """Seed of the random subsets, so the same input gives the same bad channels."""
     line_noise_z: float = 4.0
     """Robust z-score of high-frequency noise above which a channel is noisy (LineNoiseCriterion)."""
+    noise_split_hz: float = 50.0
+    """Frequency separating signal from high-frequency noise for the noise criterion
+    (clean_rawdata's 50 Hz). Skipped when the recording holds nothing above it."""
+    min_channels: int = 4
+    """Fewer EEG channels than this cannot be judged against one another: the recording is refused."""
+    max_bad_share: float = 0.5
+    """When more than this share of the channels is bad (e.g. most electrodes flat or
+    disconnected), the recording is unusable and refused."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +96,31 @@ class ASRParams:
 
     cutoff: float = 20.0
     """Burst criterion k in standard deviations (the EEGLAB dialog's default, which most users run)."""
+    calibration_max_z: float = 5.5
+    """Largest channel RMS z-score a calibration window may have (clean_asr's reference
+    tolerance; no lower bound, as in the notes: low-power windows are clean)."""
+    calibration_max_bad_channels: float = 0.075
+    """Largest share of channels outside ``calibration_z`` in a calibration window (7.5 %)."""
+    calibration_window_s: float = 1.0
+    """Length of the windows calibration data are chosen from (clean_asr's 1 s)."""
+    min_calibration_s: float = 5.0
+    """Calibration data needed, in seconds. With fewer seconds of clean windows the
+    whole recording calibrates (clean_asr's fallback); a recording shorter than
+    this is refused."""
+    threshold_window_s: float = 0.5
+    """Window of the per-component RMS distribution that sets the thresholds (0.5 s)."""
+    window_overlap: float = 0.66
+    """Overlap of the calibration and threshold windows (clean_rawdata's 0.66)."""
+    min_clean_fraction: float = 0.25
+    """Smallest share of windows taken as clean in the RMS distribution fit (clean_rawdata)."""
+    max_dropout_fraction: float = 0.1
+    """Largest share of windows that may be dropouts in the RMS distribution fit (clean_rawdata)."""
+    blocksize: int = 100
+    """Samples per block of the robust (geometric-median) calibration covariance; meegkit's default."""
+    processing_window_s: float = 0.5
+    """Shortest processing window; the window is max(this, 1.5·channels/sfreq) (clean_rawdata)."""
+    max_dims: float = 0.66
+    """Largest share of dimensions that may be reconstructed in one window (clean_rawdata's maxdims)."""
 
 
 @dataclass(frozen=True)
@@ -61,8 +128,19 @@ class ICAParams:
     """Extended-infomax ICA (picard)."""
 
     method: str = "picard"
+    """Picard with ``ortho=False, extended=True`` reaches extended infomax's solution (EEGLAB runica)."""
     random_state: int = 97
     """Seed of the unmixing initialisation, so the same input gives the same components."""
+    max_iter: int = 500
+    """Iteration limit of picard."""
+    rank_tol: float = 1e-6
+    """Singular values below this fraction of the largest count as zero when the data's rank is read."""
+    min_samples_per_weight: float = 20.0
+    """At least this many samples per unmixing weight (n_samples ≥ k·n²): caps the
+    number of components of a short recording."""
+    fit_samples_per_weight: float = 60.0
+    """A long recording is fitted on every d-th sample, keeping about this many
+    samples per weight (well over the 20·n² rule of thumb)."""
 
 
 @dataclass(frozen=True)
@@ -71,6 +149,22 @@ class ADJUSTParams:
 
     epoch_s: float = 5.0
     """Length of the epochs the features are computed on (the plugin's 5 s)."""
+    mev_trim_fraction: float = 0.01
+    """With more than ``mev_trim_min_epochs`` epochs, this top share of epoch variances is dropped for MEV."""
+    mev_trim_min_epochs: int = 100
+    """Epoch count above which MEV trims its largest variances (ADJUST)."""
+    gdsf_neighbours: int = 10
+    """Nearest channels whose weighted mean a channel's map value is compared with (ADJUST's 10)."""
+    gdsf_length_scale: float = 1.0
+    """Distance scale of the GDSF weights exp(−d/scale), in head radii: positions are
+    projected on the unit sphere fitted to the electrodes. The weights are
+    normalised to sum to one, so a smooth map scores near zero and a map
+    concentrated on one electrode near one. (ADJUST's code takes d in
+    millimetres, where the weights vanish and GDSF becomes max |a_i|.)"""
+    em_max_iter: int = 500
+    """Iteration limit of the two-Gaussian EM fit of each feature."""
+    em_tol: float = 1e-10
+    """Change in log-likelihood per value below which the EM fit has converged."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,33 @@
+"""Zero-phase FIR band-pass (the study's 2–50 Hz)."""
+
+from __future__ import annotations
+
+import mne
+
+from pipeline.parameters import BandpassParams
+
+
+def bandpass_raw(raw: mne.io.BaseRaw, params: BandpassParams) -> tuple[mne.io.BaseRaw, dict]:
+    """Band-pass the EEG channels of ``raw`` with a zero-phase FIR filter (a copy).
+
+    Parameters
+    ----------
+    raw : mne.io.BaseRaw
+        The (resampled) recording, loaded.
+    params : BandpassParams
+        Pass-band edges and FIR design.
+
+    Returns
+    -------
+    raw : mne.io.BaseRaw
+        The filtered copy.
+    facts : dict
+        ``l_freq``, ``h_freq`` and the FIR ``filter_length`` in samples.
+    """
+    out = raw.copy()
+    h_freq = params.h_freq if params.h_freq < out.info["sfreq"] / 2 else None
+    fir = mne.filter.create_filter(None, out.info["sfreq"], params.l_freq, h_freq, method="fir", phase="zero",
+                                   fir_design=params.fir_design, verbose="error")
+    out.filter(params.l_freq, h_freq, picks="eeg", method="fir", phase="zero", fir_design=params.fir_design,
+               verbose="error")
+    return out, {"l_freq": params.l_freq, "h_freq": h_freq, "filter_length": int(len(fir))}

@@ -1,0 +1,354 @@
+"""The cleaning chain of one recording, as a function, a Snakemake stage and the ``neuroadapt clean`` command.
+
+resample → band-pass → bad channels + ASR → ICA → ADJUST (+ ICLabel) →
+removal of the rejected components → interpolation of the bad channels →
+average reference.
+
+Bad channels are found on the resampled recording before the band-pass (the
+noise criterion needs the band above 50 Hz) and are left out of ASR and ICA.
+ICA is fitted on the ASR output re-referenced to the average of the good
+channels, which is what ADJUST's maps and ICLabel expect; its rank (one less
+than the good channels) sets the number of components. After the removal,
+the bad channels are interpolated from the good ones by spherical splines
+and all channels are re-referenced to their average. Without electrode
+positions the correlation criterion, ADJUST's spatial features and ICLabel
+cannot run (said so in the QC record) and bad channels are dropped instead
+of interpolated.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+import warnings
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+
+import mne
+import numpy as np
+import yaml
+from tqdm.auto import tqdm
+
+from pipeline.errors import InputError
+from pipeline.io.atomic import atomic_path, write_json
+from pipeline.parameters import Parameters
+from pipeline.preprocess.adjust import AdjustResult, run_adjust
+from pipeline.preprocess.asr import asr_raw
+from pipeline.preprocess.bad_channels import find_bad_channels
+from pipeline.preprocess.bandpass import bandpass_raw
+from pipeline.preprocess.ica import fit_ica
+from pipeline.preprocess.iclabel import ICLABEL_CLASSES, iclabel_probabilities
+from pipeline.preprocess.recording import channel_positions, source_of
+from pipeline.preprocess.resample import resample_raw
+
+logger = logging.getLogger(__name__)
+
+STAGES = ("resample", "bandpass", "bad_channels", "asr", "ica", "adjust", "iclabel", "removal", "interpolate",
+          "reference")
+
+
+@dataclass
+class CleanResult:
+    """What :func:`run_clean` returns.
+
+    Attributes
+    ----------
+    raw_clean : mne.io.BaseRaw
+        The cleaned EEG (components removed, bad channels interpolated, average reference).
+    ica : mne.preprocessing.ICA
+        The fitted ICA with ``exclude`` set to the rejected components.
+    qc : dict
+        The QC record (docs/contracts.md, "QC record of the cleaning chain").
+    raw_before_asr, raw_after_asr : mne.io.BaseRaw
+        The band-passed recording before and after ASR (for validation against ground truth).
+    """
+
+    raw_clean: mne.io.BaseRaw
+    ica: mne.preprocessing.ICA
+    qc: dict
+    raw_before_asr: mne.io.BaseRaw
+    raw_after_asr: mne.io.BaseRaw
+
+
+def load_override(source: str | PathLike | Mapping, n_components: int) -> dict[str, list[int]]:
+    """Read a component override: ``{"reject": [...], "keep": [...]}`` (YAML or JSON, or the mapping itself).
+
+    Raises
+    ------
+    InputError
+        When the file is missing or malformed, or names a component that does not exist.
+    """
+    path = None if isinstance(source, Mapping) else Path(source)
+    if path is None:
+        content = source
+    else:
+        try:
+            content = yaml.safe_load(path.read_text())
+        except (OSError, yaml.YAMLError) as err:
+            raise InputError(path, f"cannot read the ICA override: {err}") from err
+    if not isinstance(content, Mapping) or set(content) - {"reject", "keep"}:
+        raise InputError(path, 'an ICA override is a mapping with the keys "reject" and/or "keep" (component lists)')
+    override = {}
+    for key in ("reject", "keep"):
+        values = content.get(key) or []
+        if not isinstance(values, list) or not all(isinstance(v, int) and 0 <= v < n_components for v in values):
+            raise InputError(path, f'"{key}" must list component indices between 0 and {n_components - 1}')
+        override[key] = sorted(set(values))
+    if set(override["reject"]) & set(override["keep"]):
+        raise InputError(path, "a component is listed under both reject and keep")
+    return override
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def _component_records(adjust: AdjustResult, probabilities: np.ndarray | None, rules: dict[int, str]) -> list[dict]:
+    records = []
+    for i, labels in enumerate(adjust.labels):
+        iclabel = {} if probabilities is None else dict(zip(ICLABEL_CLASSES, np.round(probabilities[i], 4).tolist()))
+        records.append({"index": i,
+                        "adjust": {name: _finite(values[i]) for name, values in adjust.features.items()},
+                        "adjust_labels": labels,
+                        "iclabel": iclabel,
+                        "iclabel_label": max(iclabel, key=iclabel.get) if iclabel else None,
+                        "rejected": i in rules,
+                        "rule": rules.get(i)})
+    return records
+
+
+def rejection_rules(adjust: AdjustResult, override: dict[str, list[int]] | None) -> dict[int, str]:
+    """Rejected component → the rule that rejected it; an override wins over ADJUST."""
+    rules = {i: "ADJUST: " + ", ".join(adjust.labels[i]) for i in adjust.artifacts}
+    if override:
+        for i in override["keep"]:
+            rules.pop(i, None)
+        rules.update({i: "override" for i in override["reject"]})
+    return dict(sorted(rules.items()))
+
+
+def _eeg_only(raw: mne.io.BaseRaw, params: Parameters) -> mne.io.BaseRaw:
+    path = source_of(raw)
+    picks = mne.pick_types(raw.info, eeg=True, exclude=[])
+    if len(picks) == 0:
+        raise InputError(path, "no EEG channels to clean")
+    eeg = raw.copy().pick(picks).load_data()
+    eeg.info["bads"] = []
+    if not np.all(np.isfinite(eeg._data)):
+        raise InputError(path, "the EEG contains NaN or infinite samples")
+    min_s = max(params.bad_channels.correlation_window_s, 2 * params.adjust.epoch_s)
+    if eeg.times[-1] + 1 / eeg.info["sfreq"] < min_s:
+        raise InputError(path, f"recording of {eeg.n_times / eeg.info['sfreq']:.2f} s is shorter than the "
+                               f"{min_s:g} s the cleaning chain needs (two {params.adjust.epoch_s:g}-s ADJUST epochs)")
+    return eeg
+
+
+def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
+              ica_override: str | PathLike | Mapping | None = None) -> CleanResult:
+    """Run the whole cleaning chain on one recording.
+
+    Parameters
+    ----------
+    raw : mne.io.BaseRaw
+        The imported recording; only its EEG channels are cleaned (and kept).
+    params : Parameters
+        The manifest's parameters.
+    ica_override : path-like | mapping | None
+        Components to ``reject`` and/or ``keep`` regardless of ADJUST.
+
+    Returns
+    -------
+    CleanResult
+
+    Raises
+    ------
+    InputError
+        When the recording is too short, has too few (usable) channels, a rate
+        too low, non-finite samples, or the override is malformed.
+    """
+    qc: dict = {"input": {"path": source_of(raw), "sfreq": float(raw.info["sfreq"]), "n_channels": len(raw.ch_names),
+                          "n_samples": int(raw.n_times)},
+                "stages": {}}
+    with tqdm(total=len(STAGES), desc="clean", unit="stage", disable=None) as progress:
+
+        @contextmanager
+        def stage(name: str) -> Iterator[dict]:
+            logger.info("stage %s", name)
+            progress.set_postfix_str(name)
+            facts: dict = {}
+            start = time.perf_counter()
+            yield facts
+            qc["stages"][name] = {"seconds": round(time.perf_counter() - start, 3), **facts}
+            progress.update()
+
+        with stage("resample") as facts:
+            eeg = _eeg_only(raw, params)
+            qc["input"]["n_eeg_channels"] = len(eeg.ch_names)
+            resampled, done = resample_raw(eeg, params.resample)
+            facts.update(done)
+        with stage("bandpass") as facts:
+            filtered, done = bandpass_raw(resampled, params.bandpass)
+            facts.update(done)
+        with stage("bad_channels") as facts:
+            bads = find_bad_channels(resampled, params.bad_channels)
+            filtered.info["bads"] = list(bads.reasons)
+            facts.update(bads.facts)
+            qc["bad_channels"] = bads.reasons
+        del resampled
+        with stage("asr") as facts:
+            cleaned_asr, done = asr_raw(filtered, params.asr)
+            facts.update(done)
+            qc["asr"] = {"share_changed": done["share_changed"], "cutoff": done["cutoff"]}
+        with stage("ica") as facts:
+            raw_ica = cleaned_asr.copy().set_eeg_reference("average", projection=False, verbose="error")
+            ica, done = fit_ica(raw_ica, params.ica)
+            facts.update(done)
+        with stage("adjust") as facts:
+            adjust = run_adjust(ica, raw_ica, params.adjust)
+            facts["artifacts"] = adjust.artifacts
+        with stage("iclabel") as facts:
+            probabilities, facts["note"] = iclabel_probabilities(raw_ica, ica)
+        with stage("removal") as facts:
+            override = None if ica_override is None else load_override(ica_override, ica.n_components_)
+            rules = rejection_rules(adjust, override)
+            ica.exclude = list(rules)
+            picks = mne.pick_types(raw_ica.info, eeg=True, exclude="bads")
+            before = raw_ica.get_data(picks=picks)
+            clean = ica.apply(raw_ica.copy(), exclude=ica.exclude, verbose="error")
+            after = clean.get_data(picks=picks)
+            variance_removed = float(1 - np.sum(np.var(after, axis=1)) / np.sum(np.var(before, axis=1)))
+            facts.update({"rejected": ica.exclude, "variance_removed": variance_removed})
+            del before, after
+        with stage("interpolate") as facts:
+            facts["channels"] = list(clean.info["bads"])
+            if clean.info["bads"] and channel_positions(clean.info, clean.ch_names) is None:
+                facts["dropped"] = True
+                logger.warning("no positions to interpolate from: dropping bad channels %s", clean.info["bads"])
+                clean.drop_channels(clean.info["bads"])
+            elif clean.info["bads"]:
+                clean.interpolate_bads(reset_bads=True, origin="auto", verbose="error")
+        with stage("reference") as facts:
+            clean.set_eeg_reference("average", projection=False, verbose="error")
+            facts["reference"] = "average"
+    qc["ica"] = {"n_components": int(ica.n_components_), "method": f"{params.ica.method} (extended infomax)",
+                 "components": _component_records(adjust, probabilities, rules),
+                 "thresholds": {name: _finite(value) for name, value in adjust.thresholds.items()},
+                 "variance_removed": variance_removed}
+    qc["override"] = None if ica_override is None or isinstance(ica_override, Mapping) else str(ica_override)
+    qc["parameters"] = {name: getattr(params, name).__dict__ for name in
+                        ("resample", "bandpass", "bad_channels", "asr", "ica", "adjust")}
+    return CleanResult(raw_clean=clean, ica=ica, qc=qc, raw_before_asr=filtered, raw_after_asr=cleaned_asr)
+
+
+def _save_outputs(result: CleanResult, clean_fif: Path, ica_fif: Path, qc_json: Path) -> None:
+    with warnings.catch_warnings():
+        # the temporary names atomic_path gives do not follow MNE's naming conventions
+        warnings.filterwarnings("ignore", message=".*naming conventions.*")
+        with atomic_path(clean_fif) as tmp:
+            result.raw_clean.save(tmp, overwrite=True, verbose="error")
+        with atomic_path(ica_fif) as tmp:
+            result.ica.save(tmp, overwrite=True, verbose="error")
+    write_json(qc_json, result.qc)
+
+
+def _score(result: CleanResult, truth_json: str | PathLike) -> dict:
+    from pipeline.preprocess.validation import load_truth, score_cleaning
+
+    truth, sources = load_truth(truth_json)
+    return score_cleaning(result.qc, result.ica, result.raw_before_asr, result.raw_after_asr, truth, sources)
+
+
+def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_fif: str | PathLike,
+                    qc_json: str | PathLike, params: Parameters, ica_override: str | PathLike | None = None,
+                    truth: str | PathLike | None = None) -> dict[str, Path]:
+    """The Snakemake stage: clean an imported FIF and write the cleaned FIF, the ICA and the QC record.
+
+    Parameters
+    ----------
+    import_fif : path-like
+        The import stage's ``…_desc-import_eeg.fif``.
+    clean_fif, ica_fif, qc_json : path-like
+        Outputs, written atomically.
+    params : Parameters
+    ica_override : path-like | None
+        The manifest's override file for this recording.
+    truth : path-like | None
+        The simulator's ``…_truth.json`` (simulated data only): its scores go to ``qc["validation"]``.
+
+    Returns
+    -------
+    dict
+        ``{"clean": …, "ica": …, "qc": …}`` paths.
+    """
+    import_fif = Path(import_fif)
+    if not import_fif.is_file():
+        raise InputError(import_fif, "no such file")
+    raw = mne.io.read_raw_fif(import_fif, preload=True, verbose="error")
+    result = run_clean(raw, params, ica_override=ica_override)
+    if truth is not None:
+        result.qc["validation"] = _score(result, truth)
+    outputs = {"clean": Path(clean_fif), "ica": Path(ica_fif), "qc": Path(qc_json)}
+    _save_outputs(result, outputs["clean"], outputs["ica"], outputs["qc"])
+    return outputs
+
+
+def _read_recording(path: Path) -> mne.io.BaseRaw:
+    try:
+        from pipeline.io.eeg import read_raw
+    except ImportError:  # the io branch's reader is not merged yet
+        read_raw = None
+    if read_raw is not None:
+        return read_raw(path)
+    if not path.is_file():
+        raise InputError(path, "no such file")
+    try:
+        return mne.io.read_raw(path, preload=True, verbose="error")
+    except (ValueError, RuntimeError, OSError) as err:
+        raise InputError(path, f"cannot read the recording: {err}") from err
+
+
+def output_stem(path: str | PathLike) -> str:
+    """The derivative stem of a recording: its name without extension and without a BIDS ``_eeg`` suffix."""
+    stem = Path(path).name.split(".")[0]
+    return stem[:-len("_eeg")] if stem.endswith("_eeg") else stem
+
+
+def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | PathLike | None = None,
+               ica_override: str | PathLike | None = None) -> dict[str, Path]:
+    """``neuroadapt clean FILE --out DIR``: the whole chain on one recording in any readable format.
+
+    Writes ``<stem>_desc-clean_eeg.fif``, ``<stem>_ica.fif`` and ``<stem>_qc.json`` in ``out_dir``.
+
+    Parameters
+    ----------
+    path : path-like
+        The recording.
+    out_dir : path-like
+    manifest : path-like | None
+        Take the parameters from this manifest (default: the study's).
+    ica_override : path-like | None
+        Components to reject/keep regardless of ADJUST.
+
+    Returns
+    -------
+    dict
+        ``{"clean": …, "ica": …, "qc": …}`` paths.
+    """
+    path = Path(path)
+    if manifest is None:
+        params = Parameters()
+    else:
+        from pipeline.manifest import load_manifest
+
+        params = load_manifest(manifest).parameters
+    result = run_clean(_read_recording(path), params, ica_override=ica_override)
+    out_dir = Path(out_dir)
+    stem = output_stem(path)
+    outputs = {"clean": out_dir / f"{stem}_desc-clean_eeg.fif", "ica": out_dir / f"{stem}_ica.fif",
+               "qc": out_dir / f"{stem}_qc.json"}
+    _save_outputs(result, outputs["clean"], outputs["ica"], outputs["qc"])
+    return outputs

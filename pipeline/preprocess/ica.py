@@ -1,0 +1,72 @@
+"""Extended-infomax ICA with picard, sized by the data's rank and length."""
+
+from __future__ import annotations
+
+import logging
+
+import mne
+import numpy as np
+
+from pipeline.errors import InputError
+from pipeline.parameters import ICAParams
+from pipeline.preprocess.recording import source_of
+
+logger = logging.getLogger(__name__)
+
+
+def data_rank(data: np.ndarray, tol: float) -> int:
+    """Number of singular values of the demeaned ``data`` above ``tol`` times the largest."""
+    singular = np.linalg.svd(data - data.mean(axis=1, keepdims=True), compute_uv=False)
+    return int(np.sum(singular > tol * singular[0])) if singular.size and singular[0] > 0 else 0
+
+
+def ica_size(n_samples: int, rank: int, params: ICAParams) -> tuple[int, int]:
+    """Number of components and decimation for a recording.
+
+    The components are the data's rank, capped so that there are at least
+    ``min_samples_per_weight`` samples per unmixing weight; a long recording
+    is decimated to keep about ``fit_samples_per_weight`` samples per weight.
+
+    Returns
+    -------
+    n_components, decim : int
+    """
+    n_components = min(rank, int(np.sqrt(n_samples / params.min_samples_per_weight)))
+    decim = max(1, int(n_samples // (params.fit_samples_per_weight * n_components**2))) if n_components else 1
+    return n_components, decim
+
+
+def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.ICA, dict]:
+    """Fit extended-infomax ICA (picard, ``ortho=False, extended=True``) on the good EEG channels.
+
+    Parameters
+    ----------
+    raw : mne.io.BaseRaw
+        Band-passed, ASR-cleaned recording; channels in ``info["bads"]`` are left out.
+    params : ICAParams
+
+    Returns
+    -------
+    ica : mne.preprocessing.ICA
+    facts : dict
+        ``rank``, ``n_components``, ``decim``, ``n_samples_fitted``, ``n_iter``.
+
+    Raises
+    ------
+    InputError
+        When the data support fewer than two components.
+    """
+    picks = mne.pick_types(raw.info, eeg=True, exclude="bads")
+    probe = raw.get_data(picks=picks)[:, ::max(1, raw.n_times // 20000)]
+    rank = data_rank(probe, params.rank_tol)
+    n_components, decim = ica_size(raw.n_times, rank, params)
+    if n_components < 2:
+        raise InputError(source_of(raw), f"{raw.n_times} samples of rank {rank} support {n_components} independent "
+                                         "component(s); ICA needs at least 2")
+    ica = mne.preprocessing.ICA(n_components=n_components, method=params.method,
+                                fit_params=dict(ortho=False, extended=True), random_state=params.random_state,
+                                max_iter=params.max_iter)
+    ica.fit(raw, picks=picks, decim=decim, verbose="error")
+    logger.info("ICA: %d components from rank %d, fitted on every %d-th sample", n_components, rank, decim)
+    return ica, {"rank": rank, "n_components": n_components, "decim": decim,
+                 "n_samples_fitted": int(ica.n_samples_), "n_iter": int(ica.n_iter_)}

@@ -1,0 +1,48 @@
+"""ICLabel class probabilities (mne-icalabel, onnx backend) as a cross-check of ADJUST.
+
+ICLabel was trained on average-referenced, 1–100 Hz filtered data decomposed
+by extended infomax. The chain gives it average-referenced data and picard's
+extended-infomax solution, but band-passed 2–50 Hz as the study did: that is
+outside ICLabel's training conditions (the spectra it sees lack 1–2 Hz and
+everything above 50 Hz), so its probabilities are recorded, not acted upon.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import mne
+import numpy as np
+from mne_icalabel.iclabel import iclabel_label_components
+
+from pipeline.preprocess.recording import channel_positions
+
+logger = logging.getLogger(__name__)
+
+#: ICLabel's classes, in the order of its output columns.
+ICLABEL_CLASSES = ("brain", "muscle artifact", "eye blink", "heart beat", "line noise", "channel noise", "other")
+#: The conditions the probabilities were computed under, for the QC record.
+CONDITIONS_NOTE = ("data band-passed 2-50 Hz (ICLabel was trained on 1-100 Hz): probabilities are a cross-check, "
+                   "not the rejection decision")
+
+
+def iclabel_probabilities(raw: mne.io.BaseRaw, ica: mne.preprocessing.ICA) -> tuple[np.ndarray | None, str]:
+    """ICLabel's probabilities for each component, or None with the reason it could not run.
+
+    Parameters
+    ----------
+    raw : mne.io.BaseRaw
+        The average-referenced recording the ICA was fitted on.
+    ica : mne.preprocessing.ICA
+
+    Returns
+    -------
+    probabilities : array, shape (n_components, 7) | None
+        Columns in the order of :data:`ICLABEL_CLASSES`.
+    note : str
+        Under which conditions they were computed, or why they are missing.
+    """
+    if channel_positions(raw.info, ica.ch_names) is None:
+        return None, "skipped: channels without positions (ICLabel needs scalp maps)"
+    probabilities = iclabel_label_components(raw, ica, inplace=False, backend="onnx")
+    return np.asarray(probabilities, dtype=float), CONDITIONS_NOTE
