@@ -133,6 +133,16 @@ class ICAParams:
     """Seed of the unmixing initialisation, so the same input gives the same components."""
     max_iter: int = 500
     """Iteration limit of picard."""
+    fit_data: str = "before_asr"
+    """What the unmixing is learned from: ``"before_asr"``, the band-passed
+    recording without its bad channels (average reference), or ``"after_asr"``,
+    the ASR output. The components are removed from the ASR output either way,
+    so the signal goes through ASR, then ICA, as in the study. ICA assumes a
+    fixed mixing, which ASR's window-by-window reconstruction breaks; and at
+    the study's cutoff ASR already removes most of each blink (see the QC
+    record's ``validation`` on simulated data), so an ICA learned after it has
+    no ocular component to find and ADJUST's EM thresholds then split the
+    brain components instead."""
     rank_tol: float = 1e-6
     """Singular values below this fraction of the largest count as zero when the data's rank is read."""
     min_samples_per_weight: float = 20.0

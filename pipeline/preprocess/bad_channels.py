@@ -137,11 +137,14 @@ def prediction_correlations(data: np.ndarray, projectors: np.ndarray, window: in
     -------
     array, shape (n_channels, n_windows)
     """
+    n_subsets, n_channels, _ = projectors.shape
+    stacked = projectors.reshape(n_subsets * n_channels, n_channels).astype(np.float32)
     n_windows = data.shape[1] // window
-    correlations = np.empty((data.shape[0], n_windows))
+    correlations = np.empty((n_channels, n_windows))
     for w in range(n_windows):
         x = data[:, w * window:(w + 1) * window]
-        prediction = np.median(projectors @ x, axis=0)
+        predictions = (stacked @ x.astype(np.float32)).reshape(n_subsets, n_channels, window)
+        prediction = np.median(predictions, axis=0).astype(float)
         numerator = np.sum(x * prediction, axis=1)
         denominator = np.sqrt(np.sum(x**2, axis=1) * np.sum(prediction**2, axis=1))
         correlations[:, w] = np.divide(numerator, denominator, out=np.zeros(len(x)), where=denominator > 0)

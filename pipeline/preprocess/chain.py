@@ -6,9 +6,12 @@ average reference.
 
 Bad channels are found on the resampled recording before the band-pass (the
 noise criterion needs the band above 50 Hz) and are left out of ASR and ICA.
-ICA is fitted on the ASR output re-referenced to the average of the good
-channels, which is what ADJUST's maps and ICLabel expect; its rank (one less
-than the good channels) sets the number of components. After the removal,
+ICA is learned from the band-passed recording without its bad channels
+(``parameters.ica.fit_data``, see its documentation for why not from the ASR
+output), re-referenced to the average of the good channels, which is what
+ADJUST's maps and ICLabel expect; its rank (one less than the good channels)
+sets the number of components. The rejected components are then removed from
+the (average-referenced) ASR output. After the removal,
 the bad channels are interpolated from the good ones by spherical splines
 and all channels are re-referenced to their average. Without electrode
 positions the correlation criterion, ADJUST's spatial features and ICLabel
@@ -47,6 +50,8 @@ from pipeline.preprocess.resample import resample_raw
 
 logger = logging.getLogger(__name__)
 
+#: Values of ``parameters.ica.fit_data``.
+FIT_DATA = ("before_asr", "after_asr")
 STAGES = ("resample", "bandpass", "bad_channels", "asr", "ica", "adjust", "iclabel", "removal", "interpolate",
           "reference")
 
@@ -204,9 +209,12 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
             facts.update(done)
             qc["asr"] = {"share_changed": done["share_changed"], "cutoff": done["cutoff"]}
         with stage("ica") as facts:
-            raw_ica = cleaned_asr.copy().set_eeg_reference("average", projection=False, verbose="error")
+            if params.ica.fit_data not in FIT_DATA:
+                raise InputError(None, f"parameters.ica.fit_data must be one of {FIT_DATA}, not {params.ica.fit_data!r}")
+            fit_source = filtered if params.ica.fit_data == "before_asr" else cleaned_asr
+            raw_ica = fit_source.copy().set_eeg_reference("average", projection=False, verbose="error")
             ica, done = fit_ica(raw_ica, params.ica)
-            facts.update(done)
+            facts.update({"fit_data": params.ica.fit_data, **done})
         with stage("adjust") as facts:
             adjust = run_adjust(ica, raw_ica, params.adjust)
             facts["artifacts"] = adjust.artifacts
@@ -216,9 +224,10 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
             override = None if ica_override is None else load_override(ica_override, ica.n_components_)
             rules = rejection_rules(adjust, override)
             ica.exclude = list(rules)
-            picks = mne.pick_types(raw_ica.info, eeg=True, exclude="bads")
-            before = raw_ica.get_data(picks=picks)
-            clean = ica.apply(raw_ica.copy(), exclude=ica.exclude, verbose="error")
+            clean = cleaned_asr.copy().set_eeg_reference("average", projection=False, verbose="error")
+            picks = mne.pick_types(clean.info, eeg=True, exclude="bads")
+            before = clean.get_data(picks=picks)
+            ica.apply(clean, exclude=ica.exclude, verbose="error")
             after = clean.get_data(picks=picks)
             variance_removed = float(1 - np.sum(np.var(after, axis=1)) / np.sum(np.var(before, axis=1)))
             facts.update({"rejected": ica.exclude, "variance_removed": variance_removed})

@@ -1,0 +1,164 @@
+"""Scores of the cleaning chain against a simulated recording's ground truth.
+
+Only tests and the QC record's ``validation`` section of simulated data use
+this: the chain itself never sees the truth. Scores:
+
+- bad channels: recall and precision of the planted ones;
+- blinks: the component whose activation correlates best with the planted
+  blink source, its |r|, and whether it was rejected with a blink or eye label;
+- the conflict (anterior-cingulate) source: the component whose scalp map
+  correlates best with the planted (average-referenced) pattern — its evoked
+  time course is too sparse to pick a component by — and whether it was kept;
+- ASR: per-channel correlation between its input and output on stretches
+  without transient artifacts, and the RMS ratio (output/input) within the
+  planted EMG bursts on the channels they reach.
+"""
+
+from __future__ import annotations
+
+import json
+from fractions import Fraction
+from os import PathLike
+from pathlib import Path
+
+import mne
+import numpy as np
+from scipy.signal import resample_poly
+
+from pipeline.errors import InputError
+from pipeline.preprocess.adjust import BLINK, HORIZONTAL_EYE, VERTICAL_EYE
+
+#: Artifact kinds that come and go (line noise and drift last the whole recording).
+TRANSIENT_KINDS = ("blink", "saccade", "emg", "pop")
+#: Seconds around each transient artifact left out of the "artifact-free" stretches: half an ASR
+#: window, the band-pass's ringing (half its 1.65-s FIR) and a little more.
+ARTIFACT_MARGIN_S = 1.0
+#: Labels that count as an eye label for a blink component.
+EYE_LABELS = (BLINK, VERTICAL_EYE, HORIZONTAL_EYE)
+
+
+def load_truth(truth_json: str | PathLike) -> tuple[dict, dict[str, np.ndarray]]:
+    """Read a ``…_truth.json`` and the ``…_sources.npz`` it names (beside it)."""
+    truth_json = Path(truth_json)
+    try:
+        truth = json.loads(truth_json.read_text())
+        with np.load(truth_json.parent / truth["sources_file"]) as archive:
+            sources = {name: archive[name] for name in archive.files}
+    except (OSError, ValueError, KeyError) as err:
+        raise InputError(truth_json, f"cannot read the ground truth: {err}") from err
+    return truth, sources
+
+
+def to_rate(course: np.ndarray, sfreq_from: float, sfreq_to: float, n_times: int) -> np.ndarray:
+    """Resample a planted time course to the cleaned rate and length."""
+    ratio = Fraction(sfreq_to / sfreq_from).limit_denominator(1000)
+    out = resample_poly(np.asarray(course, dtype=float), ratio.numerator, ratio.denominator)
+    return np.pad(out[:n_times], (0, max(0, n_times - len(out))))
+
+
+def abs_correlations(activations: np.ndarray, course: np.ndarray) -> np.ndarray:
+    """|Pearson r| of each row of ``activations`` with ``course``."""
+    a = activations - activations.mean(axis=1, keepdims=True)
+    c = course - course.mean()
+    denominator = np.linalg.norm(a, axis=1) * np.linalg.norm(c)
+    return np.abs(a @ c) / np.where(denominator > 0, denominator, np.inf)
+
+
+def score_bad_channels(found: dict[str, str], planted: dict[str, str]) -> dict:
+    """Recall and precision of the detected bad channels (None when undefined)."""
+    hits = sorted(set(found) & set(planted))
+    return {"planted": planted, "found": sorted(found), "true_positives": len(hits),
+            "recall": len(hits) / len(planted) if planted else None,
+            "precision": len(hits) / len(found) if found else None}
+
+
+def artifact_mask(truth: dict, sfreq: float, n_times: int, kinds: tuple[str, ...], margin_s: float) -> np.ndarray:
+    """Samples within ``margin_s`` of an artifact of one of ``kinds``."""
+    mask = np.zeros(n_times, dtype=bool)
+    for artifact in truth["artifacts"]:
+        if artifact["kind"] in kinds:
+            for onset, duration in zip(artifact["onsets_s"], artifact["durations_s"]):
+                start = max(0, int((onset - margin_s) * sfreq))
+                mask[start:max(start, int(np.ceil((onset + duration + margin_s) * sfreq)))] = True
+    return mask
+
+
+def _component_match(activations: np.ndarray, course: np.ndarray, components: list[dict]) -> dict:
+    r = abs_correlations(activations, course)
+    best = int(np.argmax(r))
+    record = components[best]
+    return {"component": best, "abs_r": float(r[best]), "rejected": record["rejected"],
+            "labels": record["adjust_labels"]}
+
+
+def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.BaseRaw,
+                   raw_after_asr: mne.io.BaseRaw, truth: dict, sources: dict[str, np.ndarray]) -> dict:
+    """Score one cleaned recording against its ground truth.
+
+    Parameters
+    ----------
+    qc : dict
+        The chain's QC record.
+    ica : mne.preprocessing.ICA
+        The fitted ICA; its activations are taken on the data it was fitted on
+        (``qc["stages"]["ica"]["fit_data"]``), average-referenced.
+    raw_before_asr, raw_after_asr : mne.io.BaseRaw
+        The band-passed recording before and after ASR, bad channels marked.
+    truth : dict
+        The ground truth (docs/contracts.md).
+    sources : dict
+        Planted time courses at the truth's rate.
+
+    Returns
+    -------
+    dict
+        ``bad_channels``, ``blink`` (or None without blinks), ``conflict`` (or None), ``asr``.
+    """
+    sfreq, n_times = raw_after_asr.info["sfreq"], raw_after_asr.n_times
+    fitted_on = raw_before_asr if qc["stages"]["ica"]["fit_data"] == "before_asr" else raw_after_asr
+    activations = ica.get_sources(fitted_on.copy().set_eeg_reference("average", verbose="error")).get_data()
+    components = qc["ica"]["components"]
+    scores = {"bad_channels": score_bad_channels(qc["bad_channels"], truth["bad_channels"])}
+
+    def planted(name: str) -> np.ndarray | None:
+        course = sources.get(name)
+        if course is None or not np.any(course):
+            return None
+        return to_rate(course, truth["sfreq"], sfreq, n_times)
+
+    blink = planted("blink")
+    scores["blink"] = None if blink is None else _component_match(activations, blink, components)
+    if scores["blink"] is not None:
+        scores["blink"]["eye_label"] = any(label in EYE_LABELS for label in scores["blink"]["labels"])
+    conflict = planted("conflict")
+    scores["conflict"] = None
+    if conflict is not None:
+        maps = ica.get_components()
+        pattern = np.array([truth["conflict_source"]["pattern"].get(ch, 0.0) for ch in ica.ch_names])
+        map_r = abs_correlations(maps.T, pattern - pattern.mean())
+        best = int(np.argmax(map_r))
+        scores["conflict"] = {"component": best, "map_abs_r": float(map_r[best]),
+                              "time_abs_r": float(abs_correlations(activations[best:best + 1], conflict)[0]),
+                              "labels": components[best]["adjust_labels"], "kept": not components[best]["rejected"]}
+
+    picks = mne.pick_types(raw_after_asr.info, eeg=True, exclude="bads")
+    before, after = raw_before_asr.get_data(picks=picks), raw_after_asr.get_data(picks=picks)
+    clean = ~artifact_mask(truth, sfreq, n_times, TRANSIENT_KINDS, ARTIFACT_MARGIN_S)
+    correlations = [float(np.corrcoef(b[clean], a[clean])[0, 1]) for b, a in zip(before, after)]
+    names = [raw_after_asr.ch_names[i] for i in picks]
+    emg_ratios = []
+    for artifact in truth["artifacts"]:
+        if artifact["kind"] != "emg":
+            continue
+        inside = artifact_mask({"artifacts": [artifact]}, sfreq, n_times, ("emg",), 0.0)
+        rows = [names.index(ch) for ch in artifact["channels"] if ch in names]
+        if inside.any() and rows:
+            rms_before = np.sqrt(np.mean(before[np.ix_(rows, inside)] ** 2))
+            rms_after = np.sqrt(np.mean(after[np.ix_(rows, inside)] ** 2))
+            emg_ratios.append(float(rms_after / rms_before))
+    scores["asr"] = {"clean_share": float(clean.mean()),
+                     "clean_correlation_min": float(np.min(correlations)) if clean.any() else None,
+                     "clean_correlation_median": float(np.median(correlations)) if clean.any() else None,
+                     "emg_rms_ratio": emg_ratios,
+                     "share_changed": qc["asr"]["share_changed"]}
+    return scores
