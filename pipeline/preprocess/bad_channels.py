@@ -8,7 +8,11 @@ and ``clean_channels`` (see the project's cleaning notes), not from its code:
   below ``flat_amplitude_ratio`` of the median channel's.
 - **high-frequency noise**: the ratio of the robust amplitude above
   ``noise_split_hz`` to that below it, robustly z-scored across channels,
-  above ``line_noise_z``. Skipped when the recording holds nothing above the
+  above ``line_noise_z``. Unlike clean_rawdata, which takes the ratio over
+  the whole recording, the ratio is the median over the
+  ``correlation_window_s`` windows: a poor contact is noisy all the time,
+  while muscle bursts over the temporal channels come and go (ASR and ICA
+  deal with them) and otherwise push those channels over the threshold. Skipped when the recording holds nothing above the
   split (``info["lowpass"]``, e.g. an upsampled 100 Hz file).
 - **poorly predicted**: in ``correlation_window_s`` windows each channel is
   correlated with the median of spherical-spline predictions from
@@ -211,7 +215,12 @@ def _noise_criterion(raw, names, data, sfreq, params, result) -> None:
                                             f"(low-pass {lowpass:g} Hz)"}
         return
     low = mne.filter.filter_data(data, sfreq, None, params.noise_split_hz, verbose="error")
-    noisiness = robust_sd(data - low) / np.maximum(robust_sd(low), np.finfo(float).tiny)
+    window = int(round(params.correlation_window_s * sfreq))
+    n_windows = data.shape[1] // window
+    shape = (len(data), n_windows, window)
+    high_sd = robust_sd((data - low)[:, :n_windows * window].reshape(shape))
+    low_sd = robust_sd(low[:, :n_windows * window].reshape(shape))
+    noisiness = np.median(high_sd / np.maximum(low_sd, np.finfo(float).tiny), axis=1)
     spread = max(float(robust_sd(noisiness)), np.finfo(float).tiny)
     z = (noisiness - np.median(noisiness)) / spread
     for name, score in zip(names, z):
