@@ -200,10 +200,11 @@ def em_threshold(values: np.ndarray, params: ADJUSTParams) -> float:
         if loglik - previous < params.em_tol * x.size:
             break
         previous = loglik
-    return _gaussian_crossing(prior, mean, var, mid)
+    return gaussian_crossing(prior, mean, var, mid)
 
 
-def _gaussian_crossing(prior: np.ndarray, mean: np.ndarray, var: np.ndarray, fallback: float) -> float:
+def gaussian_crossing(prior: np.ndarray, mean: np.ndarray, var: np.ndarray, fallback: float) -> float:
+    """Root of P1·N(t; μ1, σ1²) = P2·N(t; μ2, σ2²) between μ1 and μ2, else ``fallback``."""
     (p1, p2), (m1, m2), (v1, v2) = prior, mean, var
     a = 1 / (2 * v2) - 1 / (2 * v1)
     b = m1 / v1 - m2 / v2

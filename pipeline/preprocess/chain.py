@@ -16,7 +16,10 @@ the bad channels are interpolated from the good ones by spherical splines
 and all channels are re-referenced to their average. Without electrode
 positions the correlation criterion, ADJUST's spatial features and ICLabel
 cannot run (said so in the QC record) and bad channels are dropped instead
-of interpolated.
+of interpolated. A recording with no channel typed EEG (the reader types
+channels without a known position ``misc``: a BioSemi file named A1…A16, an
+XDF stream without labels) has those ``misc`` channels cleaned in this
+position-free way, with a warning.
 """
 
 from __future__ import annotations
@@ -140,8 +143,13 @@ def _eeg_only(raw: mne.io.BaseRaw, params: Parameters) -> mne.io.BaseRaw:
     path = source_of(raw)
     picks = mne.pick_types(raw.info, eeg=True, exclude=[])
     if len(picks) == 0:
-        raise InputError(path, "no EEG channels to clean")
+        picks = mne.pick_types(raw.info, misc=True, exclude=[])
+        if len(picks) == 0:
+            raise InputError(path, "no EEG channels to clean")
+        logger.warning("no channel is typed EEG; cleaning the %d channels without a known kind (misc) as "
+                       "position-free EEG", len(picks))
     eeg = raw.copy().pick(picks).load_data()
+    eeg.set_channel_types(dict.fromkeys(eeg.ch_names, "eeg"), on_unit_change="ignore", verbose="error")
     eeg.info["bads"] = []
     if not np.all(np.isfinite(eeg._data)):
         raise InputError(path, "the EEG contains NaN or infinite samples")

@@ -64,7 +64,7 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
         raise InputError(source_of(raw), f"{raw.n_times} samples of rank {rank} support {n_components} independent "
                                          "component(s); ICA needs at least 2")
     ica = mne.preprocessing.ICA(n_components=n_components, method=params.method,
-                                fit_params=dict(ortho=False, extended=True), random_state=params.random_state,
+                                fit_params=dict(ortho=False, extended=True), rng=params.random_state,
                                 max_iter=params.max_iter)
     ica.fit(raw, picks=picks, decim=decim, verbose="error")
     logger.info("ICA: %d components from rank %d, fitted on every %d-th sample", n_components, rank, decim)

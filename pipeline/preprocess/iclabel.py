@@ -10,6 +10,7 @@ everything above 50 Hz), so its probabilities are recorded, not acted upon.
 from __future__ import annotations
 
 import logging
+import warnings
 
 import mne
 import numpy as np
@@ -44,5 +45,8 @@ def iclabel_probabilities(raw: mne.io.BaseRaw, ica: mne.preprocessing.ICA) -> tu
     """
     if channel_positions(raw.info, ica.ch_names) is None:
         return None, "skipped: channels without positions (ICLabel needs scalp maps)"
-    probabilities = iclabel_label_components(raw, ica, inplace=False, backend="onnx")
+    with warnings.catch_warnings():
+        # the band is outside ICLabel's training conditions by design; CONDITIONS_NOTE records it
+        warnings.filterwarnings("ignore", message=".*not filtered between 1 and 100 Hz.*")
+        probabilities = iclabel_label_components(raw, ica, inplace=False, backend="onnx")
     return np.asarray(probabilities, dtype=float), CONDITIONS_NOTE

@@ -5,7 +5,7 @@ this: the chain itself never sees the truth. Scores:
 
 - bad channels: recall and precision of the planted ones;
 - blinks: the component whose activation correlates best with the planted
-  blink source, its |r|, and whether it was rejected with a blink or eye label;
+  blink source (resampled and band-passed like the recording), its |r|, and whether it was rejected with a blink or eye label;
 - the conflict (anterior-cingulate) source: the component whose scalp map
   correlates best with the planted (average-referenced) pattern — its evoked
   time course is too sparse to pick a component by — and whether it was kept;
@@ -120,11 +120,15 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
     components = qc["ica"]["components"]
     scores = {"bad_channels": score_bad_channels(qc["bad_channels"], truth["bad_channels"])}
 
+    band = qc["stages"]["bandpass"]
+
     def planted(name: str) -> np.ndarray | None:
+        """The planted time course as it appears in the analysed band (same rate and band-pass)."""
         course = sources.get(name)
         if course is None or not np.any(course):
             return None
-        return to_rate(course, truth["sfreq"], sfreq, n_times)
+        resampled = to_rate(course, truth["sfreq"], sfreq, n_times)
+        return mne.filter.filter_data(resampled, sfreq, band["l_freq"], band["h_freq"], verbose="error")
 
     blink = planted("blink")
     scores["blink"] = None if blink is None else _component_match(activations, blink, components)

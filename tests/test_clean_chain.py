@@ -1,0 +1,175 @@
+"""The cleaning chain end to end: real recordings, the CLI, the QC record, overrides and bad inputs."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import mne
+import numpy as np
+import pytest
+
+from pipeline.channels import CH_NAMES_32, MONTAGE_NAME
+from pipeline.cli import main
+from pipeline.errors import InputError
+from pipeline.parameters import Parameters
+from pipeline.preprocess.chain import clean_file, load_override, run_clean, run_clean_stage
+
+REAL_FILES = ["testbva.vhdr", "test.bdf", "test.edf", "xdf-examples/clock_resets.xdf"]
+COMPONENT_KEYS = {"index", "adjust", "adjust_labels", "iclabel", "iclabel_label", "rejected", "rule"}
+
+
+def synthetic_raw(seconds: float = 30.0, sfreq: float = 250.0, n_channels: int = 32, seed: int = 0) -> mne.io.RawArray:
+    """Spatially smooth random EEG on the 32-channel cap (sources projected through smooth maps)."""
+    rng = np.random.default_rng(seed)
+    info = mne.create_info(list(CH_NAMES_32[:n_channels]), sfreq, "eeg")
+    info.set_montage(MONTAGE_NAME)
+    pos = np.array([ch["loc"][:3] for ch in info["chs"]])
+    pos = pos / np.linalg.norm(pos, axis=1, keepdims=True)
+    n_times = int(seconds * sfreq)
+    n_sources = 12
+    maps = np.stack([np.exp(3 * pos @ rng.normal(size=3) / 2) for _ in range(n_sources)], axis=1)
+    sources = np.cumsum(rng.standard_normal((n_sources, n_times)), axis=1)
+    sources -= mne.filter.filter_data(sources, sfreq, None, 1.0, verbose="error")
+    data = maps @ sources + 0.3 * rng.standard_normal((n_channels, n_times))
+    return mne.io.RawArray(data / data.std() * 10e-6, info, verbose="error")
+
+
+@pytest.mark.parametrize("name", REAL_FILES)
+def test_chain_on_real_recordings(real_data, tmp_path, name):
+    outputs = clean_file(real_data / name, tmp_path)
+    assert set(outputs) == {"clean", "ica", "qc"} and all(p.is_file() for p in outputs.values())
+    qc = json.loads(outputs["qc"].read_text())
+    assert set(qc) >= {"input", "stages", "bad_channels", "asr", "ica", "override"}
+    assert list(qc["stages"]) == ["resample", "bandpass", "bad_channels", "asr", "ica", "adjust", "iclabel",
+                                  "removal", "interpolate", "reference"]
+    assert all(stage["seconds"] >= 0 for stage in qc["stages"].values())
+    assert 0.0 <= qc["asr"]["share_changed"] <= 1.0
+    components = qc["ica"]["components"]
+    assert len(components) == qc["ica"]["n_components"] >= 2
+    assert all(set(c) == COMPONENT_KEYS for c in components)
+    assert all(c["rejected"] == (c["rule"] is not None) for c in components)
+    clean = mne.io.read_raw_fif(outputs["clean"], verbose="error")
+    assert clean.info["sfreq"] == 250.0
+    np.testing.assert_allclose(clean.get_data().mean(axis=0), 0.0, atol=1e-12)  # average reference
+    ica = mne.preprocessing.read_ica(outputs["ica"], verbose="error")
+    assert ica.exclude == [c["index"] for c in components if c["rejected"]]
+
+
+def test_cli_clean_prints_outputs(real_data, tmp_path, capsys):
+    assert main(["clean", str(real_data / "test.edf"), "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out.split()
+    assert [p.rsplit("/", 1)[-1] for p in printed] == ["test_desc-clean_eeg.fif", "test_ica.fif", "test_qc.json"]
+
+
+def test_cli_clean_bad_input_exit_status(tmp_path, capsys):
+    raw = synthetic_raw(seconds=4.0)
+    path = tmp_path / "short_raw.fif"
+    raw.save(path, verbose="error")
+    assert main(["clean", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "short_raw.fif" in err and "shorter than" in err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_real_bdf_positions_missing_is_said(real_data):
+    from pipeline.io.eeg import read_raw
+
+    result = run_clean(read_raw(real_data / "test.bdf"), Parameters())
+    stages = result.qc["stages"]
+    assert "skipped" in stages["bad_channels"]["correlation"]
+    assert stages["iclabel"]["note"].startswith("skipped")
+    assert all(c["adjust"]["SAD"] is None and not c["rejected"] for c in result.qc["ica"]["components"])
+
+
+def test_upsampled_recording_skips_noise_criterion(real_data):
+    from pipeline.io.eeg import read_raw
+
+    result = run_clean(read_raw(real_data / "testbva.vhdr"), Parameters())
+    assert result.qc["stages"]["resample"]["direction"] == "up"
+    assert "skipped" not in result.qc["stages"]["bad_channels"]["noise"]  # 200 Hz input: 50-100 Hz recorded
+    slow = synthetic_raw(seconds=30.0, sfreq=100.0)
+    slow_result = run_clean(slow, Parameters())
+    assert "skipped" in slow_result.qc["stages"]["bad_channels"]["noise"]
+
+
+@pytest.mark.parametrize(("make", "message"), [
+    (lambda: synthetic_raw(seconds=6.0), "shorter than"),
+    (lambda: synthetic_raw(n_channels=3), "at least 4"),
+    (lambda: synthetic_raw(sfreq=64.0), "below the lowest"),
+])
+def test_unusable_inputs_raise_input_error(make, message):
+    with pytest.raises(InputError, match=message):
+        run_clean(make(), Parameters())
+
+
+def test_mostly_flat_recording_is_unusable():
+    raw = synthetic_raw()
+    raw._data[:20] = 1e-6
+    with pytest.raises(InputError, match="20 of 32 EEG channels are bad.*unusable"):
+        run_clean(raw, Parameters())
+
+
+def test_nan_samples_raise():
+    raw = synthetic_raw()
+    raw._data[3, 100] = np.nan
+    with pytest.raises(InputError, match="NaN"):
+        run_clean(raw, Parameters())
+
+
+def test_flat_channel_found_and_interpolated():
+    raw = synthetic_raw(seed=2)
+    raw._data[CH_NAMES_32.index("C3")] = 0.0
+    result = run_clean(raw, Parameters())
+    assert result.qc["bad_channels"] == {"C3": "flat"}
+    assert result.qc["stages"]["interpolate"]["channels"] == ["C3"]
+    c3 = result.raw_clean.get_data(picks="C3")[0]
+    assert np.std(c3) > 0.2 * np.median(np.std(result.raw_clean.get_data(), axis=1))
+    assert result.raw_clean.info["bads"] == []
+
+
+def test_same_input_same_output():
+    raw = synthetic_raw(seed=3)
+    first, second = run_clean(raw, Parameters()), run_clean(raw, Parameters())
+    np.testing.assert_array_equal(first.raw_clean.get_data(), second.raw_clean.get_data())
+    assert first.qc["ica"]["components"] == second.qc["ica"]["components"]
+
+
+def test_override_wins_over_adjust(tmp_path):
+    raw = synthetic_raw(seed=4)
+    base = run_clean(raw, Parameters())
+    adjust_rejected = {c["index"] for c in base.qc["ica"]["components"] if c["rejected"]}
+    kept = sorted(set(range(base.qc["ica"]["n_components"])) - adjust_rejected)
+    override = tmp_path / "override.yaml"
+    override.write_text(f"reject: [{kept[0]}]\nkeep: {sorted(adjust_rejected)}\n")
+    result = run_clean(raw, Parameters(), ica_override=override)
+    assert result.ica.exclude == [kept[0]]
+    record = result.qc["ica"]["components"][kept[0]]
+    assert record["rejected"] and record["rule"] == "override"
+    assert result.qc["override"] == str(override)
+
+
+def test_override_errors_name_the_file(tmp_path):
+    path = tmp_path / "override.json"
+    path.write_text(json.dumps({"reject": [99]}))
+    with pytest.raises(InputError, match="override.json.*between 0 and 9"):
+        load_override(path, 10)
+    path.write_text(json.dumps({"rejekt": [1]}))
+    with pytest.raises(InputError, match='"reject" and/or "keep"'):
+        load_override(path, 10)
+    with pytest.raises(InputError, match="both"):
+        load_override({"reject": [1], "keep": [1]}, 10)
+
+
+def test_run_clean_stage_writes_outputs(tmp_path):
+    raw = synthetic_raw(seed=5)
+    src = tmp_path / "sub-01_acq-eyesopen_desc-import_eeg.fif"
+    raw.save(src, verbose="error")
+    out = tmp_path / "derivatives"
+    paths = run_clean_stage(src, out / "x_desc-clean_eeg.fif", out / "x_ica.fif", out / "x_qc.json",
+                            replace(Parameters(), adjust=replace(Parameters().adjust, epoch_s=4.0)))
+    assert all(p.is_file() for p in paths.values())
+    assert sorted(p.name for p in out.iterdir()) == ["x_desc-clean_eeg.fif", "x_ica.fif", "x_qc.json"]
+    assert json.loads(paths["qc"].read_text())["parameters"]["adjust"]["epoch_s"] == 4.0
+    with pytest.raises(InputError, match="no such file"):
+        run_clean_stage(tmp_path / "missing.fif", out / "a.fif", out / "b_ica.fif", out / "c.json", Parameters())
