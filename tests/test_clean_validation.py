@@ -1,0 +1,115 @@
+"""Scoring the cleaning chain against ground truth: the scorers on constructed mixtures, then the chain on
+simulated recordings (bad channels, blink component, anterior-cingulate component, ASR)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import mne
+import numpy as np
+import pytest
+
+from pipeline.parameters import Parameters
+from pipeline.preprocess.chain import run_clean, run_clean_stage
+from pipeline.preprocess.validation import (abs_correlations, artifact_mask, load_truth, score_bad_channels,
+                                            score_cleaning, to_rate)
+
+sys.path.insert(0, str(Path(__file__).parent))
+from eeg_sim_events import synthetic_events  # noqa: E402
+
+DURATION_S = 90.0
+SEEDS = (10, 11, 12)  # drawn participants: a noisy channel; a flat one; one of each
+
+
+def test_score_bad_channels_counts():
+    score = score_bad_channels({"Cz": "flat", "T7": "high-frequency noise"}, {"Cz": "flat", "O1": "noisy"})
+    assert (score["true_positives"], score["recall"], score["precision"]) == (1, 0.5, 0.5)
+    assert score_bad_channels({}, {})["recall"] is None
+
+
+def test_abs_correlations_find_the_blink_in_a_known_mixture():
+    rng = np.random.default_rng(0)
+    n_times = 5000
+    blink = np.zeros(n_times)
+    for onset in (500, 1700, 3100, 4200):
+        blink[onset:onset + 80] = np.hanning(80)
+    sources = np.vstack([blink, rng.standard_normal((3, n_times))])
+    mixing = rng.normal(size=(4, 4))
+    unmixed = np.linalg.inv(mixing) @ (mixing @ sources)  # the exact unmixing recovers each source
+    r = abs_correlations(unmixed[::-1], blink)
+    assert int(np.argmax(r)) == 3 and r[3] == pytest.approx(1.0)
+    assert np.all(r[:3] < 0.1)
+
+
+def test_artifact_mask_and_rate_conversion():
+    truth = {"artifacts": [{"kind": "blink", "onsets_s": [1.0], "durations_s": [0.5]},
+                           {"kind": "drift", "onsets_s": [0.0], "durations_s": [10.0]}]}
+    mask = artifact_mask(truth, 100.0, 1000, ("blink",), 0.25)
+    assert mask.sum() == 100 and mask[75] and mask[174] and not mask[74] and not mask[175]
+    course = np.sin(2 * np.pi * 3 * np.arange(4000) / 1000)
+    resampled = to_rate(course, 1000, 250, 1000)
+    np.testing.assert_allclose(resampled[100:900], np.sin(2 * np.pi * 3 * np.arange(100, 900) / 250), atol=1e-3)
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    """Clean three simulated task recordings; the first goes through the Snakemake stage with its truth files."""
+    from pipeline.simulate.eeg.bids import write_recording
+    from pipeline.simulate.eeg.recording import simulate_recording
+    from pipeline.simulate.eeg.traits import EEGTraits
+
+    root = tmp_path_factory.mktemp("sim")
+    results = []
+    for k, seed in enumerate(SEEDS):
+        rng = np.random.default_rng(seed)
+        traits = EEGTraits.draw(rng)
+        raw, truth, sources = simulate_recording("task", duration_s=DURATION_S, events=synthetic_events(DURATION_S, rng),
+                                                 traits=traits, rng=rng)
+        if k == 0:
+            paths = write_recording(raw, truth, sources, root, "01", "singularity", "openloop")
+            fif = root / "sub-01_acq-openloop_desc-import_eeg.fif"
+            raw.save(fif, verbose="error")
+            out = run_clean_stage(fif, root / "c_desc-clean_eeg.fif", root / "c_ica.fif", root / "c_qc.json",
+                                  Parameters(), truth=paths["truth"])
+            qc = json.loads(out["qc"].read_text())
+            truth, _ = load_truth(paths["truth"])
+            results.append((truth, qc["validation"]))
+        else:
+            result = run_clean(raw, Parameters())
+            results.append((truth, score_cleaning(result.qc, result.ica, result.raw_before_asr,
+                                                  result.raw_after_asr, truth, sources)))
+    return results
+
+
+def test_planted_bad_channels_found(simulated):
+    planted = sum(len(truth["bad_channels"]) for truth, _ in simulated)
+    found = sum(len(score["bad_channels"]["found"]) for _, score in simulated)
+    hits = sum(score["bad_channels"]["true_positives"] for _, score in simulated)
+    assert planted >= 3  # the drawn participants do have faulty channels
+    assert hits / planted >= 0.9 and hits / found >= 0.9
+
+
+def test_blink_component_rejected_with_eye_label(simulated):
+    for _, score in simulated:
+        blink = score["blink"]
+        assert blink["abs_r"] >= 0.8
+        assert blink["rejected"] and blink["eye_label"], blink
+
+
+def test_conflict_component_kept(simulated):
+    for _, score in simulated:
+        conflict = score["conflict"]
+        assert conflict["map_abs_r"] >= 0.5  # a component that does carry the planted pattern
+        assert conflict["kept"], conflict
+
+
+def test_asr_keeps_clean_stretches_and_shrinks_emg(simulated):
+    ratios = []
+    for _, score in simulated:
+        assert score["asr"]["clean_share"] > 0.1
+        assert score["asr"]["clean_correlation_min"] >= 0.99
+        ratios.extend(score["asr"]["emg_rms_ratio"])
+    assert ratios and max(ratios) <= 1.0 + 1e-9
+    assert np.mean(ratios) < 1.0  # some bursts are shrunk; see the report for the figures
