@@ -30,7 +30,7 @@ import time
 import warnings
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from os import PathLike
 from pathlib import Path
 
@@ -183,6 +183,8 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
         When the recording is too short, has too few (usable) channels, a rate
         too low, non-finite samples, or the override is malformed.
     """
+    if params.ica.fit_data not in FIT_DATA:
+        raise InputError(None, f"parameters.ica.fit_data must be one of {FIT_DATA}, not {params.ica.fit_data!r}")
     qc: dict = {"input": {"path": source_of(raw), "sfreq": float(raw.info["sfreq"]), "n_channels": len(raw.ch_names),
                           "n_samples": int(raw.n_times)},
                 "stages": {}}
@@ -217,8 +219,6 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
             facts.update(done)
             qc["asr"] = {"share_changed": done["share_changed"], "cutoff": done["cutoff"]}
         with stage("ica") as facts:
-            if params.ica.fit_data not in FIT_DATA:
-                raise InputError(None, f"parameters.ica.fit_data must be one of {FIT_DATA}, not {params.ica.fit_data!r}")
             fit_source = filtered if params.ica.fit_data == "before_asr" else cleaned_asr
             raw_ica = fit_source.copy().set_eeg_reference("average", projection=False, verbose="error")
             ica, done = fit_ica(raw_ica, params.ica)
@@ -256,7 +256,7 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
                  "thresholds": {name: _finite(value) for name, value in adjust.thresholds.items()},
                  "variance_removed": variance_removed}
     qc["override"] = None if ica_override is None or isinstance(ica_override, Mapping) else str(ica_override)
-    qc["parameters"] = {name: getattr(params, name).__dict__ for name in
+    qc["parameters"] = {name: asdict(getattr(params, name)) for name in
                         ("resample", "bandpass", "bad_channels", "asr", "ica", "adjust")}
     return CleanResult(raw_clean=clean, ica=ica, qc=qc, raw_before_asr=filtered, raw_after_asr=cleaned_asr)
 

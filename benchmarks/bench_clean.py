@@ -1,0 +1,114 @@
+"""Benchmark: the cleaning chain on one 15-minute, 32-channel, 1000 Hz simulated task recording.
+
+Run on one core::
+
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_clean.py
+
+Prints each stage's wall time and peak traced (numpy + Python) memory, the
+whole chain's time and the process's peak resident memory; then the
+alternatives measured for the slow default paths (FFT against polyphase
+resampling; a per-subset against a stacked RANSAC prediction).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import resource
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from eeg_sim_events import synthetic_events  # noqa: E402
+from pipeline.parameters import Parameters  # noqa: E402
+from pipeline.preprocess.bad_channels import ransac_projectors  # noqa: E402
+from pipeline.preprocess.chain import run_clean  # noqa: E402
+from pipeline.simulate.eeg import EEGTraits, simulate_recording  # noqa: E402
+
+MB = 1024 * 1024
+
+
+class StagePeaks(logging.Handler):
+    """Reads tracemalloc's peak at every "stage <name>" log record of the chain, then resets it."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.INFO)
+        self.current: str | None = None
+        self.peaks: dict[str, float] = {}
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if record.getMessage().startswith("stage "):
+            self.close_stage()
+            self.current = record.args[0]
+
+    def close_stage(self) -> None:
+        if self.current is not None:
+            self.peaks[self.current] = tracemalloc.get_traced_memory()[1] / MB
+        tracemalloc.reset_peak()
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=15.0)
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+    duration = args.minutes * 60
+    raw, _, _ = simulate_recording("task", duration_s=duration, events=synthetic_events(duration, rng),
+                                   traits=EEGTraits.draw(rng), rng=rng)
+    raw.load_data()
+    print(f"recording: {len(raw.ch_names)} channels, {raw.info['sfreq']:g} Hz, {raw.times[-1] / 60:.1f} min; "
+          f"peak RSS after simulating {peak_rss_mb():.0f} MB")
+
+    handler = StagePeaks()
+    chain_logger = logging.getLogger("pipeline.preprocess.chain")
+    chain_logger.setLevel(logging.INFO)
+    chain_logger.addHandler(handler)
+    tracemalloc.start()
+    start = time.perf_counter()
+    result = run_clean(raw, Parameters())
+    total = time.perf_counter() - start
+    handler.close_stage()
+    tracemalloc.stop()
+    print(f"{'stage':<14}{'seconds':>9}{'peak MB':>10}")
+    for name, facts in result.qc["stages"].items():
+        print(f"{name:<14}{facts['seconds']:>9.2f}{handler.peaks.get(name, float('nan')):>10.0f}")
+    print(f"{'chain':<14}{total:>9.2f}   peak RSS of the process {peak_rss_mb():.0f} MB")
+    print(f"ICA: {result.qc['stages']['ica']['n_components']} components, decim "
+          f"{result.qc['stages']['ica']['decim']}, {result.qc['stages']['ica']['n_iter']} iterations; "
+          f"ASR changed {100 * result.qc['asr']['share_changed']:.1f} % of samples")
+
+    short = raw.copy().crop(0, 120)
+    for method in ("fft", "polyphase"):
+        start = time.perf_counter()
+        short.copy().resample(250.0, method=method, verbose="error")
+        print(f"resample 2 min, {method}: {time.perf_counter() - start:.2f} s")
+    data = result.raw_before_asr.get_data(picks="eeg", exclude="bads")[:, :1250 * 6]
+    pos = np.array([ch["loc"][:3] for ch in result.raw_before_asr.info["chs"]
+                    if ch["ch_name"] not in result.raw_before_asr.info["bads"]])
+    projectors = ransac_projectors(pos, Parameters().bad_channels, np.random.default_rng(0))
+    start = time.perf_counter()
+    for w in range(6):
+        np.median(projectors @ data[:, w * 1250:(w + 1) * 1250], axis=0)
+    per_subset = time.perf_counter() - start
+    stacked = projectors.reshape(-1, projectors.shape[2]).astype(np.float32)
+    start = time.perf_counter()
+    for w in range(6):
+        x = data[:, w * 1250:(w + 1) * 1250].astype(np.float32)
+        np.median((stacked @ x).reshape(projectors.shape[0], projectors.shape[1], -1), axis=0)
+    print(f"RANSAC prediction of 6 windows: batched matmul {per_subset:.2f} s, stacked float32 "
+          f"{time.perf_counter() - start:.2f} s")
+
+
+if __name__ == "__main__":
+    main()
