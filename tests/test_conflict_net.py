@@ -110,3 +110,15 @@ def test_load_errors_name_the_file(tmp_path, trained):
     path.write_bytes(b"not a state dict")
     with pytest.raises(InputError, match="net.pt"):
         load_conflict_net(path)
+
+
+def test_run_pretraining_writes_the_classifier(tmp_path):
+    from pipeline.simulate.pretraining import run_pretraining
+
+    path = tmp_path / "conflict_net.pt"
+    small = PretrainingParams(n_participants=2, n_per_class=4)
+    classifier = run_pretraining(path, seed=5, params=small, net_params=ConflictNetParams(epochs=1))
+    loaded = load_conflict_net(path)
+    assert loaded.report["pretraining"]["seed"] == 5 and loaded.report["n_test"] == 12
+    epoch = np.random.default_rng(0).standard_normal((32, 1200)) * 1e-5
+    assert loaded.predict(epoch) == classifier.predict(epoch)

@@ -8,8 +8,8 @@ Target networks π′, Q′ follow the learnt ones by soft updates with rate τ,
 transitions are replayed from a buffer.
 
 Here one step is one trial. The state is the last trial's |position|,
-|velocity|, |force| and σ values (normalised by the caller, see
-:mod:`pipeline.simulate.closed_loop`), the action is σ̄1 within
+|velocity|, |force| and σ values (divided by typical values in
+:class:`CCDDPGPolicy`, the robot simulator's ``Policy``), the action is σ̄1 within
 ``sigma_1_bounds`` (σ̄0 stays at 0.25), and the reward is eq. 5,
 r = r′ + r_CNN (:func:`trial_reward`). The study gives no hyper-parameters;
 the defaults of :class:`AgentParams` are chosen so that the agent learns

@@ -165,18 +165,32 @@ def prepare_epochs(epochs: np.ndarray, params: ConflictNetParams = ConflictNetPa
 
     Returns
     -------
-    ndarray, shape (n_epochs, n_channels, n_samples // decimate), float32
+    ndarray, shape (n_epochs, n_channels, ceil(n_samples / decimate)), float32
     """
-    epochs = np.asarray(epochs, dtype=float)
+    epochs = np.asarray(epochs)
     if epochs.ndim == 2:
         epochs = epochs[np.newaxis]
     if epochs.ndim != 3 or epochs.shape[-1] != params.n_samples:
         raise ValueError(f"expected epochs of {params.n_samples} samples, got shape {epochs.shape}")
-    if not np.all(np.isfinite(epochs)):
-        raise ValueError("epochs contain NaN or infinite values")
     sos = signal.butter(params.filter_order, (params.l_freq, params.h_freq), btype="bandpass", fs=params.sfreq, output="sos")
-    filtered = signal.sosfiltfilt(sos, epochs, axis=-1)
-    return np.ascontiguousarray(filtered[..., :: params.decimate], dtype=np.float32)
+    n_out = -(-params.n_samples // params.decimate)
+    prepared = np.empty(epochs.shape[:2] + (n_out,), dtype=np.float32)
+    for start in range(0, len(epochs), _CHUNK):  # bounded memory for large training sets
+        chunk = np.asarray(epochs[start : start + _CHUNK], dtype=float)
+        if not np.all(np.isfinite(chunk)):
+            raise ValueError("epochs contain NaN or infinite values")
+        prepared[start : start + _CHUNK] = signal.sosfiltfilt(sos, chunk, axis=-1)[..., :: params.decimate]
+    return prepared
+
+
+_CHUNK = 64
+"""Epochs filtered (or classified) at once: bounds the memory of large sets."""
+
+
+def _logits(model: nn.Module, x: np.ndarray) -> torch.Tensor:
+    """Class scores of prepared, scaled epochs, in chunks of :data:`_CHUNK`."""
+    with torch.no_grad():
+        return torch.cat([model(torch.from_numpy(x[start : start + _CHUNK])) for start in range(0, len(x), _CHUNK)])
 
 
 @dataclass
@@ -207,9 +221,7 @@ class ConflictClassifier:
     def predict_proba(self, epochs: np.ndarray) -> np.ndarray:
         """Class probabilities, shape (n_epochs, 3), of raw epochs (one or many)."""
         x = prepare_epochs(epochs, self.params) / self.channel_scale[:, np.newaxis]
-        with torch.no_grad():
-            logits = self.model(torch.from_numpy(x))
-        return torch.softmax(logits, dim=1).numpy()
+        return torch.softmax(_logits(self.model, x), dim=1).numpy()
 
     def predict(self, epoch: np.ndarray) -> int:
         """The conflict class of one raw epoch (n_channels, n_samples): 0 none, 1 slow, 2 sudden."""
@@ -322,8 +334,7 @@ def train_conflict_net(
             losses.append(total / len(order))
             logger.debug("conflict net epoch %d: loss %.4f", epoch + 1, losses[-1])
         model.eval()
-        with torch.no_grad():
-            predicted = model(torch.from_numpy(scaled)).argmax(dim=1).numpy()
+        predicted = _logits(model, scaled).argmax(dim=1).numpy()
 
     confusion = np.zeros((len(CONFLICT_CLASSES),) * 2, dtype=int)
     np.add.at(confusion, (y[~is_train], predicted[~is_train]), 1)
@@ -395,7 +406,7 @@ def load_conflict_net(path: str | os.PathLike) -> ConflictClassifier:
         raise InputError(meta_path, f"not a conflict classifier description: {error}") from error
     model = DeepConvNet(
         channel_scale.size,
-        params.n_samples // params.decimate + (params.n_samples % params.decimate > 0),
+        -(-params.n_samples // params.decimate),
         n_filters=params.n_filters,
         kernel_length=params.kernel_length,
         pool_length=params.pool_length,

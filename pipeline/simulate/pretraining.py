@@ -13,14 +13,21 @@ prediction error) and is scored on participants it never saw.
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-from pipeline.simulate.conflict_net import CONFLICT_CLASSES
+from pipeline.simulate.conflict_net import (
+    CONFLICT_CLASSES,
+    ConflictClassifier,
+    ConflictNetParams,
+    save_conflict_net,
+    train_conflict_net,
+)
 from pipeline.simulate.eeg import EEGTraits, conflict_epoch
 
 logger = logging.getLogger(__name__)
@@ -103,18 +110,55 @@ def simulate_pretraining_set(
     PretrainingSet
         Epochs in participant order, classes shuffled within each participant.
     """
-    X, y, groups, errors = [], [], [], []
     labels = np.repeat(np.arange(len(CONFLICT_CLASSES)), params.n_per_class)
-    for index in tqdm(range(params.n_participants), desc="earlier study", unit="participant", disable=None):
-        participant = f"pre{index + 1:02d}"
+    n_epochs = params.n_participants * labels.size
+    X: np.ndarray | None = None
+    y = np.empty(n_epochs, dtype=np.int64)
+    errors = np.empty(n_epochs)
+    groups = np.repeat([f"pre{index + 1:02d}" for index in range(params.n_participants)], labels.size)
+    i = 0
+    for _ in tqdm(range(params.n_participants), desc="earlier study", unit="participant", disable=None):
         traits = dict(traits_factory(rng))
         for label in rng.permutation(labels):
             conflict = CONFLICT_CLASSES[label]
             low, high = params.prediction_error_ranges[conflict]
-            error = float(rng.uniform(low, high))
-            X.append(np.asarray(epoch_generator(conflict, error, rng, tmin=params.epoch_tmin_s, **traits), dtype=np.float32))
-            y.append(label)
-            groups.append(participant)
-            errors.append(error)
-    logger.info("earlier study: %d epochs from %d participants", len(y), params.n_participants)
-    return PretrainingSet(np.stack(X), np.asarray(y, dtype=np.int64), np.asarray(groups), np.asarray(errors))
+            errors[i] = rng.uniform(low, high)
+            epoch = epoch_generator(conflict, float(errors[i]), rng, tmin=params.epoch_tmin_s, **traits)
+            if X is None:  # preallocated once the epoch shape is known
+                X = np.empty((n_epochs,) + np.shape(epoch), dtype=np.float32)
+            X[i], y[i] = epoch, label
+            i += 1
+    logger.info("earlier study: %d epochs from %d participants", n_epochs, params.n_participants)
+    return PretrainingSet(X, y, groups, errors)
+
+
+def run_pretraining(
+    out_path: str | os.PathLike,
+    *,
+    seed: int,
+    params: PretrainingParams = PretrainingParams(),
+    net_params: ConflictNetParams = ConflictNetParams(),
+) -> ConflictClassifier:
+    """The classifier stage: simulate the earlier study, train DeepConvNet, save it.
+
+    Parameters
+    ----------
+    out_path : path-like
+        The weights file (``.pt``); its ``.json`` (parameters, scaling and the
+        held-out report) is written beside it.
+    seed : int
+        Seeds the earlier study and the training (same seed, same weights).
+    params, net_params : dataclass
+        The earlier study's design and the network's settings.
+
+    Returns
+    -------
+    ConflictClassifier
+        The trained classifier (its ``report`` holds the held-out balanced accuracy).
+    """
+    data_rng, train_rng = (np.random.default_rng(child) for child in np.random.SeedSequence(seed).spawn(2))
+    data = simulate_pretraining_set(data_rng, params)
+    classifier, _ = train_conflict_net(data.X, data.y, data.groups, rng=train_rng, params=net_params)
+    classifier.report["pretraining"] = {"seed": seed, **asdict(params)}
+    save_conflict_net(classifier, out_path)
+    return classifier
