@@ -10,10 +10,11 @@ from pipeline.simulate.closed_loop import make_closed_loop_hook
 from pipeline.simulate.conflict_net import CONFLICT_CLASSES
 from pipeline.simulate.eeg import EEGTraits
 from pipeline.simulate.operator import OperatorTraits
-from pipeline.simulate.policy import Policy, TrialObservation
+from pipeline.simulate.policy import OpenLoopPolicy, Policy, TrialObservation
 from pipeline.simulate.session import simulate_condition
 
 N_TRIALS = 100
+pytestmark = pytest.mark.slow  # 100-trial sessions with a learning agent
 
 
 def true_conflict_hook(outcome):
@@ -53,13 +54,26 @@ def test_sigma_1_moves_toward_preference(runs, key):
     assert distance[-20:].mean() < 0.02
 
 
-def test_conflict_falls_over_thirds(runs):
-    shares = []
-    for result in runs.values():
-        conflict = result.trials["conflict"].to_numpy() != "none"
-        shares.append((conflict[:33].mean(), conflict[-33:].mean()))
-    first, last = np.mean(shares, axis=0)
-    assert last < first
+def conflict_thirds(result):
+    conflict = result.trials["conflict"].to_numpy() != "none"
+    return conflict[:33].mean(), conflict[-33:].mean()
+
+
+def test_conflict_falls_in_closed_loop_not_open_loop(runs):
+    closed_first, closed_last = np.mean([conflict_thirds(result) for result in runs.values()], axis=0)
+    open_runs = [
+        simulate_condition(
+            OpenLoopPolicy(np.random.default_rng(seed)),
+            OperatorTraits(preferred_sigma_1=preferred, stiffness_n_per_m=350.0, learning_rate=0.005),
+            n_trials=N_TRIALS,
+            rng=np.random.default_rng(seed + 50),
+        )
+        for seed, preferred in runs
+    ]
+    open_first, open_last = np.mean([conflict_thirds(result) for result in open_runs], axis=0)
+    assert closed_last < closed_first - 0.05
+    assert abs(open_last - open_first) < 0.05
+    assert closed_first - closed_last > open_first - open_last
 
 
 def test_rl_trials_log_every_trial(runs):
