@@ -49,13 +49,15 @@ class AgentParams:
     hidden: int = 32
     """Units in each of the two hidden layers of actor and critic."""
     actor_lr: float = 1e-3
+    """Adam step size of the actor."""
     critic_lr: float = 3e-3
-    """Adam step sizes."""
+    """Adam step size of the critic (faster, so the actor follows a useful Q)."""
     gamma: float = 0.5
     """Discount γ of eq. 1. Short horizon: a trial's damping mostly shapes that trial."""
     tau: float = 0.05
     """Soft-update rate of the target networks."""
     buffer_size: int = 10_000
+    """Transitions kept for replay (far more than a session's 100 trials: nothing is forgotten)."""
     batch_size: int = 32
     """Replayed transitions per gradient step (all of them while fewer are stored)."""
     updates_per_trial: int = 20

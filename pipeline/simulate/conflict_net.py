@@ -82,6 +82,7 @@ class ConflictNetParams:
     epochs: int = 15
     """Passes over the training participants' epochs."""
     batch_size: int = 32
+    """Epochs per gradient step."""
     learning_rate: float = 1e-3
     """Adam step size."""
     weight_decay: float = 1e-4
