@@ -4,16 +4,20 @@ Run on one core::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_conflict_net.py
 
-Prints the wall time of each step, the classifier's held-out balanced
+``--prediction-error-scale S`` sets the EEG generator's
+``ConflictParams.prediction_error_scale`` for the earlier study and the closed
+loop alike. Prints the wall time of each step, the classifier's held-out balanced
 accuracy and confusion matrix, the closed loop's σ̄1 and conflict by third,
 and the peak resident memory.
 """
 
 from __future__ import annotations
 
+import argparse
 import resource
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -23,15 +27,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pipeline.simulate.agent import CCDDPGPolicy  # noqa: E402
 from pipeline.simulate.closed_loop import make_closed_loop_hook  # noqa: E402
 from pipeline.simulate.conflict_net import train_conflict_net  # noqa: E402
-from pipeline.simulate.eeg import EEGTraits  # noqa: E402
+from pipeline.simulate.eeg import ConflictParams, EEGTraits, conflict_epoch  # noqa: E402
 from pipeline.simulate.operator import OperatorTraits  # noqa: E402
 from pipeline.simulate.pretraining import simulate_pretraining_set  # noqa: E402
 from pipeline.simulate.session import simulate_condition  # noqa: E402
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--prediction-error-scale", type=float, default=ConflictParams().prediction_error_scale)
+    conflict_params = ConflictParams(prediction_error_scale=parser.parse_args().prediction_error_scale)
+    print(f"conflict response: {conflict_params.prediction_error_scale} prediction error = one unit")
     start = time.perf_counter()
-    data = simulate_pretraining_set(np.random.default_rng(0))
+    data = simulate_pretraining_set(np.random.default_rng(0), epoch_generator=partial(conflict_epoch, params=conflict_params))
     generated = time.perf_counter()
     print(f"earlier study: {len(data.y)} epochs of {len(np.unique(data.groups))} participants in {generated - start:.1f} s")
 
@@ -43,7 +51,7 @@ def main() -> None:
 
     rng = np.random.default_rng(2)
     operator_traits, eeg_traits = OperatorTraits.draw(rng), EEGTraits.draw(rng)
-    hook = make_closed_loop_hook(classifier, eeg_traits, np.random.default_rng(3))
+    hook = make_closed_loop_hook(classifier, eeg_traits, np.random.default_rng(3), conflict_params=conflict_params)
     result = simulate_condition(CCDDPGPolicy(np.random.default_rng(4)), operator_traits, n_trials=100, rng=rng, trial_hook=hook)
     looped = time.perf_counter()
     rl, trials = result.log.rl_trials, result.trials

@@ -16,6 +16,7 @@ import logging
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,7 @@ from pipeline.simulate.conflict_net import (
     save_conflict_net,
     train_conflict_net,
 )
-from pipeline.simulate.eeg import EEGTraits, conflict_epoch
+from pipeline.simulate.eeg import ConflictParams, conflict_epoch, draw_eeg_traits
 
 logger = logging.getLogger(__name__)
 
@@ -78,11 +79,6 @@ class PretrainingSet:
     y: np.ndarray
     groups: np.ndarray
     prediction_error: np.ndarray
-
-
-def draw_eeg_traits(rng: np.random.Generator) -> dict[str, Any]:
-    """One simulated participant for :func:`pipeline.simulate.eeg.conflict_epoch`: ``{"traits": EEGTraits}``."""
-    return {"traits": EEGTraits.draw(rng)}
 
 
 def simulate_pretraining_set(
@@ -138,6 +134,7 @@ def run_pretraining(
     seed: int,
     params: PretrainingParams = PretrainingParams(),
     net_params: ConflictNetParams = ConflictNetParams(),
+    conflict_params: ConflictParams = ConflictParams(),
 ) -> ConflictClassifier:
     """The classifier stage: simulate the earlier study, train DeepConvNet, save it.
 
@@ -150,6 +147,9 @@ def run_pretraining(
         Seeds the earlier study and the training (same seed, same weights).
     params, net_params : dataclass
         The earlier study's design and the network's settings.
+    conflict_params : ConflictParams
+        The EEG generator's conflict response; the closed loop must use the
+        same (:func:`pipeline.simulate.closed_loop.make_closed_loop_hook`).
 
     Returns
     -------
@@ -157,8 +157,8 @@ def run_pretraining(
         The trained classifier (its ``report`` holds the held-out balanced accuracy).
     """
     data_rng, train_rng = (np.random.default_rng(child) for child in np.random.SeedSequence(seed).spawn(2))
-    data = simulate_pretraining_set(data_rng, params)
+    data = simulate_pretraining_set(data_rng, params, epoch_generator=partial(conflict_epoch, params=conflict_params))
     classifier, _ = train_conflict_net(data.X, data.y, data.groups, rng=train_rng, params=net_params)
-    classifier.report["pretraining"] = {"seed": seed, **asdict(params)}
+    classifier.report["pretraining"] = {"seed": seed, **asdict(params), "conflict_params": asdict(conflict_params)}
     save_conflict_net(classifier, out_path)
     return classifier
