@@ -8,8 +8,8 @@ Target networks π′, Q′ follow the learnt ones by soft updates with rate τ,
 transitions are replayed from a buffer.
 
 Here one step is one trial. The state is the last trial's |position|,
-|velocity|, |force| and σ values (normalised by the caller, see
-:mod:`pipeline.simulate.closed_loop`), the action is σ̄1 within
+|velocity|, |force| and σ values (divided by typical values in
+:class:`CCDDPGPolicy`, the robot simulator's ``Policy``), the action is σ̄1 within
 ``sigma_1_bounds`` (σ̄0 stays at 0.25), and the reward is eq. 5,
 r = r′ + r_CNN (:func:`trial_reward`). The study gives no hyper-parameters;
 the defaults of :class:`AgentParams` are chosen so that the agent learns
@@ -49,13 +49,15 @@ class AgentParams:
     hidden: int = 32
     """Units in each of the two hidden layers of actor and critic."""
     actor_lr: float = 1e-3
+    """Adam step size of the actor."""
     critic_lr: float = 3e-3
-    """Adam step sizes."""
+    """Adam step size of the critic (faster, so the actor follows a useful Q)."""
     gamma: float = 0.5
     """Discount γ of eq. 1. Short horizon: a trial's damping mostly shapes that trial."""
     tau: float = 0.05
     """Soft-update rate of the target networks."""
     buffer_size: int = 10_000
+    """Transitions kept for replay (far more than a session's 100 trials: nothing is forgotten)."""
     batch_size: int = 32
     """Replayed transitions per gradient step (all of them while fewer are stored)."""
     updates_per_trial: int = 20
