@@ -3,13 +3,17 @@
 Input: ``phenotype/questionnaire.tsv``, one row per participant, columns
 
 - ``participant_id``;
-- ``q1``, ``q2``, ``q3``: the study's yes/no questions ("Have you ever used a
-  robot arm before?", "Do you know how robot arms work?", "Do you know what
-  robot kinematic singularity is?"), as ``yes``/``no`` (``1``/``0`` and
-  ``true``/``false`` are read too; ``n/a`` is a missing answer);
-- ``<item>_<condition>``: five-point Likert ratings (1–5) of the items
+- ``q1_used_robot_arm``, ``q2_knows_robot_arms``, ``q3_knows_singularity``:
+  the study's yes/no questions ("Have you ever used a robot arm before?",
+  "Do you know how robot arms work?", "Do you know what robot kinematic
+  singularity is?"), as ``yes``/``no`` (``1``/``0`` and ``true``/``false``
+  are read too; ``n/a`` is a missing answer);
+- ``<condition>_<item>``: five-point Likert ratings (1–5) of the items
   smoothness, responsiveness, control, frustration and safety for each
-  condition, e.g. ``smoothness_openloop``, ``smoothness_closedloop``.
+  condition, e.g. ``openloop_smoothness``, ``closedloop_smoothness``.
+
+This is the layout the bundled simulator writes, with its BIDS data
+dictionary (``questionnaire.json``) beside it.
 """
 
 from __future__ import annotations
@@ -25,9 +29,9 @@ from figures.style import CONDITION_COLORS, condition_label, panel_label
 
 #: The study's binary questions.
 QUESTIONS: dict[str, str] = {
-    "q1": "Q1. Used a robot arm before?",
-    "q2": "Q2. Know how robot arms work?",
-    "q3": "Q3. Know what kinematic singularity is?",
+    "q1_used_robot_arm": "Q1. Used a robot arm before?",
+    "q2_knows_robot_arms": "Q2. Know how robot arms work?",
+    "q3_knows_singularity": "Q3. Know what kinematic singularity is?",
 }
 #: The study's five-point rating items.
 RATING_ITEMS: tuple[str, ...] = ("smoothness", "responsiveness", "control", "frustration", "safety")
@@ -61,7 +65,7 @@ def rating_summary(questionnaire: pd.DataFrame, conditions: Sequence[str] = ("op
     rows = []
     for item in RATING_ITEMS:
         for condition in conditions:
-            column = f"{item}_{condition}"
+            column = f"{condition}_{item}"
             if column not in questionnaire:
                 raise ValueError(f"missing rating column {column}")
             values = pd.to_numeric(questionnaire[column], errors="raise").dropna()

@@ -16,7 +16,7 @@ BEHAVIOUR_COLUMNS = ("participant", "condition", "segment", "measure", "value")
 DIPOLE_COLUMNS = ("participant", "condition", "ic", "x", "y", "z", "tal_x", "tal_y", "tal_z", "rv", "in_acc")
 POSTHOC_COLUMNS = ("condition", "measure", "a", "b", "p")
 RL_COLUMNS = ("participant", "trial", "action", "actor_loss", "critic_loss")
-QUESTIONNAIRE_COLUMNS = ("participant_id", "q1", "q2", "q3")
+QUESTIONNAIRE_COLUMNS = ("participant_id", "q1_used_robot_arm", "q2_knows_robot_arms", "q3_knows_singularity")
 
 #: Identifier columns read as text (labels such as "01" keep their zeros).
 _TEXT_COLUMNS = ("participant", "participant_id", "condition", "segment", "band", "channel", "measure", "a", "b")

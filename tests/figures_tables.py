@@ -16,11 +16,11 @@ BANDS = ("delta", "theta", "alpha", "beta")
 
 def questionnaire(rng: np.random.Generator) -> pd.DataFrame:
     frame = pd.DataFrame({"participant_id": [f"sub-{p}" for p in PARTICIPANTS],
-                          "q1": ["no", "yes", "no", "no"], "q2": ["no", "no", "yes", "no"],
-                          "q3": ["no", "no", "no", None]})
+                          "q1_used_robot_arm": ["no", "yes", "no", "no"], "q2_knows_robot_arms": ["no", "no", "yes", "no"],
+                          "q3_knows_singularity": ["no", "no", "no", None]})
     for item in RATING_ITEMS:
         for condition in CONDITIONS:
-            frame[f"{item}_{condition}"] = rng.integers(1, 6, len(PARTICIPANTS))
+            frame[f"{condition}_{item}"] = rng.integers(1, 6, len(PARTICIPANTS))
     return frame
 
 

@@ -40,26 +40,26 @@ def test_fig4_numbers_come_from_the_questionnaire(rng):
     frame = tables.questionnaire(rng)
     drawn = plot_questionnaire(frame)
     answers = drawn.data["answers"].set_index(["question", "answer"])["percent"]
-    assert answers["q1", "yes"] == pytest.approx(25.0) and answers["q3", "no"] == pytest.approx(100.0)  # one missing
+    assert answers["q1_used_robot_arm", "yes"] == pytest.approx(25.0) and answers["q3_knows_singularity", "no"] == pytest.approx(100.0)  # one missing
     ratings = drawn.data["ratings"].set_index(["item", "condition"])
-    assert ratings.loc[("safety", "closedloop"), "mean"] == pytest.approx(frame["safety_closedloop"].mean())
-    assert ratings.loc[("safety", "closedloop"), "sd"] == pytest.approx(frame["safety_closedloop"].std(ddof=1))
+    assert ratings.loc[("safety", "closedloop"), "mean"] == pytest.approx(frame["closedloop_safety"].mean())
+    assert ratings.loc[("safety", "closedloop"), "sd"] == pytest.approx(frame["closedloop_safety"].std(ddof=1))
     heights = _bar_heights(drawn.figure.axes[1])
     assert heights[:5] == pytest.approx(ratings.xs("openloop", level="condition")["mean"].tolist())
 
     changed = frame.copy()
-    changed.loc[0, "q1"] = "yes"
-    changed.loc[0, "safety_closedloop"] = 6 - frame.loc[0, "safety_closedloop"] if frame.loc[0, "safety_closedloop"] != 3 else 5
+    changed.loc[0, "q1_used_robot_arm"] = "yes"
+    changed.loc[0, "closedloop_safety"] = 6 - frame.loc[0, "closedloop_safety"] if frame.loc[0, "closedloop_safety"] != 3 else 5
     redrawn = plot_questionnaire(changed)
-    assert redrawn.data["answers"].set_index(["question", "answer"])["percent"]["q1", "yes"] == pytest.approx(50.0)
+    assert redrawn.data["answers"].set_index(["question", "answer"])["percent"]["q1_used_robot_arm", "yes"] == pytest.approx(50.0)
     new_mean = redrawn.data["ratings"].set_index(["item", "condition"]).loc[("safety", "closedloop"), "mean"]
-    assert new_mean == pytest.approx(changed["safety_closedloop"].mean()) and new_mean != ratings.loc[("safety", "closedloop"), "mean"]
+    assert new_mean == pytest.approx(changed["closedloop_safety"].mean()) and new_mean != ratings.loc[("safety", "closedloop"), "mean"]
 
 
 def test_fig4_refuses_answers_that_are_not_yes_or_no(rng):
     frame = tables.questionnaire(rng)
-    frame.loc[1, "q2"] = "maybe"
-    with pytest.raises(ValueError, match="q2.*maybe"):
+    frame.loc[1, "q2_knows_robot_arms"] = "maybe"
+    with pytest.raises(ValueError, match="q2_knows_robot_arms.*maybe"):
         plot_questionnaire(frame)
 
 
@@ -192,7 +192,7 @@ def test_run_figures_draws_only_what_it_is_given_and_names_bad_tables(rng, tmp_p
     with pytest.raises(InputError, match="dipoles.tsv.*missing column.*rv"):
         run_figures(tmp_path / "out", dipoles=tmp_path / "dipoles.tsv")
     bad = tables.questionnaire(rng)
-    bad["q1"] = "perhaps"
+    bad["q1_used_robot_arm"] = "perhaps"
     write_tsv(tmp_path / "questionnaire.tsv", bad)
     with pytest.raises(InputError, match="questionnaire.tsv.*cannot draw fig4"):
         run_figures(tmp_path / "out", questionnaire=tmp_path / "questionnaire.tsv")
