@@ -32,6 +32,33 @@ def segment_means(behaviour: pd.DataFrame) -> pd.DataFrame:
     return summary.reset_index()
 
 
+STAR_ANALYSIS = "behaviour_participants"
+"""The post-hoc tests whose p-values give the stars: participant level (each participant's mean per
+third), not the study's samples-as-units test, whose p-values treat autocorrelated samples as
+independent (see ``group/stats/summary.md``)."""
+
+
+def behaviour_comparisons(posthoc: pd.DataFrame, analysis: str = STAR_ANALYSIS) -> pd.DataFrame:
+    """The segment comparisons of the behaviour measures from ``group/stats/posthoc.tsv``.
+
+    Parameters
+    ----------
+    posthoc : DataFrame
+        The statistics' post-hoc table (``analysis, condition, target, A, B, p_lsd, …``).
+    analysis : str
+        Which behaviour analysis to take.
+
+    Returns
+    -------
+    DataFrame
+        ``condition, measure, a, b, p``, the input of :func:`plot_behaviour`.
+    """
+    rows = posthoc[posthoc["analysis"] == analysis]
+    return pd.DataFrame({"condition": rows["condition"].to_numpy(), "measure": rows["target"].to_numpy(),
+                         "a": rows["A"].to_numpy(), "b": rows["B"].to_numpy(),
+                         "p": pd.to_numeric(rows["p_lsd"]).to_numpy()})
+
+
 def plot_behaviour(behaviour: pd.DataFrame, posthoc: pd.DataFrame,
                    measures: Sequence[str] = ("force", "acceleration"),
                    params: FigureParams | None = None,
@@ -43,7 +70,8 @@ def plot_behaviour(behaviour: pd.DataFrame, posthoc: pd.DataFrame,
     behaviour : DataFrame
         ``participant, condition, segment, measure, value``.
     posthoc : DataFrame
-        ``condition, measure, a, b, p`` (pairwise tests between segments).
+        ``condition, measure, a, b, p`` (pairwise tests between segments;
+        :func:`behaviour_comparisons` makes it from the statistics' table).
     measures : sequence of str
         Measures drawn, one column of panels each.
     params : FigureParams | None

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from figures import tables
 from figures.fig4_questionnaire import plot_questionnaire
-from figures.fig5_behaviour import plot_behaviour
+from figures.fig5_behaviour import behaviour_comparisons, plot_behaviour
 from figures.fig6_bandpower import plot_bandpower
 from figures.fig7_dipoles import plot_dipoles
 from figures.fig8_learning import plot_learning
@@ -63,7 +63,8 @@ def run_figures(out_dir: PathLike, *, questionnaire: PathLike | None = None, beh
     if behaviour is not None and posthoc is not None:
         jobs.append(("fig5", behaviour,
                      lambda: plot_behaviour(read(behaviour, tables.BEHAVIOUR_COLUMNS),
-                                            read(posthoc, tables.POSTHOC_COLUMNS), params=params.figures)))
+                                            behaviour_comparisons(read(posthoc, tables.POSTHOC_COLUMNS)),
+                                            params=params.figures)))
     if bandpower is not None:
         jobs.append(("fig6", bandpower, lambda: plot_bandpower(read(bandpower, tables.BANDPOWER_COLUMNS),
                                                                list(params.bands), params.channel)))

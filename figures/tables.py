@@ -14,7 +14,7 @@ from pipeline.errors import InputError
 BANDPOWER_COLUMNS = ("participant", "condition", "segment", "band", "channel", "power_db")
 BEHAVIOUR_COLUMNS = ("participant", "condition", "segment", "measure", "value")
 DIPOLE_COLUMNS = ("participant", "condition", "ic", "x", "y", "z", "tal_x", "tal_y", "tal_z", "rv", "in_acc")
-POSTHOC_COLUMNS = ("condition", "measure", "a", "b", "p")
+POSTHOC_COLUMNS = ("analysis", "condition", "target", "A", "B", "p_lsd")
 RL_COLUMNS = ("participant", "trial", "action", "actor_loss", "critic_loss")
 QUESTIONNAIRE_COLUMNS = ("participant_id", "q1_used_robot_arm", "q2_knows_robot_arms", "q3_knows_singularity")
 

@@ -33,7 +33,8 @@ def behaviour(rng: np.random.Generator) -> pd.DataFrame:
 
 
 def posthoc() -> pd.DataFrame:
-    rows = [{"condition": c, "measure": m, "a": a, "b": b, "p": p}
+    """Post-hoc tests in the layout of ``group/stats/posthoc.tsv``."""
+    rows = [{"analysis": "behaviour_participants", "condition": c, "target": m, "A": a, "B": b, "p_lsd": p}
             for c in CONDITIONS for m in ("force", "acceleration")
             for (a, b), p in ((("T1", "T2"), 0.0001), (("T1", "T3"), 0.003), (("T2", "T3"), 0.4))]
     return pd.DataFrame(rows)

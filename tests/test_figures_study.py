@@ -12,7 +12,7 @@ import pytest  # noqa: E402
 import figures_tables as tables  # noqa: E402
 
 from figures.fig4_questionnaire import plot_questionnaire  # noqa: E402
-from figures.fig5_behaviour import plot_behaviour  # noqa: E402
+from figures.fig5_behaviour import behaviour_comparisons, plot_behaviour  # noqa: E402
 from figures.fig6_bandpower import plot_bandpower  # noqa: E402
 from figures.fig7_dipoles import plot_dipoles  # noqa: E402
 from figures.fig8_learning import plot_learning, rl_table  # noqa: E402
@@ -64,7 +64,7 @@ def test_fig4_refuses_answers_that_are_not_yes_or_no(rng):
 
 
 def test_fig5_bars_are_participant_means_with_sem_and_stars_from_the_stats(rng):
-    behaviour, posthoc = tables.behaviour(rng), tables.posthoc()
+    behaviour, posthoc = tables.behaviour(rng), behaviour_comparisons(tables.posthoc())
     drawn = plot_behaviour(behaviour, posthoc)
     bars = drawn.data["bars"].set_index(["condition", "measure", "segment"])
     values = behaviour.query("condition == 'closedloop' and measure == 'force' and segment == 'T2'")["value"]
