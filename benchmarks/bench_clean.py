@@ -4,8 +4,9 @@ Run on one core::
 
     OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 python benchmarks/bench_clean.py
 
-Prints each stage's wall time and peak traced (numpy + Python) memory, the
-whole chain's time and the process's peak resident memory; then the
+Prints each stage's wall time and the peak of the memory it allocated
+(tracemalloc: numpy and Python), the whole chain's time, the process's peak
+resident memory (the recording read in included) and the machine's load; then the
 alternatives measured for the slow default paths (FFT against polyphase
 resampling; a per-subset against a stacked RANSAC prediction).
 """
@@ -14,12 +15,16 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import resource
+import subprocess
 import sys
+import tempfile
 import time
 import tracemalloc
 from pathlib import Path
 
+import mne
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -57,42 +62,59 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
+def simulate_to(path: Path, minutes: float, seed: int) -> None:
+    """Simulate the benchmark recording and save it as FIF."""
+    rng = np.random.default_rng(seed)
+    duration = minutes * 60
+    raw, _, _ = simulate_recording("task", duration_s=duration, events=synthetic_events(duration, rng),
+                                   traits=EEGTraits.draw(rng), rng=rng)
+    raw.save(path, overwrite=True, verbose="error")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=15.0)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--fif", type=Path, default=Path(tempfile.gettempdir()) / "bench_clean_raw.fif",
+                        help="the recording (simulated first when missing; default: %(default)s)")
+    parser.add_argument("--simulate-only", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    rng = np.random.default_rng(args.seed)
-    duration = args.minutes * 60
-    raw, _, _ = simulate_recording("task", duration_s=duration, events=synthetic_events(duration, rng),
-                                   traits=EEGTraits.draw(rng), rng=rng)
-    raw.load_data()
+    if args.simulate_only:
+        simulate_to(args.fif, args.minutes, args.seed)
+        return
+    if not args.fif.is_file():
+        # simulate in a child process so that its memory does not count against the chain's
+        subprocess.run([sys.executable, __file__, "--simulate-only", "--minutes", str(args.minutes), "--seed",
+                        str(args.seed), "--fif", str(args.fif)], check=True)
+    raw = mne.io.read_raw_fif(args.fif, preload=True, verbose="error")
     print(f"recording: {len(raw.ch_names)} channels, {raw.info['sfreq']:g} Hz, {raw.times[-1] / 60:.1f} min; "
-          f"peak RSS after simulating {peak_rss_mb():.0f} MB")
+          f"peak RSS after reading {peak_rss_mb():.0f} MB")
 
     handler = StagePeaks()
     chain_logger = logging.getLogger("pipeline.preprocess.chain")
     chain_logger.setLevel(logging.INFO)
+    chain_logger.propagate = False
     chain_logger.addHandler(handler)
     tracemalloc.start()
+    baseline = tracemalloc.get_traced_memory()[0] / MB
     start = time.perf_counter()
     result = run_clean(raw, Parameters())
     total = time.perf_counter() - start
     handler.close_stage()
     tracemalloc.stop()
-    print(f"{'stage':<14}{'seconds':>9}{'peak MB':>10}")
+    print(f"{'stage':<14}{'seconds':>9}{'peak MB allocated':>19}")
     for name, facts in result.qc["stages"].items():
-        print(f"{name:<14}{facts['seconds']:>9.2f}{handler.peaks.get(name, float('nan')):>10.0f}")
-    print(f"{'chain':<14}{total:>9.2f}   peak RSS of the process {peak_rss_mb():.0f} MB")
+        print(f"{name:<14}{facts['seconds']:>9.2f}{handler.peaks.get(name, float('nan')) - baseline:>19.0f}")
+    print(f"{'chain':<14}{total:>9.2f}   peak RSS of the process {peak_rss_mb():.0f} MB; "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"ICA: {result.qc['stages']['ica']['n_components']} components, decim "
           f"{result.qc['stages']['ica']['decim']}, {result.qc['stages']['ica']['n_iter']} iterations; "
           f"ASR changed {100 * result.qc['asr']['share_changed']:.1f} % of samples")
 
-    short = raw.copy().crop(0, 120)
     for method in ("fft", "polyphase"):
         start = time.perf_counter()
-        short.copy().resample(250.0, method=method, verbose="error")
-        print(f"resample 2 min, {method}: {time.perf_counter() - start:.2f} s")
+        raw.copy().resample(250.0, method=method, verbose="error")
+        print(f"resample 15 min, {method}: {time.perf_counter() - start:.2f} s")
     data = result.raw_before_asr.get_data(picks="eeg", exclude="bads")[:, :1250 * 6]
     pos = np.array([ch["loc"][:3] for ch in result.raw_before_asr.info["chs"]
                     if ch["ch_name"] not in result.raw_before_asr.info["bads"]])

@@ -108,16 +108,18 @@ def calibrate_asr(data: np.ndarray, sfreq: float, params: ASRParams, path: str |
     if data.shape[1] / sfreq < params.min_calibration_s:
         raise InputError(path, f"recording of {data.shape[1] / sfreq:.1f} s is too short to calibrate ASR on; at "
                                f"least {params.min_calibration_s:g} s are needed")
-    mask = calibration_windows(data, sfreq, params)
-    whole = mask.sum() / sfreq < params.min_calibration_s
-    if whole:
-        logger.warning("only %.1f s of clean calibration windows: calibrating ASR on the whole recording",
-                       mask.sum() / sfreq)
-    clean = data if whole else data[:, mask]
-    M, T = asr_calibrate(clean, sfreq, cutoff=params.cutoff, blocksize=params.blocksize,
-                         win_len=params.threshold_window_s, win_overlap=params.window_overlap,
-                         max_dropout_fraction=params.max_dropout_fraction,
-                         min_clean_fraction=params.min_clean_fraction, method="euclid")
+    # meegkit's distribution fit divides by empty histogram bins on its way to a finite answer
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mask = calibration_windows(data, sfreq, params)
+        whole = mask.sum() / sfreq < params.min_calibration_s
+        if whole:
+            logger.warning("only %.1f s of clean calibration windows: calibrating ASR on the whole recording",
+                           mask.sum() / sfreq)
+        clean = data if whole else data[:, mask]
+        M, T = asr_calibrate(clean, sfreq, cutoff=params.cutoff, blocksize=params.blocksize,
+                             win_len=params.threshold_window_s, win_overlap=params.window_overlap,
+                             max_dropout_fraction=params.max_dropout_fraction,
+                             min_clean_fraction=params.min_clean_fraction, method="euclid")
     return ASRCalibration(M=M, T=T, seconds=clean.shape[1] / sfreq, whole_recording=whole)
 
 
