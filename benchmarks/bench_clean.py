@@ -39,13 +39,16 @@ from pipeline.simulate.eeg import EEGTraits, simulate_recording  # noqa: E402
 MB = 1024 * 1024
 
 
-class StagePeaks(logging.Handler):
-    """Reads tracemalloc's peak at every "stage <name>" log record of the chain, then resets it."""
+class StageMeter(logging.Handler):
+    """At every "stage <name>" log record of the chain, closes the previous stage: its CPU time and
+    tracemalloc's peak since it began (then reset). CPU time is what one core spends, whatever the load."""
 
     def __init__(self) -> None:
         super().__init__(logging.INFO)
         self.current: str | None = None
+        self.started = time.process_time()
         self.peaks: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
 
     def emit(self, record: logging.LogRecord) -> None:
         if record.getMessage().startswith("stage "):
@@ -53,9 +56,13 @@ class StagePeaks(logging.Handler):
             self.current = record.args[0]
 
     def close_stage(self) -> None:
+        now = time.process_time()
         if self.current is not None:
-            self.peaks[self.current] = tracemalloc.get_traced_memory()[1] / MB
-        tracemalloc.reset_peak()
+            self.peaks[self.current] = tracemalloc.get_traced_memory()[1] / MB if tracemalloc.is_tracing() else 0.0
+            self.cpu[self.current] = now - self.started
+        self.started = now
+        if tracemalloc.is_tracing():
+            tracemalloc.reset_peak()
 
 
 def peak_rss_mb() -> float:
@@ -69,6 +76,25 @@ def simulate_to(path: Path, minutes: float, seed: int) -> None:
     raw, _, _ = simulate_recording("task", duration_s=duration, events=synthetic_events(duration, rng),
                                    traits=EEGTraits.draw(rng), rng=rng)
     raw.save(path, overwrite=True, verbose="error")
+
+
+def run_metered(raw: mne.io.BaseRaw, trace: bool):
+    """Run the chain with a :class:`StageMeter` attached; with ``trace``, under tracemalloc."""
+    meter = StageMeter()
+    chain_logger = logging.getLogger("pipeline.preprocess.chain")
+    chain_logger.setLevel(logging.INFO)
+    chain_logger.propagate = False
+    chain_logger.addHandler(meter)
+    if trace:
+        tracemalloc.start()
+    start, start_cpu = time.perf_counter(), time.process_time()
+    result = run_clean(raw, Parameters())
+    total, total_cpu = time.perf_counter() - start, time.process_time() - start_cpu
+    meter.close_stage()
+    if trace:
+        tracemalloc.stop()
+    chain_logger.removeHandler(meter)
+    return meter, result, total, total_cpu
 
 
 def main() -> None:
@@ -90,22 +116,13 @@ def main() -> None:
     print(f"recording: {len(raw.ch_names)} channels, {raw.info['sfreq']:g} Hz, {raw.times[-1] / 60:.1f} min; "
           f"peak RSS after reading {peak_rss_mb():.0f} MB")
 
-    handler = StagePeaks()
-    chain_logger = logging.getLogger("pipeline.preprocess.chain")
-    chain_logger.setLevel(logging.INFO)
-    chain_logger.propagate = False
-    chain_logger.addHandler(handler)
-    tracemalloc.start()
-    baseline = tracemalloc.get_traced_memory()[0] / MB
-    start = time.perf_counter()
-    result = run_clean(raw, Parameters())
-    total = time.perf_counter() - start
-    handler.close_stage()
-    tracemalloc.stop()
-    print(f"{'stage':<14}{'seconds':>9}{'peak MB allocated':>19}")
+    # timing and memory in separate runs: tracemalloc slows allocation-heavy code several-fold
+    timed, result, total, total_cpu = run_metered(raw, trace=False)
+    traced, _, _, _ = run_metered(raw, trace=True)
+    print(f"{'stage':<14}{'wall s':>8}{'CPU s':>8}{'peak MB allocated':>19}")
     for name, facts in result.qc["stages"].items():
-        print(f"{name:<14}{facts['seconds']:>9.2f}{handler.peaks.get(name, float('nan')) - baseline:>19.0f}")
-    print(f"{'chain':<14}{total:>9.2f}   peak RSS of the process {peak_rss_mb():.0f} MB; "
+        print(f"{name:<14}{facts['seconds']:>8.2f}{timed.cpu[name]:>8.2f}{traced.peaks[name]:>19.0f}")
+    print(f"{'chain':<14}{total:>8.2f}{total_cpu:>8.2f}   peak RSS of the process {peak_rss_mb():.0f} MB; "
           f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"ICA: {result.qc['stages']['ica']['n_components']} components, decim "
           f"{result.qc['stages']['ica']['decim']}, {result.qc['stages']['ica']['n_iter']} iterations; "

@@ -40,6 +40,9 @@ logger = logging.getLogger(__name__)
 FEATURES = ("TK", "MEV", "SAD", "SVD", "SED", "GDSF")
 #: Features whose EM threshold enters a label rule (SVD is only a sign gate).
 THRESHOLDED = ("TK", "MEV", "SAD", "SED", "GDSF")
+#: Floor of each Gaussian's variance in the EM fit, as a share of the values' range (squared), so that a
+#: class holding one value does not collapse to zero width.
+EM_VARIANCE_FLOOR = 1e-6
 HORIZONTAL_EYE = "horizontal eye movement"
 VERTICAL_EYE = "vertical eye movement"
 BLINK = "blink"
@@ -184,7 +187,7 @@ def em_threshold(values: np.ndarray, params: ADJUSTParams) -> float:
     if x.size < 2 or np.ptp(x) == 0:
         return float("nan")
     mid = (x.min() + x.max()) / 2
-    floor = (1e-6 * np.ptp(x)) ** 2
+    floor = (EM_VARIANCE_FLOOR * np.ptp(x)) ** 2
     upper = x >= mid
     resp = np.column_stack([~upper, upper]).astype(float)
     previous = -np.inf

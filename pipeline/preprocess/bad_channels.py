@@ -47,6 +47,8 @@ MAD_TO_SD = 1.4826
 #: Spherical-spline order m and number of Legendre terms (Perrin et al. 1989; MNE and EEGLAB use 4 and 7).
 SPLINE_ORDER = 4
 LEGENDRE_TERMS = 7
+#: Smallest random subset a prediction is made from (few channels: 25 % would be one or two).
+MIN_SUBSET = 3
 
 
 @dataclass
@@ -118,7 +120,7 @@ def ransac_projectors(pos: np.ndarray, params: BadChannelParams, rng: np.random.
     """
     n_channels = len(pos)
     unit = unit_sphere_positions(pos)
-    subset_size = max(3, int(round(params.ransac_fraction * n_channels)))
+    subset_size = max(MIN_SUBSET, int(round(params.ransac_fraction * n_channels)))
     projectors = np.zeros((params.ransac_samples, n_channels, n_channels))
     for k in range(params.ransac_samples):
         subset = np.sort(rng.choice(n_channels, subset_size, replace=False))
@@ -209,8 +211,8 @@ def find_bad_channels(raw: mne.io.BaseRaw, params: BadChannelParams) -> BadChann
 
 
 def _noise_criterion(raw, names, data, sfreq, params, result) -> None:
-    lowpass = raw.info["lowpass"]
-    if lowpass is None or lowpass <= params.noise_split_hz:
+    lowpass = float(raw.info["lowpass"])
+    if lowpass <= params.noise_split_hz:
         result.facts["noise"] = {"skipped": f"nothing recorded above {params.noise_split_hz:g} Hz "
                                             f"(low-pass {lowpass:g} Hz)"}
         return

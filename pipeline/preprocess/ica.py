@@ -13,6 +13,9 @@ from pipeline.preprocess.recording import source_of
 
 logger = logging.getLogger(__name__)
 
+#: The rank is read from about this many evenly spaced samples (decimation does not change it).
+RANK_PROBE_SAMPLES = 20000
+
 
 def data_rank(data: np.ndarray, tol: float) -> int:
     """Number of singular values of the demeaned ``data`` above ``tol`` times the largest."""
@@ -57,7 +60,7 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
         When the data support fewer than two components.
     """
     picks = mne.pick_types(raw.info, eeg=True, exclude="bads")
-    probe = raw.get_data(picks=picks)[:, ::max(1, raw.n_times // 20000)]
+    probe = raw.get_data(picks=picks)[:, ::max(1, raw.n_times // RANK_PROBE_SAMPLES)]
     rank = data_rank(probe, params.rank_tol)
     n_components, decim = ica_size(raw.n_times, rank, params)
     if n_components < 2:
