@@ -21,7 +21,7 @@ import logging
 import os
 import shutil
 import tempfile
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +30,7 @@ import yaml
 from tqdm import tqdm
 
 from pipeline import __version__
+from pipeline.channels import CH_NAMES_32
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json, write_tsv
 from pipeline.io.robot import write_robot_log
@@ -150,13 +151,38 @@ def _write_condition(result: ConditionResult, role: str, participant: str, root:
     write_recording(raw, truth, sources, root, participant, _TASKS[role], role)
 
 
+def _cap_faults(preset: Preset, rng: np.random.Generator) -> dict[str, dict[str, bool]]:
+    """Which participants' caps have a flat and a noisy channel, where the preset fixes how many."""
+    ids = participant_ids(preset)
+    faults: dict[str, dict[str, bool]] = {p: {} for p in ids}
+    for kind, count in (("flat", preset.flat_channel_participants), ("noisy", preset.noisy_channel_participants)):
+        if count is not None:
+            chosen = set(rng.choice(ids, count, replace=False))
+            for p in ids:
+                faults[p][kind] = p in chosen
+    return faults
+
+
+def _eeg_traits(rng: np.random.Generator, faults: dict[str, bool]) -> EEGTraits:
+    """A participant's EEG traits, with the cap faults the preset fixes (a channel of its own for each)."""
+    traits = EEGTraits.draw(rng)
+    channels = [name for name in CH_NAMES_32 if name not in (traits.flat_channel, traits.noisy_channel)]
+    flat, noisy = traits.flat_channel, traits.noisy_channel
+    if "flat" in faults:
+        flat = (flat or str(rng.choice(channels))) if faults["flat"] else None
+    if "noisy" in faults:
+        noisy = (noisy or str(rng.choice([c for c in channels if c != flat]))) if faults["noisy"] else None
+    return replace(traits, flat_channel=flat, noisy_channel=noisy)
+
+
 def _simulate_participant(participant: str, preset: Preset, root: Path, classifier: ConflictClassifier,
-                          seed_sequence: np.random.SeedSequence, corrupted: bool) -> dict[str, pd.DataFrame]:
+                          seed_sequence: np.random.SeedSequence, corrupted: bool,
+                          faults: dict[str, bool]) -> dict[str, pd.DataFrame]:
     """Simulate and write one participant's session; return their trials per condition."""
     streams = [np.random.default_rng(s) for s in seed_sequence.spawn(8)]
     operator_rng, eeg_traits_rng, rest_rng, open_rng, closed_rng, agent_rng, epoch_rng, eeg_rng = streams
     traits = OperatorTraits.draw(operator_rng)
-    eeg_traits = EEGTraits.draw(eeg_traits_rng)
+    eeg_traits = _eeg_traits(eeg_traits_rng, faults)
     clock = SESSION_CLOCK_START_S
     for role, kind in (("eyesopen", "eyesopen"), ("eyesclosed", "eyesclosed")):
         raw, truth, sources = simulate_recording(kind, duration_s=preset.baseline_s, traits=eeg_traits,
@@ -220,16 +246,17 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
     work = _prepare_output(out)
     try:
         root_sequence = np.random.SeedSequence(seed)
-        demographics_sequence, corrupted_sequence, questionnaire_sequence, *participant_sequences = (
-            root_sequence.spawn(3 + spec.n_participants))
+        demographics_sequence, corrupted_sequence, questionnaire_sequence, faults_sequence, *participant_sequences = (
+            root_sequence.spawn(4 + spec.n_participants))
         demographics = _demographics(spec, np.random.default_rng(demographics_sequence))
         ids = participant_ids(spec)
         corrupted = set(np.random.default_rng(corrupted_sequence).choice(ids, spec.n_corrupted, replace=False))
+        faults = _cap_faults(spec, np.random.default_rng(faults_sequence))
         experiences = {}
         for participant, sequence in tqdm(list(zip(ids, participant_sequences)), desc=f"simulating {preset}",
                                           unit="participant", disable=None):
             experiences[participant] = _simulate_participant(participant, spec, work, classifier, sequence,
-                                                             participant in corrupted)
+                                                             participant in corrupted, faults[participant])
         write_tsv(work / "participants.tsv", demographics)
         write_json(work / "participants.json", {
             "participant_id": {"Description": "Participant label"},

@@ -33,6 +33,9 @@ class Preset:
         Length of the open-loop condition, s (whole trials that fit).
     closedloop_trials : int
         Trials of the closed-loop condition (the agent's learning budget).
+    flat_channel_participants, noisy_channel_participants : int | None
+        How many participants' caps have a flat and a noisy channel; None
+        leaves it to each participant's drawn traits (``EEGTraits.draw``).
     pretraining_participants, pretraining_per_class : int
         Size of the simulated earlier study the DeepConvNet learns from
         (participants, epochs per participant and conflict class).
@@ -46,6 +49,8 @@ class Preset:
     baseline_s: float
     openloop_s: float
     closedloop_trials: int
+    flat_channel_participants: int | None = None
+    noisy_channel_participants: int | None = None
     pretraining_participants: int = 8
     pretraining_per_class: int = 40
 
@@ -56,9 +61,11 @@ PRESETS: dict[str, Preset] = {
     "paper": Preset("paper", n_participants=14, n_female=3, age_range=(18, 42), n_corrupted=2,
                     baseline_s=60.0, openloop_s=900.0, closedloop_trials=100),
     # CI-sized: every stage still meets what it must handle (a corrupted
-    # recording, enough samples for a 32-channel ICA, thirds with epochs).
+    # recording, flat and noisy channels, enough samples for a 32-channel ICA,
+    # thirds with epochs).
     "quick": Preset("quick", n_participants=5, n_female=2, age_range=(18, 42), n_corrupted=1,
                     baseline_s=60.0, openloop_s=150.0, closedloop_trials=16,
+                    flat_channel_participants=2, noisy_channel_participants=2,
                     pretraining_participants=6, pretraining_per_class=30),
 }
 
