@@ -54,12 +54,35 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 # where the study gives one, see pipeline/parameters.py); uncomment a line to
 # change it.
 # parameters:
-#   resample: {sfreq: 250.0}                   # Hz
-#   bandpass: {l_freq: 2.0, h_freq: 50.0}      # Hz
-#   bad_channels: {flatline_s: 5.0, correlation: 0.8, line_noise_z: 4.0}
-#   asr: {cutoff: 20.0}                        # burst criterion, standard deviations
-#   ica: {method: picard, random_state: 97}
-#   adjust: {epoch_s: 5.0}                     # s
-#   epochs: {tmin: 0.0, tmax: 0.4, n_segments: 3}   # s after each marker; thirds T1-T3
-#   bands: {delta: [2.0, 4.0], theta: [4.0, 8.0], alpha: [8.0, 13.0], beta: [13.0, 30.0]}   # Hz
+#   resample: {sfreq: 250.0, min_sfreq: 100.0, method: polyphase}
+#   bandpass: {l_freq: 2.0, h_freq: 50.0, fir_design: firwin}
+#   bad_channels: {flatline_s: 5.0, flat_jitter: 4.440892098500626e-15, flat_amplitude_ratio: 0.05, highpass_hz: 0.5,
+#     correlation: 0.8, correlation_window_s: 5.0, max_bad_time: 0.5, ransac_samples: 50, ransac_fraction: 0.25,
+#     ransac_seed: 435656, line_noise_z: 4.0, noise_split_hz: 50.0, min_channels: 4, max_bad_share: 0.5}
+#   asr: {cutoff: 20.0, calibration_max_z: 5.5, calibration_max_bad_channels: 0.075, calibration_window_s: 1.0,
+#     min_calibration_s: 5.0, threshold_window_s: 0.5, window_overlap: 0.66, min_clean_fraction: 0.25, max_dropout_fraction: 0.1,
+#     blocksize: 100, processing_window_s: 0.5, max_dims: 0.66}
+#   ica: {method: picard, random_state: 97, max_iter: 500, fit_data: before_asr, rank_tol: 1.0e-06, min_samples_per_weight: 20.0,
+#     fit_samples_per_weight: 60.0}
+#   adjust: {epoch_s: 5.0, mev_trim_fraction: 0.01, mev_trim_min_epochs: 100, gdsf_neighbours: 10, gdsf_length_scale: 1.0,
+#     em_max_iter: 500, em_tol: 1.0e-10}
+#   epochs: {tmin: 0.0, tmax: 0.4, n_segments: 3, segment_span: trials, alignment_tolerance_s: 0.05}
+#   psd: {method: welch, window: hamming, n_fft: 250, mt_bandwidth: 5.0, fmin: 1.0, fmax: 50.0, epochs_per_chunk: 500}
+#   stats: {alpha: 0.05}
+#   bands:
+#     delta: [2.0, 4.0]
+#     theta: [4.0, 8.0]
+#     alpha: [8.0, 13.0]
+#     beta: [13.0, 30.0]
 #   channel: Fz
+#   dipoles:
+#     talairach_variant: other
+#     acc_abs_x_mm: 15.0
+#     acc_y_mm: [-10.0, 45.0]
+#     acc_z_mm: [-5.0, 45.0]
+#     max_rv: 0.15
+#   figures:
+#     star_levels: [0.05, 0.005, 0.0005]
+#     action_bounds: [0.35, 0.45]
+#     dpi: 150
+#   screen: {window_s: 1.0, max_rms_uv: 100.0, min_rms_uv: 0.1, max_bad_share: 0.5}

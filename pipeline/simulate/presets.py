@@ -56,10 +56,6 @@ class Preset:
 
 
 PRESETS: dict[str, Preset] = {
-    # The study: 14 participants (3 F, 11 M, 18-42 y), two with corrupted EEG,
-    # ~1-min baselines, ~15-min conditions, 100 closed-loop trials.
-    "paper": Preset("paper", n_participants=14, n_female=3, age_range=(18, 42), n_corrupted=2,
-                    baseline_s=60.0, openloop_s=900.0, closedloop_trials=100),
     # CI-sized: every stage still meets what it must handle (a corrupted
     # recording, flat and noisy channels, enough samples for a 32-channel ICA,
     # thirds with epochs).
@@ -67,6 +63,10 @@ PRESETS: dict[str, Preset] = {
                     baseline_s=60.0, openloop_s=150.0, closedloop_trials=16,
                     flat_channel_participants=2, noisy_channel_participants=2,
                     pretraining_participants=6, pretraining_per_class=30),
+    # The study: 14 participants (3 F, 11 M, 18-42 y), two with corrupted EEG,
+    # ~1-min baselines, ~15-min conditions, 100 closed-loop trials.
+    "paper": Preset("paper", n_participants=14, n_female=3, age_range=(18, 42), n_corrupted=2,
+                    baseline_s=60.0, openloop_s=900.0, closedloop_trials=100),
 }
 
 
