@@ -1,0 +1,127 @@
+"""The whole workflow, end to end, on the quick preset: the actual Snakefile, as a user runs it.
+
+One run (a session fixture) simulates the bundled quick dataset from the root
+manifest, takes every recording through the chain and the group stages to the
+report; the tests read what it wrote. The scores against the simulator's
+ground truth come from the workflow's own validation record and are checked
+here against the issues' acceptance.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from conftest import PROJECT_ROOT
+
+from pipeline.manifest import load_manifest
+
+pytestmark = pytest.mark.slow
+
+SNAKEFILE = PROJECT_ROOT / "Snakefile"
+FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8")
+
+
+def snakemake(workdir: Path, manifest: Path, *args: str, timeout: float = 1800) -> subprocess.CompletedProcess:
+    """Run the project's Snakefile in ``workdir`` as ``neuroadapt run`` does."""
+    command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
+               "--cores", "2", "--keep-going", "--config", f"manifest={manifest}", *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
+
+
+@pytest.fixture(scope="session")
+def quick_run(tmp_path_factory):
+    """A fresh copy of the root manifest in an empty folder, run to the end."""
+    workdir = tmp_path_factory.mktemp("quick")
+    manifest = workdir / "data_manifest.yaml"
+    shutil.copy(PROJECT_ROOT / "data_manifest.yaml", manifest)
+    result = snakemake(workdir, manifest)
+    if result.returncode != 0:
+        pytest.fail(f"the workflow failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
+    return workdir, manifest, result, load_manifest(manifest)
+
+
+def outputs(manifest) -> Path:
+    return manifest.derivatives / "neuroadapt"
+
+
+def test_simulates_the_quick_dataset_first_and_prints_the_outputs(quick_run):
+    _, _, result, manifest = quick_run
+    log = result.stderr + result.stdout
+    started = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", log, flags=re.M)
+    assert started[:2] == ["train_conflict_net", "simulate"]
+    assert all(path.is_file() for path in manifest.input_files())
+    assert f"{outputs(manifest) / 'report.html'}" in result.stdout
+
+
+def test_every_output_is_written(quick_run):
+    _, _, _, manifest = quick_run
+    out = outputs(manifest)
+    for name in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (out / "figures" / f"{name}.{ext}").stat().st_size > 1000
+    html = (out / "report.html").read_text()
+    assert "<script src=" not in html  # self-contained
+    for table in ("bandpower", "behaviour", "dipoles", "rl", "exclusions"):
+        frame = pd.read_csv(out / "group" / f"{table}.tsv", sep="\t", dtype=str, keep_default_na=False)
+        assert len(frame) > 0 or table == "exclusions"
+    summary = (out / "group" / "stats" / "summary.md").read_text()
+    assert re.search(r"F \(\d+, \d+\) = \d+\.\d{3}, p [=<] \.\d{3}", summary)
+
+
+def test_the_corrupted_participant_is_left_out_with_the_reason(quick_run):
+    _, _, _, manifest = quick_run
+    out = outputs(manifest)
+    exclusions = pd.read_csv(out / "group" / "exclusions.tsv", sep="\t", dtype=str)
+    truth = manifest.root / "derivatives" / "simulation"
+    corrupted = sorted({path.parent.name.removeprefix("sub-") for path in truth.glob("sub-*/*_truth.json")
+                        if json.loads(path.read_text())["corrupted"]})
+    assert corrupted and sorted(set(exclusions["participant"])) == corrupted
+    assert exclusions["reason"].str.contains("corrupted recording").all()
+    bandpower = pd.read_csv(out / "group" / "bandpower.tsv", sep="\t", dtype={"participant": str})
+    assert not set(bandpower["participant"]) & set(corrupted)
+    behaviour = pd.read_csv(out / "group" / "behaviour.tsv", sep="\t", dtype={"participant": str})
+    assert set(corrupted) <= set(behaviour["participant"])  # their robot logs still count
+    assert "corrupted recording" in (out / "group" / "stats" / "summary.md").read_text()
+
+
+def test_cleaning_is_scored_against_the_ground_truth(quick_run):
+    """Issue 6 on the quick preset: bad channels, blinks, the cingulate component, scores in every QC record."""
+    _, _, _, manifest = quick_run
+    out = outputs(manifest)
+    validation = json.loads((out / "group" / "validation.json").read_text())
+    assert validation["screening"]["passed"]
+    cleaning = validation["cleaning"]
+    assert cleaning["bad_channels"]["planted"] >= 2
+    assert cleaning["bad_channels"]["recall"] >= 0.9 and cleaning["bad_channels"]["precision"] >= 0.9
+    assert cleaning["blink"]["recordings"] > 0 and cleaning["blink"]["passed"]
+    assert cleaning["conflict_component"]["passed"]
+    for qc in out.glob("sub-*/eeg/*_qc.json"):
+        assert "validation" in json.loads(qc.read_text()), qc
+
+
+def test_rerun_does_nothing(quick_run):
+    workdir, manifest, _, _ = quick_run
+    result = snakemake(workdir, manifest, "-n")
+    assert result.returncode == 0
+    assert "Nothing to be done" in result.stdout + result.stderr
+
+
+def test_a_lost_output_is_made_again_and_only_what_depends_on_it(quick_run):
+    workdir, path, _, manifest = quick_run
+    out = outputs(manifest)
+    lost = sorted(out.glob("sub-*/beh/*_acq-closedloop_behaviour.tsv"))[0]
+    lost.unlink()
+    (out / "report.html").unlink()
+    result = snakemake(workdir, path)
+    assert result.returncode == 0, result.stderr[-4000:]
+    ran = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", result.stderr + result.stdout, flags=re.M)
+    assert "behaviour" in ran and "report" in ran
+    assert not {"simulate", "import_raw", "clean"} & set(ran)
+    assert lost.is_file() and (out / "report.html").is_file()
