@@ -53,6 +53,10 @@ wildcard_constraints:
     role="|".join(ROLES),
 
 
+# Cheap bookkeeping rules run where Snakemake runs, not as cluster jobs.
+localrules: all, exclusions, rl_table
+
+
 rule all:
     default_target: True
     input:
