@@ -36,13 +36,12 @@ from pipeline.io.atomic import atomic_path, write_json, write_tsv
 from pipeline.io.robot import write_robot_log
 from pipeline.simulate.agent import CCDDPGPolicy
 from pipeline.simulate.closed_loop import make_closed_loop_hook
-from pipeline.simulate.conflict_net import (ConflictClassifier, load_conflict_net, save_conflict_net,
-                                            train_conflict_net)
+from pipeline.simulate.conflict_net import ConflictClassifier, load_conflict_net
 from pipeline.simulate.eeg import EEGTraits, simulate_recording, write_recording
 from pipeline.simulate.operator import OperatorTraits
 from pipeline.simulate.policy import OpenLoopPolicy
 from pipeline.simulate.presets import PRESETS, Preset, conflict_net_path
-from pipeline.simulate.pretraining import PretrainingParams, simulate_pretraining_set
+from pipeline.simulate.pretraining import PretrainingParams, run_pretraining
 from pipeline.simulate.questionnaire import questionnaire_rows, write_questionnaire
 from pipeline.simulate.session import ConditionResult, simulate_condition
 
@@ -94,8 +93,8 @@ def train_or_load_conflict_net(path: str | os.PathLike, preset: Preset, seed: in
     Parameters
     ----------
     path : path-like
-        The cache (:func:`conflict_net_path`); a JSON report of the training
-        (held-out balanced accuracy) is written beside it.
+        The cache (:func:`~pipeline.simulate.presets.conflict_net_path`); the
+        training report (held-out balanced accuracy) is in the JSON beside it.
     preset : Preset
         Sets the size of the earlier study.
     seed : int
@@ -104,13 +103,9 @@ def train_or_load_conflict_net(path: str | os.PathLike, preset: Preset, seed: in
     path = Path(path)
     if path.exists():
         return load_conflict_net(path)
-    rng = np.random.default_rng([seed, 0xC0FF1C7])
-    training = simulate_pretraining_set(rng, PretrainingParams(n_participants=preset.pretraining_participants,
-                                                               n_per_class=preset.pretraining_per_class))
-    classifier, report = train_conflict_net(training.X, training.y, training.groups, rng=rng)
-    logger.info("conflict classifier: held-out balanced accuracy %.3f", report["test_balanced_accuracy"])
-    save_conflict_net(classifier, path)
-    write_json(path.with_suffix(".report.json"), report)
+    classifier = run_pretraining(path, seed=seed, params=PretrainingParams(
+        n_participants=preset.pretraining_participants, n_per_class=preset.pretraining_per_class))
+    logger.info("conflict classifier: held-out balanced accuracy %.3f", classifier.report["test_balanced_accuracy"])
     return classifier
 
 
