@@ -43,6 +43,12 @@ EXCLUDED = {participant.id: participant.exclude for participant in MANIFEST.part
 OVERRIDES = {participant.id: participant.ica_override for participant in MANIFEST.participants}
 
 
+def benchmark(rule_name, per_recording=True):
+    """Where Snakemake records a job's wall time and peak memory (benchmarks/bench_workflow.py reads them)."""
+    name = "sub-{participant}_acq-{role}.tsv" if per_recording else "group.tsv"
+    return group_output(MANIFEST, f"benchmarks/{rule_name}/{name}")
+
+
 def ica_override(participant, role):
     """The manifest's component-rejection override of a participant, if any."""
     path = OVERRIDES.get(participant)

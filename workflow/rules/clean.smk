@@ -12,6 +12,8 @@ checkpoint screen:
     resources:
         mem_mb=2000,
         runtime=10,
+    benchmark:
+        benchmark("screen")
     run:
         from pipeline.preprocess.screen import run_screen
 
@@ -31,6 +33,8 @@ rule clean:
     resources:
         mem_mb=3000,
         runtime=30,
+    benchmark:
+        benchmark("clean")
     run:
         from pipeline.preprocess.chain import run_clean_stage
 

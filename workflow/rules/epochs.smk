@@ -12,6 +12,8 @@ rule epochs:
     resources:
         mem_mb=2000,
         runtime=10,
+    benchmark:
+        benchmark("epochs")
     run:
         from pipeline.preprocess.epochs import run_epochs
 
@@ -29,6 +31,8 @@ rule psd:
     resources:
         mem_mb=2000,
         runtime=10,
+    benchmark:
+        benchmark("psd")
     run:
         from pipeline.preprocess.psd import run_psd
 
@@ -47,6 +51,8 @@ rule behaviour:
     resources:
         mem_mb=2000,
         runtime=10,
+    benchmark:
+        benchmark("behaviour")
     run:
         from pipeline.behaviour import run_behaviour
 

@@ -29,6 +29,8 @@ rule exclusions:
         screens=[recording_output(MANIFEST, "screen.json", p, role) for p, role in EEG_INPUTS],
     output:
         table=group_output(MANIFEST, "group/exclusions.tsv"),
+    benchmark:
+        benchmark("exclusions", per_recording=False)
     run:
         from stats.tables import exclusions_table
 
@@ -46,6 +48,8 @@ rule group_tables:
         samples=group_output(MANIFEST, "group/behaviour-samples.tsv.gz"),
     resources:
         mem_mb=4000,
+    benchmark:
+        benchmark("group_tables", per_recording=False)
     run:
         from stats.tables import write_group_tables
 
@@ -58,6 +62,8 @@ rule rl_table:
         robot=[ROBOT_INPUTS[(p, "closedloop")] for p, role in ROBOT_INPUTS if role == "closedloop"],
     output:
         table=group_output(MANIFEST, "group/rl.tsv"),
+    benchmark:
+        benchmark("rl_table", per_recording=False)
     run:
         from stats.tables import rl_trials_table
 
@@ -73,6 +79,8 @@ rule dipoles:
     resources:
         mem_mb=3000,
         runtime=30,
+    benchmark:
+        benchmark("dipoles", per_recording=False)
     run:
         from pipeline.dipoles import run_dipoles
 
@@ -93,6 +101,8 @@ rule group_stats:
         excluded=group_output(MANIFEST, "group/stats/excluded.tsv"),
     resources:
         mem_mb=4000,
+    benchmark:
+        benchmark("group_stats", per_recording=False)
     run:
         import pandas as pd
         from stats.group import run_group_stats
@@ -115,6 +125,8 @@ rule figures:
         [group_output(MANIFEST, f"figures/{name}.{ext}") for name in FIGURES for ext in ("png", "pdf")],
     resources:
         mem_mb=3000,
+    benchmark:
+        benchmark("figures", per_recording=False)
     run:
         from figures.stage import run_figures
 
@@ -134,6 +146,8 @@ if MANIFEST.simulate is not None:
             bandpower=rules.group_tables.output.bandpower,
         output:
             record=group_output(MANIFEST, "group/validation.json"),
+        benchmark:
+            benchmark("validation", per_recording=False)
         run:
             from pipeline.validation import run_validation
 
@@ -151,6 +165,8 @@ rule report:
         html=group_output(MANIFEST, "report.html"),
     resources:
         mem_mb=3000,
+    benchmark:
+        benchmark("report", per_recording=False)
     run:
         from figures.report import build_report
 

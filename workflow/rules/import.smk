@@ -6,6 +6,8 @@ rule import_raw:
     output:
         fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
         record=recording_output(MANIFEST, "desc-import_record.json"),
+    benchmark:
+        benchmark("import_raw")
     run:
         from pipeline.preprocess.import_raw import run_import
 

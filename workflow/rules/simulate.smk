@@ -2,7 +2,8 @@
 # The DeepConvNet is trained first on a simulated "earlier study" and cached beside
 # the dataset; the dataset's outputs are every input file the manifest lists (so the
 # workflow simulates exactly when one is missing) and the ground-truth folder's
-# description.
+# description. Their benchmark records stay outside the dataset, which the
+# simulate rule writes as a whole.
 
 if MANIFEST.simulate is not None:
     from pipeline.simulate.presets import conflict_net_path
@@ -16,6 +17,8 @@ if MANIFEST.simulate is not None:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
         threads: workflow.cores
+        benchmark:
+            str(Path(CONFLICT_NET).parent / "benchmarks" / "train_conflict_net.tsv")
         run:
             from pipeline.simulate.dataset import train_or_load_conflict_net
             from pipeline.simulate.presets import PRESETS
@@ -32,6 +35,8 @@ if MANIFEST.simulate is not None:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
         threads: workflow.cores
+        benchmark:
+            str(Path(CONFLICT_NET).parent / "benchmarks" / "simulate.tsv")
         run:
             from pipeline.simulate.dataset import simulate_dataset
 

@@ -1,0 +1,74 @@
+"""The whole workflow end to end: wall time, and wall time and peak memory per rule.
+
+Runs the project's Snakefile on a fresh simulated dataset of a preset (the
+simulation is the workflow's first steps), then reads the records Snakemake's
+``benchmark:`` directive wrote for every job (wall seconds, peak RSS) and
+prints them per rule: jobs, total and longest wall time, largest peak memory.
+
+Usage::
+
+    python benchmarks/bench_workflow.py --preset paper --cores 2 --out /tmp/bench-paper
+    python benchmarks/bench_workflow.py --preset quick --cores 2 --out /tmp/bench-quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def write_manifest(out: Path, preset: str, seed: int) -> Path:
+    """A manifest naming the preset's dataset under ``out`` (the simulator's own participant list)."""
+    sys.path.insert(0, str(ROOT))
+    from pipeline.simulate.dataset import dataset_manifest
+    from pipeline.simulate.presets import PRESETS
+
+    manifest = dataset_manifest(PRESETS[preset], seed)
+    manifest["dataset"] = {"root": f"simulated-{preset}", "derivatives": f"simulated-{preset}/derivatives"}
+    path = out / "data_manifest.yaml"
+    path.write_text(yaml.safe_dump(manifest, sort_keys=False))
+    return path
+
+
+def rule_table(out: Path) -> pd.DataFrame:
+    """Per rule: jobs, total and longest wall time (s), largest peak RSS (MB), from the benchmark records."""
+    rows = []
+    for record in out.rglob("benchmarks/**/*.tsv"):
+        frame = pd.read_csv(record, sep="\t")
+        rows.append({"rule": record.parent.name if record.parent.name != "benchmarks" else record.stem,
+                     "s": float(frame["s"].iloc[0]), "max_rss_mb": float(frame["max_rss"].iloc[0])})
+    table = pd.DataFrame(rows).groupby("rule").agg(jobs=("s", "size"), total_s=("s", "sum"), max_s=("s", "max"),
+                                                   peak_rss_mb=("max_rss_mb", "max"))
+    return table.sort_values("total_s", ascending=False)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--preset", choices=("quick", "paper"), default="quick")
+    parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=42)
+    parser.add_argument("--out", type=Path, required=True, help="an empty folder for the dataset and its outputs")
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    manifest = write_manifest(args.out, args.preset, args.seed)
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                    "--directory", str(args.out), "--cores", str(args.cores), "--keep-going",
+                    "--config", f"manifest={manifest}"], check=True)
+    wall = time.perf_counter() - start
+    table = rule_table(args.out)
+    print(f"\n{args.preset} preset, {args.cores} cores: {wall:.0f} s wall end to end "
+          f"(largest job peak RSS {table['peak_rss_mb'].max():.0f} MB)")
+    print(table.round(1).to_string())
+
+
+if __name__ == "__main__":
+    main()
