@@ -81,7 +81,8 @@ def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] 
 
     The working directory stays the caller's (Snakemake keeps its ``.snakemake/``
     bookkeeping there). Snakemake runs with ``--keep-going``, so a recording that fails
-    stops only the jobs that depend on it.
+    stops only the jobs that depend on it, and ``--rerun-incomplete``, so a run that was
+    killed is completed by running again.
 
     Parameters
     ----------
@@ -110,6 +111,6 @@ def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] 
         raise InputError(SNAKEFILE, "the workflow is missing: install neuroadapt from its source tree "
                                     "(pip install -e .) to run it")
     command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(Path.cwd()),
-               "--config", f"manifest={manifest_path}", "--cores", str(cores), "--keep-going", *extra]
+               "--config", f"manifest={manifest_path}", "--cores", str(cores), "--keep-going", "--rerun-incomplete", *extra]
     logger.info("running %s", " ".join(command))
     return subprocess.run(command, check=False).returncode

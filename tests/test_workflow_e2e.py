@@ -12,8 +12,10 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -31,7 +33,7 @@ FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8")
 def snakemake(workdir: Path, manifest: Path, *args: str, timeout: float = 1800) -> subprocess.CompletedProcess:
     """Run the project's Snakefile in ``workdir`` as ``neuroadapt run`` does."""
     command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
-               "--cores", "2", "--keep-going", "--config", f"manifest={manifest}", *args]
+               "--cores", "2", "--keep-going", "--rerun-incomplete", "--config", f"manifest={manifest}", *args]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
 
 
@@ -113,15 +115,37 @@ def test_rerun_does_nothing(quick_run):
     assert "Nothing to be done" in result.stdout + result.stderr
 
 
-def test_a_lost_output_is_made_again_and_only_what_depends_on_it(quick_run):
+def test_a_killed_run_is_completed_by_running_again(quick_run):
+    """Lose one recording's chain from cleaning on and every group output, interrupt the run (Ctrl-C)
+    while it cleans that recording, then run again: what was missing is made, nothing else.
+
+    Snakemake lets a running ``run:`` job finish its stage on Ctrl-C (it cannot stop a thread), so
+    the cleaned files may already be back; what follows them is not, until the second run."""
     workdir, path, _, manifest = quick_run
     out = outputs(manifest)
-    lost = sorted(out.glob("sub-*/beh/*_acq-closedloop_behaviour.tsv"))[0]
-    lost.unlink()
+    stem = sorted(out.glob("sub-*/eeg/*_acq-closedloop_qc.json"))[0].name.removesuffix("_qc.json")
+    lost = [out.glob(f"sub-*/eeg/{stem}_{what}") for what in
+            ("desc-clean_eeg.fif", "ica.fif", "qc.json", "epo.fif", "epochs.json", "psd.tsv")]
+    lost = [next(found) for found in lost]
+    for file in lost:
+        file.unlink()
+    for folder in ("group", "figures"):
+        shutil.rmtree(out / folder)
     (out / "report.html").unlink()
+    command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
+               "--cores", "2", "--keep-going", "--rerun-incomplete", "--config", f"manifest={path}"]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as run:
+        for line in run.stdout:
+            if re.match(r"^(local)?rule clean:", line):
+                time.sleep(3)  # the job is under way
+                run.send_signal(signal.SIGINT)
+                break
+        run.communicate(timeout=300)
+    assert run.returncode != 0
+    assert not list(out.rglob(".tmp-*"))  # nothing half-written is left behind
     result = snakemake(workdir, path)
     assert result.returncode == 0, result.stderr[-4000:]
     ran = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", result.stderr + result.stdout, flags=re.M)
-    assert "behaviour" in ran and "report" in ran
-    assert not {"simulate", "import_raw", "clean"} & set(ran)
-    assert lost.is_file() and (out / "report.html").is_file()
+    assert {"epochs", "psd", "group_tables", "report"} <= set(ran)
+    assert not {"simulate", "import_raw", "screen", "behaviour"} & set(ran)
+    assert all(file.is_file() for file in lost) and (out / "report.html").is_file()
