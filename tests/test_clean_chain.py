@@ -72,14 +72,23 @@ def test_cli_clean_bad_input_exit_status(tmp_path, capsys):
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
-def test_real_bdf_positions_missing_is_said(real_data):
+def test_real_xdf_positions_missing_is_said(real_data):
+    """clock_resets.xdf names its channels EEG 001…: no positions, so the spatial steps are skipped and said."""
     from pipeline.io.eeg import read_raw
 
-    result = run_clean(read_raw(real_data / "test.bdf"), Parameters())
+    result = run_clean(read_raw(real_data / "xdf-examples" / "clock_resets.xdf"), Parameters())
     stages = result.qc["stages"]
     assert "skipped" in stages["bad_channels"]["correlation"]
     assert stages["iclabel"]["note"].startswith("skipped")
     assert all(c["adjust"]["SAD"] is None and not c["rejected"] for c in result.qc["ica"]["components"])
+
+
+def test_real_bdf_on_its_biosemi_cap_gets_the_spatial_steps(real_data):
+    """test.bdf's A1..A16 are a whole BioSemi 16 cap: placed, so ADJUST's spatial features are computed."""
+    from pipeline.io.eeg import read_raw
+
+    result = run_clean(read_raw(real_data / "test.bdf"), Parameters())
+    assert all(c["adjust"]["SAD"] is not None for c in result.qc["ica"]["components"])
 
 
 def test_upsampled_recording_skips_noise_criterion(real_data):
