@@ -79,7 +79,7 @@ def test_run_dipoles_writes_the_group_table(ica_of_planted_sources, tmp_path):
 
 
 def test_run_dipoles_names_a_bad_file(tmp_path):
-    with pytest.raises(InputError, match="not an ICA derivative name"):
+    with pytest.raises(InputError, match="holds no sub-<id> and acq-<condition>"):
         run_dipoles([tmp_path / "recording.fif"], tmp_path / "dipoles.tsv")
     with pytest.raises(InputError, match="does not exist"):
         run_dipoles([tmp_path / "sub-01_acq-openloop_ica.fif"], tmp_path / "dipoles.tsv")
