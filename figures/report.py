@@ -206,6 +206,23 @@ def validation_table(records: Iterable[tuple[str, dict[str, Any]]]) -> pd.DataFr
     return pd.DataFrame(rows, columns=["source", "score", "value"])
 
 
+def validation_verdicts(records: Iterable[tuple[str, dict[str, Any]]]) -> list[str]:
+    """One line per scored stage of the group validation (its ``passed`` and any ``statement``)."""
+    lines = []
+    for source, block in records:
+        for stage, part in block.items():
+            if not isinstance(part, dict):
+                continue
+            if "statement" in part:
+                lines.append(f"{stage}: {part['statement']}")
+            elif "passed" in part:
+                lines.append(f"{stage}: {'passed' if part['passed'] else 'not passed'}")
+            else:
+                lines += [f"{stage}, {name}: {'passed' if sub['passed'] else 'not passed'}"
+                          for name, sub in part.items() if isinstance(sub, dict) and "passed" in sub]
+    return lines
+
+
 def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats_dir: PathLike | None = None,
                  figure_files: Sequence[PathLike] = (), exclusions: PathLike | None = None,
                  validation_files: Sequence[PathLike] = (), title: str = "neuroadapt report") -> Path:
@@ -319,6 +336,10 @@ def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats
         except (OSError, json.JSONDecodeError, UnicodeDecodeError) as err:
             raise InputError(path, f"cannot read the validation scores: {err}") from err
         validation.append((path.stem, block if isinstance(block, dict) else {"value": block}))
+    verdicts = validation_verdicts(validation)
+    if verdicts:
+        report.add_html("<ul>" + "".join(f"<li>{html.escape(v)}</li>" for v in verdicts) + "</ul>",
+                        "Verdicts", section="Validation")
     scores = validation_table(validation)
     report.add_html(_table(scores) if len(scores) else _note(
         "No validation scores: the data are not simulated, or no scores were given."),

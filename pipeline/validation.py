@@ -9,8 +9,9 @@ section, one verdict per stage:
   recordings), the blink component rejected with an eye label, the
   anterior-cingulate component kept, ASR leaving clean stretches untouched
   and shrinking EMG (each recording's ``qc["validation"]``, pooled);
-- dipoles: the kept component that matches the planted cingulate source is
-  localised near it and flagged in the anterior cingulate;
+- dipoles: the kept component that matches the planted cingulate source
+  (:data:`MATCH_MIN_MAP_ABS_R`) is localised near it and flagged in the
+  anterior cingulate;
 - effects: whether the closed loop shows the fall of delta and theta at the
   study's channel from the first to the last third, and the open loop does not.
 """
@@ -40,6 +41,11 @@ ASR_MIN_CLEAN_CORRELATION = 0.99
 """ASR must leave artifact-free stretches at least this correlated with its input (issue 6)."""
 DIPOLE_MAX_DISTANCE_MM = 15.0
 """The cingulate component's dipole must lie within this distance of the planted source (issue 8)."""
+MATCH_MIN_MAP_ABS_R = 0.9
+"""A component *matches* the planted cingulate source when its scalp map correlates at least this
+well with the source's pattern. Where the source was nearly silent (few conflicts, as in a closed
+loop that has converged) no component isolates it, and the best-correlated one is a mixture whose
+dipole says nothing about the source; those are reported, not scored."""
 PLANTED_FALL_BANDS = ("delta", "theta")
 """The bands whose fall over the closed loop the simulator's mechanism produces (DESIGN §5)."""
 
@@ -109,20 +115,29 @@ def score_dipoles(manifest: Manifest, qc_files: Iterable[str | PathLike], dipole
         participant, role = names_from_path(path)
         if not conflict or role not in ("openloop", "closedloop"):
             continue
+        matched = conflict["map_abs_r"] >= MATCH_MIN_MAP_ABS_R
         planted = np.array(_read_json(simulation_truth(manifest, participant, role))["conflict_source"]["pos_mni_mm"])
         match = dipoles[(dipoles["participant"] == participant) & (dipoles["condition"] == role)
                         & (dipoles["ic"] == conflict["component"])]
         if match.empty:  # the component was rejected: nothing was fitted
             rows.append({"participant": participant, "condition": role, "ic": conflict["component"],
-                         "distance_mm": None, "in_acc": False})
+                         "map_abs_r": conflict["map_abs_r"], "matched": matched, "distance_mm": None,
+                         "in_acc": False})
             continue
         fitted = match[["x", "y", "z"]].to_numpy(float)[0]
         rows.append({"participant": participant, "condition": role, "ic": conflict["component"],
+                     "map_abs_r": conflict["map_abs_r"], "matched": matched,
                      "distance_mm": float(np.linalg.norm(fitted - planted)), "in_acc": bool(match["in_acc"].iloc[0]),
                      "rv": float(match["rv"].iloc[0])})
-    ok = [r["distance_mm"] is not None and r["distance_mm"] <= DIPOLE_MAX_DISTANCE_MM and r["in_acc"] for r in rows]
-    return {"components": rows, "within_distance_and_in_acc": int(sum(ok)), "n": len(rows),
-            "max_distance_mm": DIPOLE_MAX_DISTANCE_MM, "passed": bool(rows) and all(ok)}
+    for row in rows:
+        row["localised"] = (row["distance_mm"] is not None and row["distance_mm"] <= DIPOLE_MAX_DISTANCE_MM
+                            and row["in_acc"])
+    matched = [row for row in rows if row["matched"]]
+    return {"components": rows, "n": len(rows), "matched": len(matched),
+            "matched_localised": sum(row["localised"] for row in matched),
+            "all_localised": sum(row["localised"] for row in rows),
+            "max_distance_mm": DIPOLE_MAX_DISTANCE_MM, "match_min_map_abs_r": MATCH_MIN_MAP_ABS_R,
+            "passed": bool(matched) and all(row["localised"] for row in matched)}
 
 
 def score_effects(posthoc_tsv: str | PathLike, params: Parameters) -> dict:

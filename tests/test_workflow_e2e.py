@@ -108,6 +108,23 @@ def test_cleaning_is_scored_against_the_ground_truth(quick_run):
         assert "validation" in json.loads(qc.read_text()), qc
 
 
+def test_the_cingulate_component_is_localised_in_the_anterior_cingulate(quick_run):
+    """Issue 8 on simulated data: where a kept component is the planted source, its dipole is within 15 mm
+    of it and flagged in the anterior cingulate."""
+    _, _, _, manifest = quick_run
+    dipoles = json.loads((outputs(manifest) / "group" / "validation.json").read_text())["dipoles"]
+    assert dipoles["matched"] >= 1
+    for row in dipoles["components"]:
+        if row["matched"]:
+            assert row["distance_mm"] <= 15.0 and row["in_acc"], row
+
+
+def test_the_report_states_whether_the_planted_effect_is_seen(quick_run):
+    _, _, _, manifest = quick_run
+    html = (outputs(manifest) / "report.html").read_text()
+    assert "The simulated closed loop" in html and "Verdicts" in html
+
+
 def test_rerun_does_nothing(quick_run):
     workdir, manifest, _, _ = quick_run
     result = snakemake(workdir, manifest, "-n")
