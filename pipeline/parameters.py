@@ -104,9 +104,13 @@ class ASRParams:
     calibration_window_s: float = 1.0
     """Length of the windows calibration data are chosen from (clean_asr's 1 s)."""
     min_calibration_s: float = 5.0
-    """Calibration data needed, in seconds. With fewer seconds of clean windows the
-    whole recording calibrates (clean_asr's fallback); a recording shorter than
-    this is refused."""
+    """A recording shorter than this (s) is refused: too few windows to fit a distribution to."""
+    min_clean_calibration_s: float = 15.0
+    """When the clean windows hold fewer seconds than this, the whole recording calibrates
+    instead (clean_asr's fallback; its robust estimators tolerate a minority of artifacts).
+    asr_calibrate asks for "not much less than 30 s"; with a few seconds the fit of each
+    component's RMS distribution rests on a few dozen windows and can come out so narrow
+    that ordinary EEG crosses the threshold (seen with 6 s of a 20-s recording)."""
     threshold_window_s: float = 0.5
     """Window of the per-component RMS distribution that sets the thresholds (0.5 s)."""
     window_overlap: float = 0.66
@@ -115,8 +119,15 @@ class ASRParams:
     """Smallest share of windows taken as clean in the RMS distribution fit (clean_rawdata)."""
     max_dropout_fraction: float = 0.1
     """Largest share of windows that may be dropouts in the RMS distribution fit (clean_rawdata)."""
-    blocksize: int = 100
-    """Samples per block of the robust (geometric-median) calibration covariance; meegkit's default."""
+    blocksize: int = 10
+    """Samples per block of the robust calibration covariance: the geometric median is taken over
+    the covariances of successive blocks this long (clean_rawdata's ``asr_calibrate`` default)."""
+    line_freq_hz: float | None = 50.0
+    """Mains frequency left out of ASR's statistics: notches at it and its harmonics below
+    Nyquist join the spectral weighting (see ``pipeline.preprocess.asr`` for why); the output
+    keeps the band. None: clean_rawdata's Yule-Walker weighting alone."""
+    line_notch_width_hz: float = 2.0
+    """Width (−3 dB) of each mains notch in the spectral weighting, Hz."""
     processing_window_s: float = 0.5
     """Shortest processing window; the window is max(this, 1.5·channels/sfreq) (clean_rawdata)."""
     max_dims: float = 0.66

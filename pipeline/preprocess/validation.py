@@ -11,7 +11,11 @@ this: the chain itself never sees the truth. Scores:
   time course is too sparse to pick a component by — and whether it was kept;
 - ASR: per-channel correlation between its input and output on stretches
   without transient artifacts, and the RMS ratio (output/input) within the
-  planted EMG bursts on the channels they reach.
+  planted EMG bursts on the channels they reach. The recording's first and
+  last half band-pass FIR length (plus the same margin) do not count as
+  artifact-free either: there the band-passed input is the filter's response
+  to its padding rather than the recorded EEG (a transient of tens of µV where
+  the recording starts mid-oscillation), which ASR treats as the burst it is.
 """
 
 from __future__ import annotations
@@ -83,6 +87,15 @@ def artifact_mask(truth: dict, sfreq: float, n_times: int, kinds: tuple[str, ...
     return mask
 
 
+def edge_mask(n_times: int, sfreq: float, filter_length: int, margin_s: float) -> np.ndarray:
+    """Samples within half a (zero-phase FIR) filter's length plus ``margin_s`` of either end of the recording."""
+    edge = min(n_times, filter_length // 2 + int(np.ceil(margin_s * sfreq)))
+    mask = np.zeros(n_times, dtype=bool)
+    mask[:edge] = True
+    mask[n_times - edge:] = True
+    return mask
+
+
 def _component_match(activations: np.ndarray, course: np.ndarray, components: list[dict]) -> dict:
     r = abs_correlations(activations, course)
     best = int(np.argmax(r))
@@ -148,6 +161,7 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
     picks = mne.pick_types(raw_after_asr.info, eeg=True, exclude="bads")
     before, after = raw_before_asr.get_data(picks=picks), raw_after_asr.get_data(picks=picks)
     clean = ~artifact_mask(truth, sfreq, n_times, TRANSIENT_KINDS, ARTIFACT_MARGIN_S)
+    clean &= ~edge_mask(n_times, sfreq, band["filter_length"], ARTIFACT_MARGIN_S)
     correlations = [float(np.corrcoef(b[clean], a[clean])[0, 1]) for b, a in zip(before, after)]
     names = [raw_after_asr.ch_names[i] for i in picks]
     emg_ratios = []
