@@ -16,12 +16,16 @@ code from their description):
   EEG's 1/f shape, with notches at the mains frequency, see below). The
   recording is weighted whole and the clean samples taken from the result;
   clean_rawdata weights the joined clean windows, whose joins then make the
-  filter ring (for a second with the notches), inflating some windows' RMS
-  and narrowing the fitted distributions. Their covariance is the geometric median of the covariances of successive
-  ``blocksize``-sample blocks (Weiszfeld's algorithm with clean_rawdata's
-  relative tolerance), M its square root, V its eigenvectors; the RMS of each
-  component V′x in 0.5-s windows (66 % overlap) is fitted like the channels
-  above and sets the threshold matrix T = diag(μ + kσ)·V′.
+  filter ring (for about half a second with the notches), inflating some
+  windows' RMS and narrowing the fitted distributions. The covariance is the
+  geometric median of the covariances of successive ``blocksize``-sample
+  blocks (Weiszfeld's algorithm with clean_rawdata's relative tolerance;
+  meegkit's ``asr_calibrate`` stops on an absolute tolerance, which on
+  covariances in V² ends one step from its starting point, the mean), M its square root,
+  V its eigenvectors; the RMS of each component V′x in 0.5-s windows (66 %
+  overlap) is fitted like the channels above and sets the threshold matrix
+  T = diag(μ + kσ)·V′. meegkit's fit of the RMS distributions is used as it
+  is: it follows clean_rawdata's line by line.
 
 Processing (clean_rawdata's ``asr_process``; meegkit's ``transform`` uses one
 covariance per call): a moving window of N = max(``processing_window_s``,
@@ -33,6 +37,10 @@ exceeds the threshold (at most ``max_dims`` of them) are removed and
 reconstructed from the rest, R = M·pinv(keep·V′M)·V′, applied to the
 unweighted data; successive R are blended with a raised cosine. The ends are
 padded by point reflection.
+
+``share_changed`` counts every sample a non-identity reconstruction acted on,
+the raised-cosine ramps into and out of it included: around each blink about
+a second. How much of the signal went is ``variance_removed``.
 
 Mains interference. Mains pickup is a sinusoid of nearly constant amplitude
 that the study's 2–50 Hz band keeps (the pass band ends at 50 Hz) and that the
@@ -336,7 +344,8 @@ def reconstruction_matrices(weighted_data: np.ndarray, calibration: ASRCalibrati
     return R, trivial
 
 
-def apply_reconstruction(data: np.ndarray, R: np.ndarray, trivial: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray]:
+def apply_reconstruction(data: np.ndarray, R: np.ndarray, trivial: np.ndarray,
+                         step: int) -> tuple[np.ndarray, np.ndarray]:
     """Apply the reconstruction matrices with raised-cosine blending between update points.
 
     Returns
