@@ -60,8 +60,9 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 #     correlation: 0.8, correlation_window_s: 5.0, max_bad_time: 0.5, ransac_samples: 50, ransac_fraction: 0.25,
 #     ransac_seed: 435656, line_noise_z: 4.0, noise_split_hz: 50.0, min_channels: 4, max_bad_share: 0.5}
 #   asr: {cutoff: 20.0, calibration_max_z: 5.5, calibration_max_bad_channels: 0.075, calibration_window_s: 1.0,
-#     min_calibration_s: 5.0, threshold_window_s: 0.5, window_overlap: 0.66, min_clean_fraction: 0.25, max_dropout_fraction: 0.1,
-#     blocksize: 100, processing_window_s: 0.5, max_dims: 0.66}
+#     min_calibration_s: 5.0, min_clean_calibration_s: 15.0, threshold_window_s: 0.5, window_overlap: 0.66,
+#     min_clean_fraction: 0.25, max_dropout_fraction: 0.1, blocksize: 10, line_freq_hz: 50.0, line_notch_width_hz: 2.0,
+#     processing_window_s: 0.5, max_dims: 0.66}
 #   ica: {method: picard, random_state: 97, max_iter: 500, fit_data: before_asr, rank_tol: 1.0e-06, min_samples_per_weight: 20.0,
 #     fit_samples_per_weight: 60.0}
 #   adjust: {epoch_s: 5.0, mev_trim_fraction: 0.01, mev_trim_min_epochs: 100, gdsf_neighbours: 10, gdsf_length_scale: 1.0,

@@ -104,6 +104,7 @@ def test_cleaning_is_scored_against_the_ground_truth(quick_run):
     assert cleaning["bad_channels"]["recall"] >= 0.9 and cleaning["bad_channels"]["precision"] >= 0.9
     assert cleaning["blink"]["recordings"] > 0 and cleaning["blink"]["passed"]
     assert cleaning["conflict_component"]["passed"]
+    assert cleaning["asr"]["clean_correlation_min"] >= 0.99 and cleaning["asr"]["emg_rms_ratio_median"] < 1.0
     for qc in out.glob("sub-*/eeg/*_qc.json"):
         assert "validation" in json.loads(qc.read_text()), qc
 
