@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import difflib
 import re
+import types
 import typing
 from collections.abc import Iterator
 from dataclasses import dataclass, fields, is_dataclass
@@ -470,7 +471,8 @@ class _Checker:
                 checked = {name: self.parameter_value(entries[name], field_hints[name], _join(keypath, name),
                                                       entries.key_lines[name])
                            for name in entries if name in field_hints}
-                cleaned[section] = {name: value for name, value in checked.items() if value is not None}
+                cleaned[section] = {name: None if value is _NULL else value
+                                    for name, value in checked.items() if value is not None}
             else:
                 checked = self.parameter_value(block[section], hints[section], keypath, section_line)
                 if checked is not None:
@@ -484,6 +486,10 @@ class _Checker:
     def parameter_value(self, value: Any, hint: Any, keypath: str, line: int) -> Any:
         """Check ``value`` against a field's type hint; return it converted, or None after a problem."""
         origin, args = typing.get_origin(hint), typing.get_args(hint)
+        if origin in (typing.Union, types.UnionType) and type(None) in args and len(args) == 2:
+            if value is None:  # an optional parameter switched off (YAML null)
+                return _NULL
+            return self.parameter_value(value, next(a for a in args if a is not type(None)), keypath, line)
         if hint is float and isinstance(value, int | float) and not isinstance(value, bool):
             return float(value)
         if hint in (int, str, bool) and type(value) is hint:
@@ -506,6 +512,11 @@ class _Checker:
             raise TypeError(f"{keypath}: parameters of type {hint} are not supported by the manifest")
         self.problem(keypath, f"must be {expected}, not {_type_name(value)} ({value!r})", line)
         return None
+
+
+#: What :meth:`_Checker.parameter_value` returns for an optional parameter given as null
+#: (None there means a problem was reported).
+_NULL = object()
 
 
 def _is_number_pair(value: Any) -> bool:

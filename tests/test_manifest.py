@@ -369,3 +369,24 @@ def test_readme_example_manifest_is_valid(tmp_path):
     assert manifest.participants[1].exclude == "electrode cap slipped"
     assert manifest.participants[1].missing_roles == ("eyesclosed", "closedloop")
     assert manifest.parameters.bandpass.l_freq == 1.0
+
+
+def test_optional_parameter_may_be_switched_off(tmp_path, dataset):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+        parameters:
+          asr: {line_freq_hz: null}
+    """)
+    assert load_manifest(path).parameters.asr.line_freq_hz is None
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+        parameters:
+          asr: {line_freq_hz: 60}
+    """)
+    assert load_manifest(path).parameters.asr.line_freq_hz == 60.0

@@ -32,7 +32,7 @@ from tqdm import tqdm
 from pipeline import __version__
 from pipeline.channels import CH_NAMES_32
 from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_path, write_json, write_tsv
+from pipeline.io.atomic import atomic_path, current_umask, write_json, write_tsv
 from pipeline.io.robot import write_robot_log
 from pipeline.simulate.agent import CCDDPGPolicy
 from pipeline.simulate.closed_loop import make_closed_loop_hook
@@ -271,6 +271,7 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
         with atomic_path(manifest) as tmp:
             tmp.write_text(f"# Simulated by `neuroadapt simulate --preset {preset} --seed {seed}`.\n"
                            + yaml.safe_dump(dataset_manifest(spec, seed), sort_keys=False))
+        work.chmod(0o777 & ~current_umask())  # mkdtemp made it private
         if out.exists():
             shutil.rmtree(out)
         os.replace(work, out)
