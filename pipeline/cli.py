@@ -122,7 +122,10 @@ def _plot_trial(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand."""
-    parser = argparse.ArgumentParser(prog="neuroadapt", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="neuroadapt",
+        description="Reproduce 'Neuroadaptation in Physical Human-Robot Collaboration': the EEG pipeline and "
+                    "statistics (a Snakemake workflow over a data manifest) and the closed-loop simulator.")
     parser.add_argument("--version", action="version", version=f"neuroadapt {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress at INFO level")
