@@ -18,9 +18,15 @@ from pathlib import Path
 # The package beside this Snakefile, whether or not it is installed.
 sys.path.insert(0, workflow.basedir)
 
+from threadpoolctl import threadpool_limits
+
 from pipeline.io.atomic import write_tsv
 from pipeline.manifest import ROLES, load_manifest
 from pipeline.workflow import group_output, recording_output, simulation_truth
+
+# Jobs with a `run:` block share this process; one BLAS/OpenMP thread each keeps two of
+# them on two cores from oversubscribing the machine.
+threadpool_limits(1)
 
 MANIFEST = load_manifest(config.get("manifest", "data_manifest.yaml"))
 PARAMS = MANIFEST.parameters

@@ -15,7 +15,7 @@ from os import PathLike
 import pandas as pd
 
 from pipeline.io.atomic import write_tsv
-from pipeline.io.robot import read_robot_log
+from pipeline.io.robot import RL_TOPIC, read_robot_log
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
 from stats.group import collect_bandpower, collect_behaviour, collect_behaviour_samples
@@ -83,7 +83,7 @@ def rl_trials_table(robot_logs: Mapping[str, str | PathLike]) -> pd.DataFrame:
     DataFrame
         ``participant`` followed by the ``/rl/trial`` columns.
     """
-    frames = [read_robot_log(path).rl_trials.assign(participant=participant)
+    frames = [read_robot_log(path, topics=[RL_TOPIC]).rl_trials.assign(participant=participant)
               for participant, path in sorted(robot_logs.items())]
     frames = [frame for frame in frames if not frame.empty]
     if not frames:

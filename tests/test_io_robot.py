@@ -143,3 +143,16 @@ def test_unsorted_or_incomplete_tables_are_refused(tmp_path):
     with pytest.raises(ValueError, match="fz"):
         write_robot_log(tmp_path / "x.mcap", log)
     assert not (tmp_path / "x.mcap").exists()
+
+
+def test_reading_one_topic_leaves_the_others_empty(tmp_path):
+    from pipeline.io.robot import RL_TOPIC
+
+    log = _robot_log()
+    path = tmp_path / "log.mcap"
+    write_robot_log(path, log)
+    only_rl = read_robot_log(path, topics=[RL_TOPIC])
+    pd.testing.assert_frame_equal(only_rl.rl_trials, read_robot_log(path).rl_trials)
+    assert only_rl.state.empty and only_rl.markers.empty
+    with pytest.raises(ValueError, match="unknown robot-log topics"):
+        read_robot_log(path, topics=["/robot/stat"])

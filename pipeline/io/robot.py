@@ -351,13 +351,16 @@ def _decode_rl(messages: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(columns)
 
 
-def read_robot_log(path: str | os.PathLike) -> RobotLog:
+def read_robot_log(path: str | os.PathLike, topics: Sequence[str] | None = None) -> RobotLog:
     """Read a robot log written by :func:`write_robot_log` (or any MCAP with its topics).
 
     Parameters
     ----------
     path : path-like
         The ``.mcap`` file; opened read-only.
+    topics : sequence of str | None
+        Read only these topics (e.g. ``[RL_TOPIC]``: the 125-Hz state is most of a
+        file); the others come back as empty tables. Default: all.
 
     Returns
     -------
@@ -377,11 +380,15 @@ def read_robot_log(path: str | os.PathLike) -> RobotLog:
     if not path.is_file():
         raise InputError(path, "no such file")
     by_topic: dict[str, list[dict]] = {STATE_TOPIC: [], MARKERS_TOPIC: [], RL_TOPIC: []}
+    wanted = list(by_topic) if topics is None else list(topics)
+    unknown = sorted(set(wanted) - set(by_topic))
+    if unknown:
+        raise ValueError(f"unknown robot-log topics {unknown}; the log has {list(by_topic)}")
     metadata: dict[str, Any] = {}
     try:
         with open(path, "rb") as stream:
             reader = make_reader(stream, validate_crcs=True)
-            for _schema, channel, message in reader.iter_messages(topics=list(by_topic), log_time_order=False):
+            for _schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=False):
                 if channel.message_encoding != "json":
                     raise InputError(path, f"topic {channel.topic} is encoded as {channel.message_encoding!r}, not json")
                 by_topic[channel.topic].append(json.loads(message.data))
