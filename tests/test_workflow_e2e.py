@@ -134,10 +134,11 @@ def test_rerun_does_nothing(quick_run):
 
 
 def test_a_killed_run_is_completed_by_running_again(quick_run):
-    """Lose one recording's chain from cleaning on and every group output, interrupt the run (Ctrl-C)
-    while it cleans that recording, then run again: what was missing is made, nothing else.
+    """Lose one recording's chain from cleaning on and every group output, kill the run (SIGTERM, as a
+    scheduler or ``kill`` sends) while it cleans that recording, then run again: what was missing is
+    made, nothing else.
 
-    Snakemake lets a running ``run:`` job finish its stage on Ctrl-C (it cannot stop a thread), so
+    Snakemake lets a running ``run:`` job finish its stage when killed (it cannot stop a thread), so
     the cleaned files may already be back; what follows them is not, until the second run."""
     workdir, path, _, manifest = quick_run
     out = outputs(manifest)
@@ -156,7 +157,7 @@ def test_a_killed_run_is_completed_by_running_again(quick_run):
         for line in run.stdout:
             if re.match(r"^(local)?rule clean:", line):
                 time.sleep(3)  # the job is under way
-                run.send_signal(signal.SIGINT)
+                run.send_signal(signal.SIGTERM)
                 break
         run.communicate(timeout=300)
     assert run.returncode != 0

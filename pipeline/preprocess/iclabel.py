@@ -45,8 +45,9 @@ def iclabel_probabilities(raw: mne.io.BaseRaw, ica: mne.preprocessing.ICA) -> tu
     """
     if channel_positions(raw.info, ica.ch_names) is None:
         return None, "skipped: channels without positions (ICLabel needs scalp maps)"
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), mne.utils.use_log_level("error"):
         # the band is outside ICLabel's training conditions by design; CONDITIONS_NOTE records it
+        # (MNE also logs its warnings to stdout, where the CLI prints its results)
         warnings.filterwarnings("ignore", message=".*not filtered between 1 and 100 Hz.*")
         probabilities = iclabel_label_components(raw, ica, inplace=False, backend="onnx")
     return np.asarray(probabilities, dtype=float), CONDITIONS_NOTE
