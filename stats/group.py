@@ -175,6 +175,14 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
             behaviour.set_index(["participant", "condition"]).index.unique())]
 
     anovas, posthocs, paragraphs = [], [], {"behaviour": [], "channel": [], "topography": []}
+
+    def record(section: str, analysis: str, condition: str, target: str, anova: pd.DataFrame,
+               post: pd.DataFrame, intro: str, effects: Mapping[str, str], by_word: str) -> None:
+        """Keep one analysis's ANOVA and post-hoc rows and its paper-style paragraph."""
+        anovas.append(_keyed(anova, analysis, condition, target))
+        posthocs.append(_keyed(post, analysis, condition, target))
+        paragraphs[section].append(anova_paragraph(intro, anova, effects, post, "time-segments", by_word, alpha))
+
     bands_text = f"{len(params.bands)} (power bands) x {len(segments)} (time-segments)"
     for condition in sorted(bandpower["condition"].unique()):
         words = _CONDITION_WORDS.get(condition, condition)
@@ -194,12 +202,8 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
              f"({bandpower.loc[bandpower['condition'] == condition, 'channel'].nunique()} channels as units, "
              f"each the mean of {n} participants)."),
         ):
-            target = params.channel if analysis == "channel" else "all"
-            anovas.append(_keyed(anova, analysis, condition, target))
-            posthocs.append(_keyed(post, analysis, condition, target))
-            paragraphs[analysis].append(anova_paragraph(
-                intro, anova, _BAND_EFFECTS,
-                post, "time-segments", "bands", alpha))
+            record(analysis, analysis, condition, params.channel if analysis == "channel" else "all",
+                   anova, post, intro, _BAND_EFFECTS, "bands")
 
     measures = [m for m in MEASURES if m in set(behaviour["measure"])]  # force first, as the study
     for measure in measures:
@@ -209,27 +213,19 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
             n = rows["participant"].nunique()
             if samples is not None and not samples[samples["condition"] == condition].empty:
                 pairs = paired_samples(samples, condition, measure)
-                anova = rm_anova(pairs, "value", ["segment"], "unit")
-                post = lsd_posthoc(pairs, "value", "segment", "unit")
-                anovas.append(_keyed(anova, "behaviour_samples", condition, measure))
-                posthocs.append(_keyed(post, "behaviour_samples", condition, measure))
-                paragraphs["behaviour"].append(anova_paragraph(
-                    f"As in the study (samples as units): a repeated-measures ANOVA compared 1 ({measure} data) x "
-                    f"{len(segments)} (time-segments) for the {words} condition ({pairs['unit'].nunique()} "
-                    f"samples per third, from {n} participants).",
-                    anova, _SEGMENT_EFFECT, post, "time-segments", "", alpha))
+                record("behaviour", "behaviour_samples", condition, measure,
+                       rm_anova(pairs, "value", ["segment"], "unit"), lsd_posthoc(pairs, "value", "segment", "unit"),
+                       f"As in the study (samples as units): a repeated-measures ANOVA compared 1 ({measure} data) "
+                       f"x {len(segments)} (time-segments) for the {words} condition ({pairs['unit'].nunique()} "
+                       f"samples per third, from {n} participants).", _SEGMENT_EFFECT, "")
             if n < 2:
                 paragraphs["behaviour"].append(f"{measure}, {words}: fewer than two participants; no test.")
                 continue
-            anova = behaviour_anova(behaviour, condition, measure)
-            post = lsd_posthoc(rows, "value", "segment", "participant")
-            anovas.append(_keyed(anova, "behaviour_participants", condition, measure))
-            posthocs.append(_keyed(post, "behaviour_participants", condition, measure))
-            paragraphs["behaviour"].append(anova_paragraph(
-                f"At participant level (each participant's mean per third): a repeated-measures ANOVA compared "
-                f"1 ({measure} data) x {len(segments)} (time-segments) for the {words} condition "
-                f"({n} participants as units).",
-                anova, _SEGMENT_EFFECT, post, "time-segments", "", alpha))
+            record("behaviour", "behaviour_participants", condition, measure,
+                   behaviour_anova(behaviour, condition, measure), lsd_posthoc(rows, "value", "segment", "participant"),
+                   f"At participant level (each participant's mean per third): a repeated-measures ANOVA compared "
+                   f"1 ({measure} data) x {len(segments)} (time-segments) for the {words} condition "
+                   f"({n} participants as units).", _SEGMENT_EFFECT, "")
 
     anova_table = _ordered(anovas, ANOVA_COLUMNS)
     posthoc_table = _ordered(posthocs, POSTHOC_COLUMNS)
