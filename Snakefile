@@ -46,7 +46,9 @@ ROBOT_INPUTS = {(participant.id, recording.role): str(recording.robot)
 TASK_UNITS = [key for key in ROBOT_INPUTS if key in EEG_INPUTS]
 #: Participants the manifest excludes, with the reason.
 EXCLUDED = {participant.id: participant.exclude for participant in MANIFEST.participants if participant.exclude}
-OVERRIDES = {participant.id: participant.ica_override for participant in MANIFEST.participants}
+#: The ICA override entry of every recording that has one, by (participant, role).
+OVERRIDES = {(participant.id, recording.role): recording.ica_override
+             for participant, recording in MANIFEST.recordings() if recording.ica_override is not None}
 
 
 def benchmark(rule_name, per_recording=True):
@@ -56,9 +58,12 @@ def benchmark(rule_name, per_recording=True):
 
 
 def ica_override(participant, role):
-    """The manifest's component-rejection override of a participant, if any."""
-    path = OVERRIDES.get(participant)
-    return None if path is None else str(path)
+    """A recording's own entry of its participant's ICA override file, or None.
+
+    The entry itself, not the file, is the clean rule's param: Snakemake compares params by
+    their repr, so editing one role's entry reruns that recording's cleaning and no other.
+    """
+    return OVERRIDES.get((participant, role))
 
 wildcard_constraints:
     participant="|".join(sorted({participant for participant, _ in EEG_INPUTS})) or "(?!)",

@@ -156,8 +156,11 @@ def qc_html(record: dict[str, Any]) -> str:
                      + (_table(components) if len(components) else _note("no components listed")))
     else:
         parts.append("<h5>ICA</h5>" + _note("the record has no ICA entry"))
-    if record.get("override"):
-        parts.append(f"<p>Manual override applied: {html.escape(str(record['override']))}</p>")
+    override = record.get("override")
+    if override:
+        parts.append(f"<p>Manual ICA override applied: the {html.escape(str(override.get('role')))} entry of "
+                     f"{html.escape(str(override.get('file')))} (reject {override.get('reject')}, "
+                     f"keep {override.get('keep')}).</p>")
     return "\n".join(parts)
 
 

@@ -16,6 +16,21 @@ A manifest is a YAML file::
     questionnaire: phenotype/questionnaire.tsv   # optional, relative to dataset.root
     parameters: {bandpass: {l_freq: 1.0}}        # optional overrides of the study's values
 
+An ICA override file (YAML or JSON) names, per recording, the independent
+components to reject or to keep whatever ADJUST decides. It is keyed by role,
+because each recording has its own decomposition: component 3 of the
+closed-loop ICA has nothing to do with component 3 of the eyes-open one::
+
+    closedloop: {reject: [3], keep: [0]}
+    openloop:   {reject: [1]}
+
+A recording whose role the file does not list gets the automatic rejection
+alone. A flat ``{reject: [...], keep: [...]}`` file is refused (it would apply
+the same indices to every recording of the participant), and so is a role the
+participant has no recording for. Whether an index exists in the recording's
+ICA is known only when it is fitted: the cleaning chain checks that
+(:meth:`ComponentOverride.check_components`).
+
 :func:`load_manifest` checks all of it at once and raises one
 :class:`ManifestError` listing every problem with its key path (e.g.
 ``participants[2].recordings.closedloop.eeg``, list indices counted from 0)
@@ -29,10 +44,10 @@ import re
 import types
 import typing
 from collections.abc import Iterator
-from dataclasses import dataclass, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import yaml
 
@@ -57,6 +72,52 @@ _DATASET_KEYS = ("root", "derivatives")
 _SIMULATE_KEYS = ("preset", "seed")
 _PARTICIPANT_KEYS = ("id", "recordings", "exclude", "ica_override")
 _RECORDING_KEYS = ("eeg", "robot")
+_OVERRIDE_KEYS = ("reject", "keep")
+
+
+class ComponentOverride(NamedTuple):
+    """One recording's entry of an ICA override file: components rejected or kept whatever ADJUST says.
+
+    A named tuple of plain values: Snakemake tracks a rule's params by their ``repr``, so
+    editing one role's entry reruns the cleaning of that recording and of no other.
+
+    Parameters
+    ----------
+    reject, keep : tuple of int
+        Indices of components of this recording's ICA, sorted, without repeats.
+    file : str | None
+        The override file the entry is read from (None for one built in Python).
+    role : str | None
+        The role it is keyed by in that file.
+    """
+
+    reject: tuple[int, ...]
+    keep: tuple[int, ...]
+    file: str | None = None
+    role: str | None = None
+
+    def check_components(self, n_components: int) -> None:
+        """Check the indices against an ICA of ``n_components`` components.
+
+        Raises
+        ------
+        InputError
+            Naming the file and the role, when an index is not one of the ICA's components or
+            a component is both rejected and kept.
+        """
+        where = f"{self.role}: " if self.role else ""
+        absent = sorted({i for i in self.reject + self.keep
+                         if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < n_components})
+        if absent:
+            raise InputError(self.file, f"{where}no component {', '.join(map(str, absent))} in this recording's "
+                                        f"ICA, which has {n_components} (0 to {n_components - 1})")
+        both = sorted(set(self.reject) & set(self.keep))
+        if both:
+            raise InputError(self.file, f"{where}component {', '.join(map(str, both))} is both rejected and kept")
+
+    def as_record(self) -> dict[str, Any]:
+        """The entry for the QC record: ``{file, role, reject, keep}``."""
+        return {"file": self.file, "role": self.role, "reject": list(self.reject), "keep": list(self.keep)}
 
 
 @dataclass(frozen=True)
@@ -69,11 +130,14 @@ class Recording:
         One of :data:`ROLES`.
     eeg, robot : Path | None
         Absolute paths of the EEG recording and the MCAP robot log.
+    ica_override : ComponentOverride | None
+        This recording's entry of the participant's ICA override file, if it has one.
     """
 
     role: str
     eeg: Path | None
     robot: Path | None
+    ica_override: ComponentOverride | None = None
 
 
 @dataclass(frozen=True)
@@ -89,7 +153,7 @@ class Participant:
     exclude : str | None
         Why the participant is left out, or None when included.
     ica_override : Path | None
-        A file that overrides the automatic component rejection.
+        The ICA override file; its entries are on the recordings (``Recording.ica_override``).
     """
 
     id: str
@@ -223,13 +287,14 @@ _LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _con
 _LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_sequence)
 
 
-def _read_yaml(path: Path) -> Any:
+def _read_yaml(path: Path, what: str = "manifest") -> Any:
+    """Parse a YAML (or JSON) file with :class:`_LineLoader`; ``what`` the file is goes in the messages."""
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InputError(path, "no such manifest file") from None
+        raise InputError(path, f"no such {what} file") from None
     except IsADirectoryError:
-        raise InputError(path, "is a folder, not a manifest file") from None
+        raise InputError(path, f"is a folder, not a {what} file") from None
     except UnicodeDecodeError as err:
         raise InputError(path, f"not a text file (not UTF-8 at byte {err.start})") from None
     try:
@@ -398,13 +463,82 @@ class _Checker:
                                      block.key_lines.get("recordings"), root, may_be_missing)
         ica_override = None
         if block.get("ica_override") is not None and root is not None:
-            override_line = block.key_lines["ica_override"]
-            ica_override = self.relative_path(block["ica_override"], f"{keypath}.ica_override", root, override_line)
+            override_path, override_line = f"{keypath}.ica_override", block.key_lines["ica_override"]
+            ica_override = self.relative_path(block["ica_override"], override_path, root, override_line)
             if ica_override is not None:
-                self.existing_file(ica_override, f"{keypath}.ica_override", override_line, may_be_generated=False)
+                self.existing_file(ica_override, override_path, override_line, may_be_generated=False)
+            if ica_override is not None and ica_override.is_file() and recordings is not None:
+                entries = self.ica_override(ica_override, override_path, override_line, recordings)
+                recordings = {role: replace(recording, ica_override=entries.get(role))
+                              for role, recording in recordings.items()}
         if ident is None or recordings is None:
             return None
         return Participant(id=ident, recordings=recordings, exclude=exclude, ica_override=ica_override)
+
+    def ica_override(self, path: Path, keypath: str, line: int,
+                     recordings: dict[str, Recording]) -> dict[str, ComponentOverride]:
+        """Read and check an ICA override file; report its problems under ``keypath``, each naming the file."""
+        try:
+            content = _read_yaml(path, "ICA override")
+        except InputError as err:
+            self.problem(keypath, f"{path}: {err.problem}", line)
+            return {}
+        in_file = _Checker(path)
+        entries = in_file.component_overrides(content, recordings)
+        for problem in in_file.problems:
+            self.problem(keypath, f"{path}: {problem}", line)
+        return entries
+
+    def component_overrides(self, content: Any, recordings: dict[str, Recording]) -> dict[str, ComponentOverride]:
+        """Check the content of an ICA override file (this checker's file): its entries by role."""
+        if isinstance(content, dict) and set(content) & set(_OVERRIDE_KEYS):
+            flat = next(key for key in content if key in _OVERRIDE_KEYS)
+            self.problem(flat, "a flat reject/keep list would apply the same component indices to every recording, "
+                         "but each recording has its own ICA: key the entries by role "
+                         f"({', '.join(ROLES)}), e.g. closedloop: {{reject: [3]}}", content.key_lines[flat])
+            return {}
+        block = self.mapping(content, "<top level>", ROLES, 1)
+        if block is None:
+            return {}
+        entries = {}
+        for role in (role for role in ROLES if role in block):
+            if role not in recordings:
+                self.problem(role, f"the participant has no {role} recording (only {', '.join(recordings)})",
+                             block.key_lines[role])
+                continue
+            entry = self.component_override(block[role], role, block.key_lines[role])
+            if entry is not None:
+                entries[role] = entry
+        return entries
+
+    def component_override(self, value: Any, role: str, line: int) -> ComponentOverride | None:
+        """Check one role's ``{reject: [...], keep: [...]}`` entry of an ICA override file."""
+        known_problems = len(self.problems)
+        block = self.mapping(value, role, _OVERRIDE_KEYS, line)
+        if block is None:
+            return None
+        indices: dict[str, set[int]] = {}
+        for key in _OVERRIDE_KEYS:
+            items, keypath = block.get(key), f"{role}.{key}"
+            if items is None:  # absent, or given with nothing after the colon
+                indices[key] = set()
+                continue
+            if not isinstance(items, list):
+                self.problem(keypath, f"must be a list of component indices such as [1, 3], not "
+                             f"{_type_name(items)} ({items!r})", block.key_lines[key])
+                continue
+            for i, (item, item_line) in enumerate(zip(items, items.item_lines)):
+                if isinstance(item, bool) or not isinstance(item, int) or item < 0:
+                    self.problem(f"{keypath}[{i}]", f"must be a component index (a whole number ≥ 0), not "
+                                 f"{item!r}", item_line)
+            indices[key] = {item for item in items if isinstance(item, int) and not isinstance(item, bool)}
+        both = sorted(indices.get("reject", set()) & indices.get("keep", set()))
+        if both:
+            self.problem(role, f"component {', '.join(map(str, both))} is both rejected and kept", line)
+        if len(self.problems) > known_problems:
+            return None
+        return ComponentOverride(reject=tuple(sorted(indices["reject"])), keep=tuple(sorted(indices["keep"])),
+                                 file=str(self.path), role=role)
 
     def participant_id(self, value: Any, keypath: str, line: int | None) -> str | None:
         if value is None:
@@ -558,7 +692,10 @@ def load_manifest(path: str | PathLike) -> Manifest:
     ManifestError
         Listing every problem at once, each with its key path and line: unknown keys (with
         the nearest valid one), wrong types, duplicate or non-BIDS participant ids, missing
-        files (with the resolved path; allowed when a ``simulate:`` block will generate them).
+        files (with the resolved path; allowed when a ``simulate:`` block will generate them),
+        and in an ICA override file: a flat (not role-keyed) form, unknown roles, roles the
+        participant has no recording for, indices that are not whole numbers ≥ 0, a
+        component both rejected and kept (each naming the file and the place in it).
     """
     path = Path(path)
     checker = _Checker(path)
@@ -585,7 +722,8 @@ def describe_manifest(manifest: Manifest) -> str:
         roles = [role + (" (+ robot log)" if rec.robot is not None else "") + ("" if rec.eeg is not None else
                  " (no EEG)") for role, rec in participant.recordings.items()]
         missing = f"; no {', '.join(participant.missing_roles)} recording" if participant.missing_roles else ""
-        override = "; ICA override" if participant.ica_override is not None else ""
+        overridden = [role for role, rec in participant.recordings.items() if rec.ica_override is not None]
+        override = f"; ICA override for {', '.join(overridden)}" if overridden else ""
         lines.append(f"  sub-{participant.id}: {', '.join(roles)}{missing}{override}")
     pairs = list(manifest.recordings())
     n_eeg = sum(rec.eeg is not None for _, rec in pairs)

@@ -28,7 +28,7 @@ import json
 import logging
 import time
 import warnings
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from os import PathLike
@@ -36,11 +36,11 @@ from pathlib import Path
 
 import mne
 import numpy as np
-import yaml
 from tqdm.auto import tqdm
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json
+from pipeline.manifest import ComponentOverride
 from pipeline.parameters import Parameters
 from pipeline.preprocess.adjust import AdjustResult, run_adjust
 from pipeline.preprocess.asr import asr_raw
@@ -82,35 +82,6 @@ class CleanResult:
     raw_after_asr: mne.io.BaseRaw
 
 
-def load_override(source: str | PathLike | Mapping, n_components: int) -> dict[str, list[int]]:
-    """Read a component override: ``{"reject": [...], "keep": [...]}`` (YAML or JSON, or the mapping itself).
-
-    Raises
-    ------
-    InputError
-        When the file is missing or malformed, or names a component that does not exist.
-    """
-    path = None if isinstance(source, Mapping) else Path(source)
-    if path is None:
-        content = source
-    else:
-        try:
-            content = yaml.safe_load(path.read_text())
-        except (OSError, yaml.YAMLError) as err:
-            raise InputError(path, f"cannot read the ICA override: {err}") from err
-    if not isinstance(content, Mapping) or set(content) - {"reject", "keep"}:
-        raise InputError(path, 'an ICA override is a mapping with the keys "reject" and/or "keep" (component lists)')
-    override = {}
-    for key in ("reject", "keep"):
-        values = content.get(key) or []
-        if not isinstance(values, list) or not all(isinstance(v, int) and 0 <= v < n_components for v in values):
-            raise InputError(path, f'"{key}" must list component indices between 0 and {n_components - 1}')
-        override[key] = sorted(set(values))
-    if set(override["reject"]) & set(override["keep"]):
-        raise InputError(path, "a component is listed under both reject and keep")
-    return override
-
-
 def _finite(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
@@ -129,13 +100,13 @@ def _component_records(adjust: AdjustResult, probabilities: np.ndarray | None, r
     return records
 
 
-def rejection_rules(adjust: AdjustResult, override: dict[str, list[int]] | None) -> dict[int, str]:
+def rejection_rules(adjust: AdjustResult, override: ComponentOverride | None) -> dict[int, str]:
     """Rejected component → the rule that rejected it; an override wins over ADJUST."""
     rules = {i: "ADJUST: " + ", ".join(adjust.labels[i]) for i in adjust.artifacts}
-    if override:
-        for i in override["keep"]:
+    if override is not None:
+        for i in override.keep:
             rules.pop(i, None)
-        rules.update({i: "override" for i in override["reject"]})
+        rules.update({i: "override" for i in override.reject})
     return dict(sorted(rules.items()))
 
 
@@ -161,7 +132,7 @@ def _eeg_only(raw: mne.io.BaseRaw, params: Parameters) -> mne.io.BaseRaw:
 
 
 def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
-              ica_override: str | PathLike | Mapping | None = None) -> CleanResult:
+              ica_override: ComponentOverride | None = None) -> CleanResult:
     """Run the whole cleaning chain on one recording.
 
     Parameters
@@ -170,8 +141,8 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
         The imported recording; only its EEG channels are cleaned (and kept).
     params : Parameters
         The manifest's parameters.
-    ica_override : path-like | mapping | None
-        Components to ``reject`` and/or ``keep`` regardless of ADJUST.
+    ica_override : ComponentOverride | None
+        This recording's components to reject and/or keep regardless of ADJUST.
 
     Returns
     -------
@@ -181,7 +152,8 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
     ------
     InputError
         When the recording is too short, has too few (usable) channels, a rate
-        too low, non-finite samples, or the override is malformed.
+        too low, non-finite samples, or the override names a component the ICA does not
+        have (the message names the override file and role).
     """
     if params.ica.fit_data not in FIT_DATA:
         raise InputError(None, f"parameters.ica.fit_data must be one of {FIT_DATA}, not {params.ica.fit_data!r}")
@@ -229,8 +201,9 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
         with stage("iclabel") as facts:
             probabilities, facts["note"] = iclabel_probabilities(raw_ica, ica)
         with stage("removal") as facts:
-            override = None if ica_override is None else load_override(ica_override, ica.n_components_)
-            rules = rejection_rules(adjust, override)
+            if ica_override is not None:
+                ica_override.check_components(ica.n_components_)
+            rules = rejection_rules(adjust, ica_override)
             ica.exclude = list(rules)
             clean = cleaned_asr.copy().set_eeg_reference("average", projection=False, verbose="error")
             picks = mne.pick_types(clean.info, eeg=True, exclude="bads")
@@ -255,7 +228,7 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
                  "components": _component_records(adjust, probabilities, rules),
                  "thresholds": {name: _finite(value) for name, value in adjust.thresholds.items()},
                  "variance_removed": variance_removed}
-    qc["override"] = None if ica_override is None or isinstance(ica_override, Mapping) else str(ica_override)
+    qc["override"] = None if ica_override is None else ica_override.as_record()
     qc["parameters"] = {name: asdict(getattr(params, name)) for name in
                         ("resample", "bandpass", "bad_channels", "asr", "ica", "adjust")}
     return CleanResult(raw_clean=clean, ica=ica, qc=qc, raw_before_asr=filtered, raw_after_asr=cleaned_asr)
@@ -280,7 +253,7 @@ def _score(result: CleanResult, truth_json: str | PathLike) -> dict:
 
 
 def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_fif: str | PathLike,
-                    qc_json: str | PathLike, params: Parameters, ica_override: str | PathLike | None = None,
+                    qc_json: str | PathLike, params: Parameters, ica_override: ComponentOverride | None = None,
                     truth: str | PathLike | None = None) -> dict[str, Path]:
     """The Snakemake stage: clean an imported FIF and write the cleaned FIF, the ICA and the QC record.
 
@@ -291,8 +264,8 @@ def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_f
     clean_fif, ica_fif, qc_json : path-like
         Outputs, written atomically.
     params : Parameters
-    ica_override : path-like | None
-        The manifest's override file for this recording.
+    ica_override : ComponentOverride | None
+        This recording's entry of the manifest's ICA override file (``Recording.ica_override``).
     truth : path-like | None
         The simulator's ``…_truth.json`` (simulated data only): its scores go to ``qc["validation"]``.
 
@@ -335,7 +308,7 @@ def output_stem(path: str | PathLike) -> str:
 
 
 def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | PathLike | None = None,
-               ica_override: str | PathLike | None = None) -> dict[str, Path]:
+               ica_override: ComponentOverride | None = None) -> dict[str, Path]:
     """``neuroadapt clean FILE --out DIR``: the whole chain on one recording in any readable format.
 
     Writes ``<stem>_desc-clean_eeg.fif``, ``<stem>_ica.fif`` and ``<stem>_qc.json`` in ``out_dir``.
@@ -347,8 +320,8 @@ def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | Pa
     out_dir : path-like
     manifest : path-like | None
         Take the parameters from this manifest (default: the study's).
-    ica_override : path-like | None
-        Components to reject/keep regardless of ADJUST.
+    ica_override : ComponentOverride | None
+        Components of this recording's ICA to reject/keep regardless of ADJUST.
 
     Returns
     -------
