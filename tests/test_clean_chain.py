@@ -13,7 +13,8 @@ from pipeline.channels import CH_NAMES_32, MONTAGE_NAME
 from pipeline.cli import main
 from pipeline.errors import InputError
 from pipeline.parameters import Parameters
-from pipeline.preprocess.chain import clean_file, load_override, run_clean, run_clean_stage
+from pipeline.manifest import ComponentOverride, load_manifest
+from pipeline.preprocess.chain import clean_file, run_clean, run_clean_stage
 
 REAL_FILES = ["testbva.vhdr", "test.bdf", "test.edf", "xdf-examples/clock_resets.xdf"]
 COMPONENT_KEYS = {"index", "adjust", "adjust_labels", "iclabel", "iclabel_label", "rejected", "rule"}
@@ -144,30 +145,48 @@ def test_same_input_same_output():
     assert first.qc["ica"]["components"] == second.qc["ica"]["components"]
 
 
-def test_override_wins_over_adjust(tmp_path):
-    raw = synthetic_raw(seed=4)
-    base = run_clean(raw, Parameters())
-    adjust_rejected = {c["index"] for c in base.qc["ica"]["components"] if c["rejected"]}
-    kept = sorted(set(range(base.qc["ica"]["n_components"])) - adjust_rejected)
-    override = tmp_path / "override.yaml"
-    override.write_text(f"reject: [{kept[0]}]\nkeep: {sorted(adjust_rejected)}\n")
-    result = run_clean(raw, Parameters(), ica_override=override)
-    assert result.ica.exclude == [kept[0]]
-    record = result.qc["ica"]["components"][kept[0]]
-    assert record["rejected"] and record["rule"] == "override"
-    assert result.qc["override"] == str(override)
+def test_role_keyed_override_applies_to_its_recording_only(tmp_path):
+    """The closed-loop entry of the override file changes the closed-loop ICA's rejection and nothing else."""
+    closedloop_raw, eyesopen_raw = synthetic_raw(seed=4), synthetic_raw(seed=6)
+    base = run_clean(closedloop_raw, Parameters())
+    adjust_rejected = [c["index"] for c in base.qc["ica"]["components"] if c["rejected"]]
+    kept = sorted(set(range(base.qc["ica"]["n_components"])) - set(adjust_rejected))
+    assert adjust_rejected and kept  # the override below changes both ways
+    root = tmp_path / "rec"
+    (root / "sub-01").mkdir(parents=True)
+    for name in ("eo.vhdr", "cl.vhdr"):
+        (root / "sub-01" / name).write_bytes(b"")
+    override_file = root / "sub-01" / "ica.yaml"
+    override_file.write_text(f"closedloop: {{reject: [{kept[0]}], keep: {adjust_rejected}}}\n")
+    (tmp_path / "m.yaml").write_text(
+        'dataset: {root: rec}\nparticipants:\n  - id: "01"\n    ica_override: sub-01/ica.yaml\n'
+        '    recordings: {eyesopen: {eeg: sub-01/eo.vhdr}, closedloop: {eeg: sub-01/cl.vhdr}}\n')
+    recordings = load_manifest(tmp_path / "m.yaml").participants[0].recordings
+    assert recordings["eyesopen"].ica_override is None
+
+    overridden = run_clean(closedloop_raw, Parameters(), ica_override=recordings["closedloop"].ica_override)
+    assert overridden.ica.exclude == [kept[0]]
+    rules = {c["index"]: c["rule"] for c in overridden.qc["ica"]["components"] if c["rejected"]}
+    assert rules == {kept[0]: "override"}
+    assert overridden.qc["override"] == {"file": str(override_file), "role": "closedloop", "reject": [kept[0]],
+                                         "keep": adjust_rejected}
+    assert not np.allclose(overridden.raw_clean.get_data(), base.raw_clean.get_data())
+
+    eyesopen = run_clean(eyesopen_raw, Parameters(), ica_override=recordings["eyesopen"].ica_override)
+    assert eyesopen.qc["override"] is None
+    assert eyesopen.ica.exclude == list(eyesopen.qc["stages"]["adjust"]["artifacts"])
+    assert all(c["rule"] is None or c["rule"].startswith("ADJUST") for c in eyesopen.qc["ica"]["components"])
 
 
-def test_override_errors_name_the_file(tmp_path):
-    path = tmp_path / "override.json"
-    path.write_text(json.dumps({"reject": [99]}))
-    with pytest.raises(InputError, match="override.json.*between 0 and 9"):
-        load_override(path, 10)
-    path.write_text(json.dumps({"rejekt": [1]}))
-    with pytest.raises(InputError, match='"reject" and/or "keep"'):
-        load_override(path, 10)
-    with pytest.raises(InputError, match="both"):
-        load_override({"reject": [1], "keep": [1]}, 10)
+def test_override_beyond_the_components_names_the_file_and_role():
+    entry = ComponentOverride(reject=(3, 40), keep=(0,), file="/data/sub-01/ica.yaml", role="closedloop")
+    entry.check_components(41)
+    with pytest.raises(InputError, match=r"^/data/sub-01/ica\.yaml: closedloop: no component 40 .* has 12 \(0 to 11\)"):
+        entry.check_components(12)
+    with pytest.raises(InputError, match="component 3 is both rejected and kept"):
+        ComponentOverride(reject=(3,), keep=(3,)).check_components(12)
+    with pytest.raises(InputError, match="ica.yaml: closedloop: no component 40 in this recording's ICA"):
+        run_clean(synthetic_raw(seed=4), Parameters(), ica_override=entry)
 
 
 def test_run_clean_stage_writes_outputs(tmp_path):
