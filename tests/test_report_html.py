@@ -15,7 +15,7 @@ from figures_sim import fitted_ica, simulated_raw  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from figures.output import save_figure  # noqa: E402
-from figures.report import build_report, markdown_to_html  # noqa: E402
+from figures.report import build_report, markdown_to_html, qc_html  # noqa: E402
 from pipeline.errors import InputError  # noqa: E402
 from pipeline.io.atomic import write_json, write_tsv  # noqa: E402
 
@@ -36,6 +36,14 @@ def _qc_record(n_components: int, rejected: dict[int, tuple[str, str]]) -> dict:
                     "thresholds": {"TK": 0.5}, "variance_removed": 0.31},
             "override": None,
             "validation": {"bad_channels": {"recall": 1.0, "precision": 0.5}, "blink_rejected": True}}
+
+
+def test_qc_section_names_the_override_entry_applied():
+    record = _qc_record(5, {2: ("brain", "override")})
+    assert "override applied" not in qc_html(record)
+    record["override"] = {"file": "/data/sub-01/ica.yaml", "role": "openloop", "reject": [2], "keep": [0]}
+    assert ("Manual ICA override applied: the openloop entry of /data/sub-01/ica.yaml (reject [2], keep [0])"
+            in qc_html(record))
 
 
 @pytest.fixture(scope="module")

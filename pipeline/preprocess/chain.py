@@ -24,7 +24,6 @@ position-free way, with a warning.
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 import warnings
