@@ -32,7 +32,7 @@ def run_toy(seed: int, preferred: float, n_trials: int = N_TRIALS):
 
 @pytest.fixture(scope="module")
 def toy_runs():
-    return {(seed, preferred): run_toy(seed, preferred) for seed, preferred in ((0, 0.37), (1, 0.43), (2, 0.44))}
+    return {(seed, preferred): run_toy(seed, preferred) for seed, preferred in ((0, 0.40), (1, 0.43), (2, 0.44))}
 
 
 def test_rewards_are_the_studys():
@@ -47,7 +47,7 @@ def test_actions_stay_within_bounds(toy_runs):
         assert log["action"].min() >= 0.35 and log["action"].max() <= 0.45
 
 
-@pytest.mark.parametrize("key", [(0, 0.37), (1, 0.43), (2, 0.44)])
+@pytest.mark.parametrize("key", [(0, 0.40), (1, 0.43), (2, 0.44)])
 def test_sigma_1_moves_toward_preference(toy_runs, key):
     _, preferred = key
     distance = np.abs(toy_runs[key]["action"] - preferred)
@@ -66,10 +66,10 @@ def test_losses_logged_every_trial(toy_runs):
 
 
 def test_same_seed_same_actions(toy_runs):
-    again = run_toy(0, 0.37, n_trials=30)
-    np.testing.assert_array_equal(again["action"], toy_runs[(0, 0.37)]["action"][:30])
+    again = run_toy(0, 0.40, n_trials=30)
+    np.testing.assert_array_equal(again["action"], toy_runs[(0, 0.40)]["action"][:30])
     # the 30th trial is this run's last (no bootstrap), so its losses differ
-    np.testing.assert_array_equal(again["critic_loss"][:29], toy_runs[(0, 0.37)]["critic_loss"][:29])
+    np.testing.assert_array_equal(again["critic_loss"][:29], toy_runs[(0, 0.40)]["critic_loss"][:29])
 
 
 def test_agent_leaves_global_torch_state_alone():

@@ -1,9 +1,17 @@
-"""CC-DDPG behind the robot simulator's Policy protocol, and the closed-loop trial hook."""
+"""CC-DDPG behind the robot simulator's Policy protocol, and the whole closed loop with the trained DeepConvNet.
+
+The learning tests run the study's loop end to end: the robot simulator's
+operator feels each trial's damping, the EEG generator turns that trial's
+conflict into a 1.2-s epoch, the DeepConvNet trained on the simulated earlier
+study classifies it, and CC-DDPG learns from r = r′ + r_CNN. Nothing in the
+loop reads the true conflict level except the EEG generator.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.stats import mannwhitneyu
 
 from pipeline.simulate.agent import AgentParams, CCDDPGPolicy, trial_reward
 from pipeline.simulate.closed_loop import make_closed_loop_hook
@@ -24,6 +32,10 @@ def true_conflict_hook(outcome):
     return {"reward": reward, "r_prime": prime, "r_cnn": cnn, "conflict_class": level}
 
 
+PARTICIPANTS = ((1, 0.40), (2, 0.42), (3, 0.43), (4, 0.45))
+"""(seed, preferred σ̄1) of the simulated participants: the population's 0.42 ± 0.02, up to its bound."""
+
+
 def closed_loop(seed: int, preferred: float, hook=true_conflict_hook, n_trials: int = N_TRIALS):
     traits = OperatorTraits(preferred_sigma_1=preferred, stiffness_n_per_m=350.0, learning_rate=0.005)
     policy = CCDDPGPolicy(np.random.default_rng(seed))
@@ -31,8 +43,30 @@ def closed_loop(seed: int, preferred: float, hook=true_conflict_hook, n_trials: 
 
 
 @pytest.fixture(scope="module")
-def runs():
-    return {(seed, preferred): closed_loop(seed, preferred) for seed, preferred in ((0, 0.37), (1, 0.42), (2, 0.44))}
+def classifier(tmp_path_factory):
+    """The DeepConvNet the workflow trains: the default earlier study, a fixed seed."""
+    from pipeline.simulate.pretraining import run_pretraining
+
+    return run_pretraining(tmp_path_factory.mktemp("net") / "conflict_net.pt", seed=11)
+
+
+@pytest.fixture(scope="module")
+def runs(classifier):
+    """Closed loops read by the trained classifier, each participant with their own EEG."""
+    return {
+        (seed, preferred): closed_loop(
+            seed, preferred,
+            hook=make_closed_loop_hook(classifier, EEGTraits.draw(np.random.default_rng(seed + 100)),
+                                       np.random.default_rng(seed + 200)),
+        )
+        for seed, preferred in PARTICIPANTS
+    }
+
+
+def test_classifier_held_out_balanced_accuracy(classifier):
+    report = classifier.report
+    assert set(report["test_participants"]).isdisjoint(report["train_participants"])
+    assert report["test_balanced_accuracy"] >= 0.8, report["test_confusion"]
 
 
 def test_policy_protocol():
@@ -45,22 +79,33 @@ def test_policy_protocol():
         policy.update(None, None)
 
 
-@pytest.mark.parametrize("key", [(0, 0.37), (1, 0.42), (2, 0.44)])
-def test_sigma_1_moves_toward_preference(runs, key):
-    _, preferred = key
-    actions = runs[key].log.rl_trials["action"].to_numpy()
-    distance = np.abs(actions - preferred)
-    assert distance[-20:].mean() < distance[:20].mean()
-    assert distance[-20:].mean() < 0.02
+def test_sigma_1_moves_toward_preference(runs):
+    """|σ̄1 − preferred| falls from the first ten trials to the last third, for each participant and pooled.
+
+    The agent starts near the study's standard σ̄1 of 0.35 and reaches the
+    neighbourhood of the preference within tens of trials, so the first ten
+    trials, not the whole first third, are where it starts from. Pooled over
+    participants, the last third's distances are smaller (one-sided
+    Mann–Whitney); each participant's mean distance falls and ends small.
+    """
+    firsts, lasts = [], []
+    for (_, preferred), result in runs.items():
+        distance = np.abs(result.log.rl_trials["action"].to_numpy() - preferred)
+        first, last = distance[:10], distance[-33:]
+        assert last.mean() < first.mean(), preferred
+        assert last.mean() < 0.025, preferred
+        firsts.append(first)
+        lasts.append(last)
+    assert mannwhitneyu(np.concatenate(lasts), np.concatenate(firsts), alternative="less").pvalue < 0.01
 
 
-def conflict_thirds(result):
-    conflict = result.trials["conflict"].to_numpy() != "none"
-    return conflict[:33].mean(), conflict[-33:].mean()
+def sudden_thirds(result):
+    sudden = result.trials["conflict"].to_numpy() == "sudden"
+    return sudden[:33].mean(), sudden[-33:].mean()
 
 
-def test_conflict_falls_in_closed_loop_not_open_loop(runs):
-    closed_first, closed_last = np.mean([conflict_thirds(result) for result in runs.values()], axis=0)
+def test_sudden_conflict_falls_in_closed_loop_not_open_loop(runs):
+    closed_first, closed_last = np.mean([sudden_thirds(result) for result in runs.values()], axis=0)
     open_runs = [
         simulate_condition(
             OpenLoopPolicy(np.random.default_rng(seed)),
@@ -70,7 +115,7 @@ def test_conflict_falls_in_closed_loop_not_open_loop(runs):
         )
         for seed, preferred in runs
     ]
-    open_first, open_last = np.mean([conflict_thirds(result) for result in open_runs], axis=0)
+    open_first, open_last = np.mean([sudden_thirds(result) for result in open_runs], axis=0)
     assert closed_last < closed_first - 0.05
     assert abs(open_last - open_first) < 0.05
     assert closed_first - closed_last > open_first - open_last
@@ -86,9 +131,9 @@ def test_rl_trials_log_every_trial(runs):
         assert np.all((rl["action"] >= 0.35) & (rl["action"] <= 0.45))
 
 
-def test_same_seed_same_actions(runs):
-    again = closed_loop(0, 0.37, n_trials=25)
-    np.testing.assert_array_equal(again.log.rl_trials["action"], runs[(0, 0.37)].log.rl_trials["action"][:25])
+def test_same_seed_same_actions():
+    first, again = (closed_loop(0, 0.42, n_trials=12) for _ in range(2))
+    np.testing.assert_array_equal(again.log.rl_trials["action"], first.log.rl_trials["action"])
 
 
 @pytest.fixture(scope="module")

@@ -120,7 +120,7 @@ def test_mains_interference_gets_a_threshold_it_always_nearly_reaches_unless_not
 
 #: Recordings whose 20 s hold blinks, pops and muscle bursts (with another seed a recording may have none).
 SEEDS = (2, 5)
-DURATION_S = 20.0
+DURATION_S = 40.0
 #: A participant with a few of every transient artifact in 20 s. Muscle bursts are made stronger than the drawn
 #: 10–35 µV: most of their 20–150 Hz power lies above the 50-Hz band edge, and in 2–50 Hz the drawn ones mostly
 #: stay within what ASR at k = 20 accepts as EEG.

@@ -50,10 +50,11 @@ def rest(root):
 
 
 def _threshold_events(raw, truth):
-    """Threshold markers found in the file, each with the conflict level the truth gives it."""
+    """Threshold markers found in the file that evoked a response, each with the conflict level the truth gives it."""
     by_sample = {round(e["t_eeg_s"] * raw.info["sfreq"]): e for e in truth["events"]}
     events, _ = mne.events_from_annotations(raw, event_id={label: i for i, label in enumerate(THRESHOLD_LABELS)},
                                             verbose=False)
+    events = events[[by_sample[sample]["negativity_latency_s"] is not None for sample in events[:, 0]]]
     levels = np.array([by_sample[sample]["conflict"] for sample in events[:, 0]])
     return events, levels, [by_sample[sample] for sample in events[:, 0]]
 
@@ -84,7 +85,7 @@ def test_negativity_at_planted_latency_and_larger_for_high_conflict(task):
     wave = epochs.get_data(picks=["FCz", "Cz"], units="uV").mean(axis=1)
     window = (epochs.times >= 0.05) & (epochs.times <= 0.25)
     sudden, none = wave[kept == "sudden"].mean(axis=0), wave[kept == "none"].mean(axis=0)
-    assert (kept == "sudden").sum() >= 25 and (kept == "none").sum() >= 25
+    assert (kept == "sudden").sum() >= 8 and (kept == "none").sum() >= 8  # one evoking event per approach
     # the brain responds at the event; the marker arrives marker_latency later
     planted = np.mean([r["negativity_latency_s"] + (r["t_robot_s"] - T0_ROBOT) - r["t_eeg_s"]
                        for r, level in zip(rows, levels) if level == "sudden"])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -59,12 +61,30 @@ def test_conflict_epochs_scale_with_prediction_error():
     assert abs(none[window].mean() - none[baseline].mean()) < 2.5
 
 
-def test_prediction_error_scale_sets_the_response_size():
+def test_response_size_saturates_in_the_prediction_error():
     traits = EEGTraits(conflict_gain=1.0)
-    small, _ = conflict_response("sudden", 0.25, traits, np.random.default_rng(2))
-    scaled, _ = conflict_response("sudden", 0.25, traits, np.random.default_rng(2),
-                                  ConflictParams(prediction_error_scale=0.25))
-    assert np.isclose(scaled.min(), 4 * small.min())
+    params = ConflictParams(prediction_error_scale=0.1)
+    sizes = [conflict_response("sudden", error, traits, np.random.default_rng(2), params)[0].min()
+             for error in (0.05, 0.1, 1.0, 2.0)]
+    gains = [1 - np.exp(-error / 0.1) for error in (0.05, 0.1, 1.0, 2.0)]
+    np.testing.assert_allclose(np.array(sizes) / sizes[-1], np.array(gains) / gains[-1], rtol=1e-6)
+    assert sizes[0] > sizes[1] > sizes[2]  # negative: larger error, deeper negativity, up to saturation
+    assert abs(sizes[2] - sizes[3]) < 1e-3 * abs(sizes[3])
+    assert not np.any(conflict_response("none", 1.0, traits, np.random.default_rng(2), params)[0])
+
+
+def test_levels_differ_in_morphology():
+    """Sudden: early sharp negativity; slow: a later one (same participant, latency and error)."""
+    traits = EEGTraits(conflict_gain=1.0)
+    params = ConflictParams()
+    times = {}
+    for level in ("sudden", "slow"):
+        shape = params.shapes[level]
+        no_burst = ConflictParams(shapes={**params.shapes, level: dataclasses.replace(shape, theta_nam=0.0, delta_nam=0.0)})
+        moment, latency = conflict_response(level, 1.0, traits, np.random.default_rng(5), no_burst)
+        times[level] = np.argmin(moment) / 1000.0
+        assert abs(times[level] - latency) < 0.002
+    assert times["slow"] - times["sudden"] > 0.1
 
 
 def test_draw_eeg_traits_gives_conflict_epoch_keywords():

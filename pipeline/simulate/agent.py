@@ -62,6 +62,11 @@ class AgentParams:
     """Replayed transitions per gradient step (all of them while fewer are stored)."""
     updates_per_trial: int = 20
     """Gradient steps after each trial, so learning starts with the first trial."""
+    initial_sigma_1: float | None = 0.36
+    """σ̄1 the untrained actor proposes (its output layer starts near this constant); None keeps
+    PyTorch's initialisation (≈ the middle of the bounds). The study's closed loop starts from its
+    standard σ̄1 of 0.35 and the agent moves it toward each participant's preference, "generally
+    toward the higher sigma values" (its Results)."""
     noise_sd_start: float = 0.6
     noise_sd_end: float = 0.05
     """Exploration: Gaussian noise on the action in units of half the bound range."""
@@ -110,11 +115,28 @@ def _mlp(n_in: int, hidden: int, n_out: int) -> nn.Sequential:
 
 
 class Actor(nn.Module):
-    """π(s|μ): state → action in (−1, 1) (tanh), mapped to σ̄1 by the agent."""
+    """π(s|μ): state → action in (−1, 1) (tanh), mapped to σ̄1 by the agent.
 
-    def __init__(self, state_dim: int, hidden: int) -> None:
+    Parameters
+    ----------
+    state_dim, hidden : int
+        Input size and units per hidden layer.
+    initial_action : float | None
+        An action in (−1, 1) the untrained actor gives for any state: the
+        output layer's bias starts at its artanh and its weights at a tenth
+        of PyTorch's draw. None keeps PyTorch's initialisation.
+    """
+
+    def __init__(self, state_dim: int, hidden: int, initial_action: float | None = None) -> None:
         super().__init__()
         self.net = _mlp(state_dim, hidden, 1)
+        if initial_action is not None:
+            if not -1.0 < initial_action < 1.0:
+                raise ValueError(f"initial_action must lie strictly within (-1, 1), not {initial_action}")
+            output = self.net[-1]
+            with torch.no_grad():
+                output.weight.mul_(0.1)
+                output.bias.fill_(float(np.arctanh(initial_action)))
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self.net(state))
@@ -180,7 +202,8 @@ class DDPGAgent:
             raise ValueError(f"sigma_1_bounds must be increasing, got {params.sigma_1_bounds}")
         self._centre, self._half_range = (low + high) / 2, (high - low) / 2
         with deterministic_torch(params.n_threads, seed=int(rng.integers(2**31 - 1))):
-            self.actor = Actor(state_dim, params.hidden)
+            initial = None if params.initial_sigma_1 is None else (params.initial_sigma_1 - self._centre) / self._half_range
+            self.actor = Actor(state_dim, params.hidden, initial)
             self.critic = Critic(state_dim, params.hidden)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
         self.actor_optimiser = torch.optim.Adam(self.actor.parameters(), lr=params.actor_lr)

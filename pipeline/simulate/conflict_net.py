@@ -83,8 +83,8 @@ class ConflictNetParams:
     """Passes over the training participants' epochs."""
     batch_size: int = 32
     """Epochs per gradient step."""
-    learning_rate: float = 1e-3
-    """Adam step size."""
+    learning_rate: float = 3e-3
+    """Adam step size (at 1e-3 the held-out accuracy was still rising after 25 passes)."""
     weight_decay: float = 1e-4
     """Adam L2 penalty."""
     test_share: float = 0.25

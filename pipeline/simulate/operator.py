@@ -89,12 +89,13 @@ class OperatorParams:
     """Time constant with which the internal model is re-anchored on the felt velocity (s)."""
     abruptness_window_s: float = 0.1
     """Window over which the prediction error's rise rate is measured (s)."""
-    pe_none: float = 0.12
-    """Prediction-error size below which an approach raises no conflict (above the ~0.08 of a
-    well-matched σ̄1, below the ~0.15 of a σ̄1 0.06 off the preference)."""
-    sudden_rate: float = 4.0
-    """Rise rate of the prediction error (1/s) from which a conflict is sudden (a band of σ̄1 − σ̄0 ≲ 0.03
-    ahead of a preference near 0.42 rises at 4–5/s, a band of 0.1 at ~3/s)."""
+    pe_none: float = 0.10
+    """Prediction-error size below which an approach raises no conflict: above the 0.06–0.08 of a
+    σ̄1 at the preference, below the 0.12–0.14 of a σ̄1 0.04 off it."""
+    sudden_rate: float = 1.5
+    """Rise rate of the prediction error (1/s) from which a conflict is sudden. The open loop's narrow
+    bands rise at 3–6/s; in the closed loop (σ̄0 = 0.25) a σ̄1 0.07–0.1 below the preference, so that
+    the robot brakes later and harder than expected, at 1.4–2.8/s, and a σ̄1 near or above it below 1/s."""
     cocontraction_gain: float = 1.0
     """Largest relative stiffness increase from co-contraction (reached as recent surprise grows large)."""
     pe_memory_rate: float = 0.3

@@ -52,7 +52,7 @@ class Preset:
     flat_channel_participants: int | None = None
     noisy_channel_participants: int | None = None
     pretraining_participants: int = 8
-    pretraining_per_class: int = 40
+    pretraining_per_class: int = 80
 
 
 PRESETS: dict[str, Preset] = {
@@ -61,8 +61,7 @@ PRESETS: dict[str, Preset] = {
     # thirds with epochs).
     "quick": Preset("quick", n_participants=5, n_female=2, age_range=(18, 42), n_corrupted=1,
                     baseline_s=60.0, openloop_s=150.0, closedloop_trials=16,
-                    flat_channel_participants=2, noisy_channel_participants=2,
-                    pretraining_participants=6, pretraining_per_class=30),
+                    flat_channel_participants=2, noisy_channel_participants=2),
     # The study: 14 participants (3 F, 11 M, 18-42 y), two with corrupted EEG,
     # ~1-min baselines, ~15-min conditions, 100 closed-loop trials.
     "paper": Preset("paper", n_participants=14, n_female=3, age_range=(18, 42), n_corrupted=2,

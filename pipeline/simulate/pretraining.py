@@ -41,7 +41,7 @@ TraitsFactory = Callable[[np.random.Generator], Mapping[str, Any]]
 
 
 def _default_prediction_error_ranges() -> dict[str, tuple[float, float]]:
-    return {"none": (0.03, 0.12), "slow": (0.12, 0.5), "sudden": (0.5, 1.5)}
+    return {"none": (0.03, 0.10), "slow": (0.10, 0.30), "sudden": (0.15, 1.8)}
 
 
 @dataclass(frozen=True)
@@ -50,13 +50,14 @@ class PretrainingParams:
 
     n_participants: int = 8
     """Simulated participants (two are held out when the classifier is scored)."""
-    n_per_class: int = 40
+    n_per_class: int = 80
     """Epochs per participant and conflict class."""
     prediction_error_ranges: dict[str, tuple[float, float]] = field(default_factory=_default_prediction_error_ranges)
     """Uniform range of the prediction error (the operator model's units: the reach's
     peak speed) of each condition, spanning what the robot simulator gives: below its
-    no-conflict limit of 0.12, σ̄1 off the preference (0.12–0.5), and the abrupt stops
-    of the open loop's narrow bands (0.5–1.5)."""
+    no-conflict limit of 0.10; a gradual mismatch of σ̄1 off the preference (0.10–0.3);
+    and abrupt ones, from a late brake in the closed loop (0.16–0.37) to the open
+    loop's narrow bands (0.5–1.8)."""
     epoch_tmin_s: float = -0.2
     """Start of each 1.2-s epoch relative to its event (s): 200 ms before, 1 s after."""
 

@@ -1,12 +1,40 @@
 """The conflict source: an anterior-cingulate dipole driven by the operator's prediction error.
 
-Each σ-threshold event evokes, after a participant-specific latency, a
-prediction-error negativity (a phase-locked negative deflection at
-fronto-central sites, 50–250 ms) and a burst of frontal-midline theta and
-delta with random phase (induced power). Both scale with that event's
-prediction error. The conflict level shapes the timing: an abrupt mismatch
-(``sudden``) is detected at a well-defined moment, a gradual one (``slow``, or
-none at all) at a more variable one, so its latency jitters more.
+The first σ-threshold event of an approach with conflict (where the arm
+enters the damping band; one response per approach, as the mismatch is
+detected once) evokes, from the cingulate source, a phase-locked prediction-error negativity (the
+feedback-/error-related negativity family at fronto-central sites) and an
+induced (random-phase) burst of frontal-midline theta and delta. The
+*conflict level* sets the response's morphology (:class:`ResponseShape`), the
+*prediction error* its size:
+
+* ``sudden`` (an abrupt mismatch, detected at a well-defined moment): a
+  sharp, early negativity (peak ≈ 120–180 ms, σ ≈ 35 ms) and a strong
+  theta burst (Holroyd & Coles 2002; Cohen & Donner 2013; Cavanagh & Frank
+  2014).
+* ``slow`` (a gradual mismatch, detected late): a later, broader negativity
+  (peak ≈ 300–360 ms, σ ≈ 45 ms) and a later, longer burst with more delta
+  than the sudden one; slow, sustained mismatch shifts mid-frontal power
+  toward delta (Cavanagh et al. 2012; Harper et al. 2014).
+* ``none``: no response beyond the background.
+
+Size grows with the event's prediction error ``e`` and saturates:
+``gain = 1 − exp(−e / prediction_error_scale)`` (times the participant's
+``conflict_gain`` and a log-normal trial-to-trial factor), as FRN amplitude
+grows with the size of a prediction error but not without bound (Sambrook &
+Goslin 2015). Latency jitters from trial to trial by the level's
+:attr:`ResponseShape.jitter_s`.
+
+The negativities' sizes at saturation, ≈ 36 µV at FCz for both levels on a
+background of ≈ 7 µV SD (2–50 Hz), are about three times a typical
+single-trial FRN (5–15 µV). They are what a single 1.2-s epoch needs for
+the three-class decision the study's closed loop relies on (a held-out
+balanced accuracy of at least 0.8): with 12 and 7 µV a DeepConvNet trained
+on the simulated earlier study reached ≈ 0.5, with 24 and 20 µV 0.74–0.84
+(``benchmarks/bench_conflict_net.py`` reports it for the current setting).
+The induced bursts stay small (≈ 4–7 µV): bursts of 15–25 µV, long enough
+to fill ASR's 0.5-s windows, were partly removed by ASR at the study's
+cutoff of 20, which must leave brain activity alone.
 """
 
 from __future__ import annotations
@@ -30,39 +58,61 @@ THRESHOLD_LABELS = ("sigma_q", "sigma_half", "sigma_quarter", "sigma_eighth")
 ACC_AIM_CHANNEL = "FCz"
 
 
-def _default_jitter() -> dict[str, float]:
-    return {"none": 0.03, "slow": 0.03, "sudden": 0.01}
+@dataclass(frozen=True)
+class ResponseShape:
+    """Morphology of the cingulate response to one conflict level (moments at saturation, nA·m).
+
+    80 nA·m of the cingulate dipole give ≈ 10 µV at FCz through the head model.
+    """
+
+    negativity_nam: float
+    """Peak moment of the negativity."""
+    latency_offset_s: float
+    """Added to the participant's ``negativity_latency_s`` (0.12–0.18 s)."""
+    negativity_width_s: float
+    """Standard deviation of the negativity's Gaussian time course, s."""
+    theta_nam: float
+    """Amplitude of the theta burst (the participant's ``theta_freq_hz``)."""
+    delta_nam: float
+    """Amplitude of the delta burst (:attr:`ConflictParams.delta_freq_hz`)."""
+    burst_latency_s: float
+    """Centre of the theta/delta burst's Gaussian envelope after the event, s."""
+    burst_width_s: float
+    """Standard deviation of the burst's envelope, s."""
+    jitter_s: float
+    """Trial-to-trial latency jitter (SD, s) of negativity and burst together."""
+
+
+def _default_shapes() -> dict[str, ResponseShape]:
+    return {
+        "none": ResponseShape(0.0, 0.0, 0.035, 0.0, 0.0, 0.22, 0.1, 0.03),
+        "slow": ResponseShape(negativity_nam=290.0, latency_offset_s=0.18, negativity_width_s=0.045, theta_nam=33.0,
+                              delta_nam=45.0, burst_latency_s=0.38, burst_width_s=0.15, jitter_s=0.03),
+        "sudden": ResponseShape(negativity_nam=300.0, latency_offset_s=0.0, negativity_width_s=0.035, theta_nam=57.0,
+                                delta_nam=6.0, burst_latency_s=0.2, burst_width_s=0.08, jitter_s=0.01),
+    }
 
 
 @dataclass(frozen=True)
 class ConflictParams:
     """How the cingulate source responds to one σ-threshold event."""
 
-    prediction_error_scale: float = 1.0
-    """Prediction error that evokes the responses below (their sizes grow as
-    ``prediction_error / prediction_error_scale``). 1.0 suits errors normalised
-    to 0–1; for an operator model whose errors run on another scale, set it to
-    the size of a clearly conflicting approach."""
-    negativity_nam_per_pe: float = 80.0
-    """Peak dipole moment of the negativity per unit (scaled) prediction error, nA·m (≈ 10 µV at FCz)."""
-    negativity_width_s: float = 0.035
-    """Standard deviation of the negativity's Gaussian time course, s (so it spans ≈ 50–250 ms)."""
-    theta_nam_per_pe: float = 60.0
-    """Amplitude of the theta burst per unit (scaled) prediction error, nA·m."""
-    delta_nam_per_pe: float = 50.0
-    """Amplitude of the delta burst per unit (scaled) prediction error, nA·m."""
+    prediction_error_scale: float = 0.08
+    """Prediction error (the operator model's units: the reach's peak speed) at which a response reaches
+    1 − 1/e of its saturated size. The operator's conflicts start at 0.10 (71 %); the closed loop's
+    run to ≈ 0.35 (99 %), the open loop's abrupt stops to ≈ 1.8 (saturated)."""
+    shapes: dict[str, ResponseShape] = field(default_factory=_default_shapes)
+    """Morphology of each conflict level."""
     delta_freq_hz: float = 3.0
     """Frequency of the delta burst, Hz."""
-    burst_latency_s: float = 0.22
-    """Centre of the theta/delta burst's envelope after the event, s."""
-    burst_width_s: float = 0.1
-    """Standard deviation of the burst's Gaussian envelope, s."""
-    latency_jitter_s: dict[str, float] = field(default_factory=_default_jitter)
-    """Trial-to-trial latency jitter (SD, s) for each conflict level."""
     amplitude_cv: float = 0.3
     """Trial-to-trial variation of response size (log-normal σ)."""
-    window_s: float = 0.7
-    """Length of one response, s (the burst has decayed by then)."""
+    window_s: float = 0.9
+    """Length of one response, s (the slow burst has decayed by then)."""
+
+    def gain(self, prediction_error: float) -> float:
+        """The saturating size ``1 − exp(−e / prediction_error_scale)`` of a response to error ``e`` (≥ 0)."""
+        return float(-np.expm1(-max(float(prediction_error), 0.0) / self.prediction_error_scale))
 
 
 def acc_orientation(traits: EEGTraits) -> np.ndarray:
@@ -94,10 +144,10 @@ def conflict_response(conflict: str, prediction_error: float, traits: EEGTraits,
     Parameters
     ----------
     conflict : {'none', 'slow', 'sudden'}
-        The approach's conflict level (sets the latency jitter).
+        The approach's conflict level (sets the morphology, :attr:`ConflictParams.shapes`).
     prediction_error : float
         The operator model's prediction error for this event (≥ 0; negative
-        values count as 0).
+        values count as 0); sets the size through :meth:`ConflictParams.gain`.
     traits : EEGTraits
         The participant.
     rng : numpy.random.Generator
@@ -114,16 +164,16 @@ def conflict_response(conflict: str, prediction_error: float, traits: EEGTraits,
     """
     if conflict not in CONFLICT_LEVELS:
         raise ValueError(f"conflict must be one of {CONFLICT_LEVELS}, not {conflict!r}")
+    shape = params.shapes[conflict]
     t = np.arange(round(params.window_s * SFREQ)) / SFREQ
-    shift = params.latency_jitter_s[conflict] * rng.standard_normal()
-    latency = max(traits.negativity_latency_s + shift, 0.0)
-    relative_error = max(float(prediction_error), 0.0) / params.prediction_error_scale
-    size = relative_error * traits.conflict_gain * rng.lognormal(0.0, params.amplitude_cv, 3)
-    negativity = -size[0] * params.negativity_nam_per_pe * np.exp(-0.5 * ((t - latency) / params.negativity_width_s) ** 2)
-    envelope = np.exp(-0.5 * ((t - params.burst_latency_s - shift) / params.burst_width_s) ** 2)
+    shift = shape.jitter_s * rng.standard_normal()
+    latency = max(traits.negativity_latency_s + shape.latency_offset_s + shift, 0.0)
+    size = params.gain(prediction_error) * traits.conflict_gain * rng.lognormal(0.0, params.amplitude_cv, 3)
+    negativity = -size[0] * shape.negativity_nam * np.exp(-0.5 * ((t - latency) / shape.negativity_width_s) ** 2)
+    envelope = np.exp(-0.5 * ((t - shape.burst_latency_s - shift) / shape.burst_width_s) ** 2)
     phase = rng.uniform(0.0, 2 * np.pi, 2)
-    burst = envelope * (size[1] * params.theta_nam_per_pe * np.cos(2 * np.pi * traits.theta_freq_hz * t + phase[0])
-                        + size[2] * params.delta_nam_per_pe * np.cos(2 * np.pi * params.delta_freq_hz * t + phase[1]))
+    burst = envelope * (size[1] * shape.theta_nam * np.cos(2 * np.pi * traits.theta_freq_hz * t + phase[0])
+                        + size[2] * shape.delta_nam * np.cos(2 * np.pi * params.delta_freq_hz * t + phase[1]))
     return negativity + burst, latency
 
 

@@ -104,9 +104,11 @@ def simulate_recording(kind: str, *, duration_s: float, events: pd.DataFrame | N
     events : pandas.DataFrame | None
         The robot's events, columns ``t`` (robot/LSL clock, s), ``label``,
         ``trial``, ``conflict`` (none|slow|sudden), ``prediction_error``.
-        Every event becomes a marker; σ-threshold events
-        (:data:`~pipeline.simulate.eeg.conflict.THRESHOLD_LABELS`) also evoke
-        the conflict response. Events outside the recording are dropped.
+        Every event becomes a marker; the first σ-threshold event
+        (:data:`~pipeline.simulate.eeg.conflict.THRESHOLD_LABELS`) of each
+        trial, where the arm enters the damping band, also evokes that
+        approach's conflict response (one per approach: the mismatch is
+        detected once). Events outside the recording are dropped.
     traits : EEGTraits
         The participant.
     rng : numpy.random.Generator
@@ -145,7 +147,8 @@ def simulate_recording(kind: str, *, duration_s: float, events: pd.DataFrame | N
     t_eeg = _marker_times(t_robot, t0_robot, traits, rng)
     inside = (t_eeg >= 0) & (t_eeg < n_times / SFREQ)
     table, t_robot, t_eeg = table[inside].reset_index(drop=True), t_robot[inside], t_eeg[inside]
-    evoking = table["label"].isin(THRESHOLD_LABELS).to_numpy()
+    evoking = table["label"].isin(THRESHOLD_LABELS).to_numpy().copy()
+    evoking[evoking] = ~table.loc[evoking, "trial"].duplicated().to_numpy()  # an approach's first crossing
     latencies = np.full(len(table), np.nan)
     if evoking.any():
         onsets = np.round((t_robot[evoking] - t0_robot) * SFREQ).astype(int)
