@@ -60,7 +60,8 @@ def main() -> None:
     print(f"closed loop: 100 trials in {looped - trained:.1f} s; preferred σ̄1 {preferred:.3f}")
     for name, index in zip(("T1", "T2", "T3"), thirds):
         print(f"  {name}: mean σ̄1 {rl['action'].iloc[index].mean():.3f}, |σ̄1 − preferred| {np.abs(rl['action'].iloc[index] - preferred).mean():.3f},"
-              f" true conflict share {(trials['conflict'].iloc[index] != 'none').mean():.2f},"
+              f" true conflict share {(trials['conflict'].iloc[index] != 'none').mean():.2f}"
+              f" (sudden {(trials['conflict'].iloc[index] == 'sudden').mean():.2f}),"
               f" classified conflict share {(rl['conflict_class'].iloc[index] != 0).mean():.2f},"
               f" critic loss {rl['critic_loss'].iloc[index].mean():.3f}")
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

@@ -8,7 +8,9 @@ section, one verdict per stage:
 - cleaning: planted bad channels found (recall, precision over all
   recordings), the blink component rejected with an eye label, the
   anterior-cingulate component kept, ASR leaving clean stretches untouched
-  and shrinking EMG (each recording's ``qc["validation"]``, pooled);
+  and shrinking EMG (each recording's ``qc["validation"]``, pooled); how
+  much ASR changed the planted conflict responses is reported beside it
+  (``response_correlation_min``), without a verdict;
 - dipoles: the kept component that matches the planted cingulate source
   (:data:`MATCH_MIN_MAP_ABS_R`) is localised near it and flagged in the
   anterior cingulate;
@@ -73,7 +75,7 @@ def score_screening(manifest: Manifest, screen_files: Iterable[str | PathLike]) 
 def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
     """Pool the per-recording cleaning scores (``qc["validation"]``) into the issue's criteria."""
     planted = found = hits = 0
-    blinks, conflicts, correlations, emg = [], [], [], []
+    blinks, conflicts, correlations, responses, emg = [], [], [], [], []
     for path in qc_files:
         scores = _read_json(path).get("validation")
         if not scores:
@@ -89,6 +91,8 @@ def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
             conflicts.append(bool(scores["conflict"]["kept"]))
         if scores["asr"]["clean_correlation_min"] is not None:
             correlations.append(scores["asr"]["clean_correlation_min"])
+        if scores["asr"].get("response_correlation_min") is not None:
+            responses.append(scores["asr"]["response_correlation_min"])
         emg += scores["asr"]["emg_rms_ratio"]
     recall = hits / planted if planted else None
     precision = hits / found if found else None
@@ -99,6 +103,7 @@ def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
         "blink": {"recordings": len(blinks), "rejected_as_eye": int(sum(blinks)), "passed": all(blinks)},
         "conflict_component": {"recordings": len(conflicts), "kept": int(sum(conflicts)), "passed": all(conflicts)},
         "asr": {"clean_correlation_min": min(correlations) if correlations else None,
+                "response_correlation_min": min(responses) if responses else None,
                 "emg_rms_ratio_median": float(np.median(emg)) if emg else None,
                 "passed": bool(correlations) and min(correlations) >= ASR_MIN_CLEAN_CORRELATION
                 and (not emg or float(np.median(emg)) < 1.0)},

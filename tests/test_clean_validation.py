@@ -13,8 +13,8 @@ import pytest
 
 from pipeline.parameters import Parameters
 from pipeline.preprocess.chain import run_clean, run_clean_stage
-from pipeline.preprocess.validation import (abs_correlations, artifact_mask, load_truth, score_bad_channels,
-                                            score_cleaning, to_rate)
+from pipeline.preprocess.validation import (RESPONSE_FLOOR, abs_correlations, artifact_mask, load_truth,
+                                            response_mask, score_bad_channels, score_cleaning, to_rate)
 
 sys.path.insert(0, str(Path(__file__).parent))
 from eeg_sim_events import synthetic_events  # noqa: E402
@@ -110,8 +110,19 @@ def test_asr_keeps_clean_stretches_and_shrinks_emg(simulated):
     for _, score in simulated:
         assert score["asr"]["clean_share"] > 0.1
         assert score["asr"]["clean_correlation_min"] >= 0.99
+        assert 0.0 < score["asr"]["response_share"] < 0.5
+        assert 0.9 <= score["asr"]["response_correlation_min"] <= 1.0
         ratios.extend(score["asr"]["emg_rms_ratio"])
     # reconstructing a window's artifact subspace from the other channels can leave a burst's own
     # channels a fraction of a percent stronger; none is made noticeably stronger
     assert ratios and max(ratios) <= 1.01
     assert np.mean(ratios) < 1.0  # some bursts are shrunk; see the report for the figures
+
+
+def test_response_mask_covers_the_planted_response_and_its_margin():
+    course = np.zeros(1000)
+    course[400:450] = np.hanning(50) * 10.0
+    mask = response_mask(course, course.size, 100.0, 0.1)
+    above_floor = np.flatnonzero(course > RESPONSE_FLOOR * course.max())
+    np.testing.assert_array_equal(np.flatnonzero(mask), np.arange(above_floor[0] - 10, above_floor[-1] + 11))
+    assert not response_mask(None, 1000, 100.0, 0.1).any()

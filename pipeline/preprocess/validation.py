@@ -37,6 +37,10 @@ TRANSIENT_KINDS = ("blink", "saccade", "emg", "pop")
 #: Seconds around each transient artifact left out of the "artifact-free" stretches: half an ASR
 #: window, the band-pass's ringing (half its 1.65-s FIR) and a little more.
 ARTIFACT_MARGIN_S = 1.0
+#: Share of the planted conflict course's peak magnitude above which the response counts as active.
+RESPONSE_FLOOR = 0.05
+#: Seconds around an active conflict response that count as part of it: half an ASR window.
+RESPONSE_MARGIN_S = 0.25
 #: Labels that count as an eye label for a blink component.
 EYE_LABELS = (BLINK, VERTICAL_EYE, HORIZONTAL_EYE)
 
@@ -85,6 +89,26 @@ def artifact_mask(truth: dict, sfreq: float, n_times: int, kinds: tuple[str, ...
                 start = max(0, int((onset - margin_s) * sfreq))
                 mask[start:max(start, int(np.ceil((onset + duration + margin_s) * sfreq)))] = True
     return mask
+
+
+def response_mask(course: np.ndarray | None, n_times: int, sfreq: float, margin_s: float) -> np.ndarray:
+    """Samples where the planted conflict response is active, widened by ``margin_s`` on each side.
+
+    "Active" is above :data:`RESPONSE_FLOOR` of the course's largest magnitude;
+    without a course (no response planted) no sample is.
+    """
+    if course is None:
+        return np.zeros(n_times, dtype=bool)
+    active = np.abs(course) > RESPONSE_FLOOR * np.abs(course).max()
+    width = 2 * round(margin_s * sfreq) + 1
+    return np.convolve(active, np.ones(width), mode="same") > 0
+
+
+def _channel_correlations(before: np.ndarray, after: np.ndarray, mask: np.ndarray) -> list[float]:
+    """Per-channel correlation of the data before and after ASR on the masked samples (empty without any)."""
+    if not mask.any():
+        return []
+    return [float(np.corrcoef(b[mask], a[mask])[0, 1]) for b, a in zip(before, after)]
 
 
 def edge_mask(n_times: int, sfreq: float, filter_length: int, margin_s: float) -> np.ndarray:
@@ -160,9 +184,12 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
 
     picks = mne.pick_types(raw_after_asr.info, eeg=True, exclude="bads")
     before, after = raw_before_asr.get_data(picks=picks), raw_after_asr.get_data(picks=picks)
-    clean = ~artifact_mask(truth, sfreq, n_times, TRANSIENT_KINDS, ARTIFACT_MARGIN_S)
-    clean &= ~edge_mask(n_times, sfreq, band["filter_length"], ARTIFACT_MARGIN_S)
-    correlations = [float(np.corrcoef(b[clean], a[clean])[0, 1]) for b, a in zip(before, after)]
+    artifact_free = ~artifact_mask(truth, sfreq, n_times, TRANSIENT_KINDS, ARTIFACT_MARGIN_S)
+    artifact_free &= ~edge_mask(n_times, sfreq, band["filter_length"], ARTIFACT_MARGIN_S)
+    responses = response_mask(conflict, n_times, sfreq, RESPONSE_MARGIN_S) & artifact_free
+    clean = artifact_free & ~responses
+    correlations = _channel_correlations(before, after, clean)
+    response_correlations = _channel_correlations(before, after, responses)
     names = [raw_after_asr.ch_names[i] for i in picks]
     emg_ratios = []
     for artifact in truth["artifacts"]:
@@ -177,6 +204,8 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
     scores["asr"] = {"clean_share": float(clean.mean()),
                      "clean_correlation_min": float(np.min(correlations)) if clean.any() else None,
                      "clean_correlation_median": float(np.median(correlations)) if clean.any() else None,
+                     "response_share": float(responses.mean()),
+                     "response_correlation_min": float(np.min(response_correlations)) if responses.any() else None,
                      "emg_rms_ratio": emg_ratios,
                      "share_changed": qc["asr"]["share_changed"]}
     return scores
