@@ -94,13 +94,16 @@ def _simulate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--preset", choices=tuple(PRESETS), default="quick", help="dataset size (default: %(default)s)")
     parser.add_argument("--out", required=True, help="folder for the BIDS dataset")
     parser.add_argument("--seed", type=int, default=42, help="random seed (default: %(default)s)")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="participants simulated at once, one process each; -1 uses every CPU; the dataset "
+                             "is the same for any N (default: %(default)s)")
 
 
 @command("simulate", "generate a whole simulated BIDS dataset and its manifest", _simulate_arguments)
 def _simulate(args: argparse.Namespace) -> int:
     from pipeline.simulate.dataset import simulate_dataset
 
-    manifest = simulate_dataset(args.preset, args.out, seed=args.seed)
+    manifest = simulate_dataset(args.preset, args.out, seed=args.seed, n_jobs=args.jobs)
     print(manifest)
     return 0
 

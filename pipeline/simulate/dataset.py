@@ -18,14 +18,22 @@ seed on a separate simulated "earlier study" and cached beside the dataset
 from __future__ import annotations
 
 import logging
+import multiprocessing
+import multiprocessing.connection
 import os
 import shutil
 import tempfile
-from dataclasses import asdict, replace
+import threading
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
+import threadpoolctl
+import torch
 import yaml
 from tqdm import tqdm
 
@@ -46,6 +54,8 @@ from pipeline.simulate.questionnaire import questionnaire_rows, write_questionna
 from pipeline.simulate.session import ConditionResult, simulate_condition
 
 logger = logging.getLogger(__name__)
+
+_T = TypeVar("_T")
 
 ROLES = ("eyesopen", "eyesclosed", "openloop", "closedloop")
 """Recording roles, in the order of the session."""
@@ -209,12 +219,120 @@ def _prepare_output(out: Path) -> Path:
     return Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
 
 
+@dataclass(frozen=True)
+class _ParticipantJob:
+    """What a participant's simulation needs besides the classifier (sent to a worker as it is)."""
+
+    participant: str
+    preset: Preset
+    stage: Path
+    seed_sequence: np.random.SeedSequence
+    corrupted: bool
+    faults: dict[str, bool]
+
+    def run(self, classifier: ConflictClassifier) -> dict[str, pd.DataFrame]:
+        """Simulate the participant into their own folder, ``stage``."""
+        self.stage.mkdir()
+        return _simulate_participant(self.participant, self.preset, self.stage, classifier, self.seed_sequence,
+                                     self.corrupted, self.faults)
+
+
+def _merge_stage(stage: Path, root: Path) -> None:
+    """Move a participant's folder into the dataset: folders merge; a file ``root`` already has stays.
+
+    The only files two participants both write are those mne-bids keeps at
+    the BIDS root (``README``, ``dataset_description.json``, the same for
+    every recording, and ``participants.tsv``/``.json``, rewritten from the
+    demographics afterwards); merged in participant order, the first one's
+    are kept, as when one process writes every participant into one folder.
+    """
+    for entry in sorted(stage.iterdir()):
+        target = root / entry.name
+        if not target.exists():
+            os.replace(entry, target)
+        elif entry.is_dir() and target.is_dir():
+            _merge_stage(entry, target)
+
+
+_worker_classifier: ConflictClassifier | None = None
+"""The DeepConvNet of a worker process, loaded once by :func:`_init_worker`."""
+
+
+def _exit_with_parent() -> None:
+    """End this worker as soon as its parent process is gone, however it ended (even SIGKILL)."""
+    multiprocessing.connection.wait([multiprocessing.parent_process().sentinel])
+    os._exit(1)
+
+
+def _init_worker(conflict_net: str, log_level: int) -> None:
+    """Set up a worker: one BLAS and torch thread, the classifier from its cache, the parent's log level."""
+    global _worker_classifier
+    threading.Thread(target=_exit_with_parent, name="exit-with-parent", daemon=True).start()
+    threadpoolctl.threadpool_limits(limits=1)
+    torch.set_num_threads(1)
+    logging.basicConfig(level=log_level, format="%(levelname)s %(name)s [%(processName)s]: %(message)s")
+    _worker_classifier = load_conflict_net(conflict_net)
+
+
+def _run_in_worker(job: _ParticipantJob) -> dict[str, pd.DataFrame]:
+    """:meth:`_ParticipantJob.run` with the worker's classifier."""
+    return job.run(_worker_classifier)
+
+
+def effective_n_jobs(n_jobs: int) -> int:
+    """Worker processes for ``n_jobs``, read as MNE (and joblib) do: -1 all CPUs, -2 all but one, ….
+
+    Raises
+    ------
+    InputError
+        If ``n_jobs`` is 0.
+    """
+    if n_jobs == 0:
+        raise InputError(None, "n_jobs must be a number of processes (1, 2, …) or negative (-1: every CPU)")
+    if n_jobs > 0:
+        return n_jobs
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return max(cpus + 1 + n_jobs, 1)
+
+
+def _run_jobs(jobs: list[_ParticipantJob], classifier: ConflictClassifier, conflict_net: Path,
+              n_jobs: int) -> Iterator[tuple[str, dict[str, pd.DataFrame]]]:
+    """Each participant's trials, as they finish: in this process when ``n_jobs`` is 1, else in a pool.
+
+    Workers are fresh ``spawn`` processes (torch does not survive a fork), each
+    loading the classifier from ``conflict_net``. A failure names the
+    participant; the pool is then cancelled and its running jobs waited for,
+    so nothing writes into the dataset's folder after this returns or raises.
+    """
+    if n_jobs == 1:
+        for job in jobs:
+            yield job.participant, _named(job.participant, job.run, classifier)
+        return
+    pool = ProcessPoolExecutor(n_jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker,
+                               initargs=(str(conflict_net), logging.getLogger("pipeline").getEffectiveLevel()))
+    try:
+        futures = {pool.submit(_run_in_worker, job): job.participant for job in jobs}
+        for future in as_completed(futures):
+            yield futures[future], _named(futures[future], future.result)
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _named(participant: str, func: Callable[..., _T], *args: Any) -> _T:
+    """``func(*args)``, any error raised again naming the participant."""
+    try:
+        return func(*args)
+    except Exception as error:
+        raise RuntimeError(f"simulating participant {participant} failed: {type(error).__name__}: {error}") from error
+
+
 def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
-                     conflict_net: str | os.PathLike | None = None) -> Path:
+                     conflict_net: str | os.PathLike | None = None, n_jobs: int = 1) -> Path:
     """Simulate a whole study and write it as a BIDS dataset with its manifest.
 
     The dataset is built in a temporary folder beside ``out`` and moved into
-    place when complete, so an interrupted run leaves no half dataset.
+    place when complete, so an interrupted run or a failed participant leaves
+    no half dataset.
 
     Parameters
     ----------
@@ -227,6 +345,11 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
     conflict_net : path-like | None
         The DeepConvNet cache; default :func:`conflict_net_path`. Trained and
         cached when missing.
+    n_jobs : int
+        Participants simulated at once, each in a worker process with one
+        BLAS and torch thread; -1 uses every CPU (as ``n_jobs`` in MNE). With
+        1 (the default) they run one after another in this process. The
+        dataset's bytes are the same whatever ``n_jobs`` is.
 
     Returns
     -------
@@ -237,7 +360,9 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
         raise InputError(None, f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
     spec = PRESETS[preset]
     out = Path(out).resolve()
-    classifier = train_or_load_conflict_net(conflict_net or conflict_net_path(out, preset, seed), spec, seed)
+    n_jobs = min(effective_n_jobs(n_jobs), spec.n_participants)
+    conflict_net = Path(conflict_net or conflict_net_path(out, preset, seed)).resolve()
+    classifier = train_or_load_conflict_net(conflict_net, spec, seed)
     work = _prepare_output(out)
     try:
         root_sequence = np.random.SeedSequence(seed)
@@ -247,11 +372,17 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
         ids = participant_ids(spec)
         corrupted = set(np.random.default_rng(corrupted_sequence).choice(ids, spec.n_corrupted, replace=False))
         faults = _cap_faults(spec, np.random.default_rng(faults_sequence))
-        experiences = {}
-        for participant, sequence in tqdm(list(zip(ids, participant_sequences)), desc=f"simulating {preset}",
-                                          unit="participant", disable=None):
-            experiences[participant] = _simulate_participant(participant, spec, work, classifier, sequence,
-                                                             participant in corrupted, faults[participant])
+        jobs = [_ParticipantJob(participant, spec, work / f".sub-{participant}", sequence, participant in corrupted,
+                                faults[participant]) for participant, sequence in zip(ids, participant_sequences)]
+        finished = {}
+        with tqdm(total=len(jobs), desc=f"simulating {preset}", unit="participant", disable=None) as progress:
+            for participant, trials in _run_jobs(jobs, classifier, conflict_net, n_jobs):
+                finished[participant] = trials
+                progress.update()
+        for job in jobs:
+            _merge_stage(job.stage, work)
+            shutil.rmtree(job.stage)
+        experiences = {participant: finished[participant] for participant in ids}
         write_tsv(work / "participants.tsv", demographics)
         write_json(work / "participants.json", {
             "participant_id": {"Description": "Participant label"},

@@ -40,4 +40,5 @@ if MANIFEST.simulate is not None:
         run:
             from pipeline.simulate.dataset import simulate_dataset
 
-            simulate_dataset(params.preset, MANIFEST.root, seed=params.seed, conflict_net=input.net)
+            simulate_dataset(params.preset, MANIFEST.root, seed=params.seed, conflict_net=input.net,
+                             n_jobs=threads)
