@@ -100,6 +100,10 @@ def test_save_load_roundtrip(tmp_path, trained, fake_set):
     loaded = load_conflict_net(path)
     np.testing.assert_allclose(loaded.predict_proba(fake_set.X[:10]), classifier.predict_proba(fake_set.X[:10]), atol=1e-6)
     assert loaded.report["test_balanced_accuracy"] == classifier.report["test_balanced_accuracy"]
+    again = tmp_path / "elsewhere" / "conflict_net.pt"
+    again.parent.mkdir()
+    save_conflict_net(classifier, again)
+    assert again.read_bytes() == path.read_bytes()  # same weights, same bytes, wherever written
 
 
 def test_load_errors_name_the_file(tmp_path, trained):

@@ -29,6 +29,7 @@ kernels with pool 3 / stride 3; and the filter counts default to 16, 32, 64,
 
 from __future__ import annotations
 
+import io
 import json
 import logging
 import os
@@ -380,7 +381,9 @@ def save_conflict_net(classifier: ConflictClassifier, path: str | os.PathLike) -
         "report": classifier.report,
     }
     with atomic_path(path) as tmp:
-        torch.save(classifier.model.state_dict(), tmp)
+        buffer = io.BytesIO()  # a path would name the archive's folder after the temporary file
+        torch.save(classifier.model.state_dict(), buffer)
+        tmp.write_bytes(buffer.getvalue())
     write_json(_metadata_path(path), metadata)
 
 

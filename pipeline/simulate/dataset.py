@@ -319,9 +319,11 @@ def _run_jobs(jobs: list[_ParticipantJob], classifier: ConflictClassifier, confl
 
 
 def _named(participant: str, func: Callable[..., _T], *args: Any) -> _T:
-    """``func(*args)``, any error raised again naming the participant."""
+    """``func(*args)``, any error but an :class:`InputError` (which names its file) raised again naming the participant."""
     try:
         return func(*args)
+    except InputError:
+        raise
     except Exception as error:
         raise RuntimeError(f"simulating participant {participant} failed: {type(error).__name__}: {error}") from error
 
