@@ -153,15 +153,24 @@ def test_a_killed_run_is_completed_by_running_again(quick_run):
     for folder in ("group", "figures"):
         shutil.rmtree(out / folder)
     (out / "report.html").unlink()
+    # The greedy scheduler: Snakemake's SIGTERM handler takes the scheduler's lock, so a signal that lands
+    # while the main thread holds it deadlocks Snakemake; the ILP scheduler holds it for the whole solver
+    # run (a cbc subprocess), the greedy one for milliseconds. Seen once in CI: the test then hung.
     command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
-               "--cores", "2", "--keep-going", "--rerun-incomplete", "--config", f"manifest={path}"]
+               "--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy",
+               "--config", f"manifest={path}"]
     with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as run:
         for line in run.stdout:
             if re.match(r"^(local)?rule clean:", line):
                 time.sleep(3)  # the job is under way
                 run.send_signal(signal.SIGTERM)
                 break
-        run.communicate(timeout=300)
+        try:
+            run.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            run.kill()
+            run.communicate()
+            pytest.fail("Snakemake did not stop within 300 s of SIGTERM")
     assert run.returncode != 0
     assert not list(out.rglob(".tmp-*"))  # nothing half-written is left behind
     result = snakemake(workdir, path)
