@@ -2,9 +2,10 @@
 
 The first σ-threshold event of an approach with conflict (where the arm
 enters the damping band; one response per approach, as the mismatch is
-detected once) evokes, from the cingulate source, a phase-locked prediction-error negativity (the
-feedback-/error-related negativity family at fronto-central sites) and an
-induced (random-phase) burst of frontal-midline theta and delta. The
+detected once) evokes, from the cingulate source, a phase-locked
+prediction-error negativity (the feedback-/error-related negativity family
+at fronto-central sites) and an induced (random-phase) burst of
+frontal-midline theta and delta. The
 *conflict level* sets the response's morphology (:class:`ResponseShape`), the
 *prediction error* its size:
 
