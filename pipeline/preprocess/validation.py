@@ -202,10 +202,10 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
             rms_after = np.sqrt(np.mean(after[np.ix_(rows, inside)] ** 2))
             emg_ratios.append(float(rms_after / rms_before))
     scores["asr"] = {"clean_share": float(clean.mean()),
-                     "clean_correlation_min": float(np.min(correlations)) if clean.any() else None,
-                     "clean_correlation_median": float(np.median(correlations)) if clean.any() else None,
+                     "clean_correlation_min": min(correlations) if correlations else None,
+                     "clean_correlation_median": float(np.median(correlations)) if correlations else None,
                      "response_share": float(responses.mean()),
-                     "response_correlation_min": float(np.min(response_correlations)) if responses.any() else None,
+                     "response_correlation_min": min(response_correlations) if response_correlations else None,
                      "emg_rms_ratio": emg_ratios,
                      "share_changed": qc["asr"]["share_changed"]}
     return scores

@@ -202,7 +202,7 @@ class DDPGAgent:
             raise ValueError(f"sigma_1_bounds must be increasing, got {params.sigma_1_bounds}")
         self._centre, self._half_range = (low + high) / 2, (high - low) / 2
         with deterministic_torch(params.n_threads, seed=int(rng.integers(2**31 - 1))):
-            initial = None if params.initial_sigma_1 is None else (params.initial_sigma_1 - self._centre) / self._half_range
+            initial = None if params.initial_sigma_1 is None else self.to_unit(params.initial_sigma_1)
             self.actor = Actor(state_dim, params.hidden, initial)
             self.critic = Critic(state_dim, params.hidden)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
