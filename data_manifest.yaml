@@ -68,7 +68,8 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 #   adjust: {epoch_s: 5.0, mev_trim_fraction: 0.01, mev_trim_min_epochs: 100, gdsf_neighbours: 10, gdsf_length_scale: 1.0,
 #     em_max_iter: 500, em_tol: 1.0e-10}
 #   epochs: {tmin: 0.0, tmax: 0.4, n_segments: 3, segment_span: trials, alignment_tolerance_s: 0.05}
-#   psd: {method: welch, window: hamming, n_fft: 250, mt_bandwidth: 5.0, fmin: 1.0, fmax: 50.0, epochs_per_chunk: 500}
+#   psd: {method: spectopo, winsize: null, overlap: 0, freqfac: 1, window: hamming, n_fft: 250, mt_bandwidth: 5.0,
+#     fmin: 1.0, fmax: 50.0, band_average: db, epochs_per_chunk: 500}
 #   stats: {alpha: 0.05}
 #   bands:
 #     delta: [2.0, 4.0]

@@ -210,29 +210,54 @@ class EpochParams:
 
 @dataclass(frozen=True)
 class PSDParams:
-    """Power spectra of the 400-ms epochs.
+    """Power spectra of the 400-ms epochs: by default what EEGLAB's ``spectopo`` computes.
 
-    A 100-sample epoch at 250 Hz has a Rayleigh resolution of 1/0.4 s = 2.5 Hz.
-    The default is what EEGLAB's ``spectopo`` does on epochs this short (the
-    study's tool): Welch's method with one Hamming window spanning the whole
-    epoch, zero-padded. Zero-padding to 250 points puts the bins on a 1-Hz grid
-    (so the band edges fall on bins) without improving the 2.5-Hz resolution.
-    ``method="multitaper"`` (DPSS tapers, half-bandwidth ``mt_bandwidth / 2``)
-    trades resolution for lower variance.
+    The study ran ``spectopo`` in MATLAB with the Signal Processing Toolbox (its
+    ASR, ``clean_asr`` at 250 Hz, calls the toolbox's ``yulewalk``; without it
+    ``asr_calibrate`` stops at any rate it has no table for, 250 Hz among them),
+    so ``spectopo`` took its ``pwelch`` branch: one symmetric Hamming window of
+    ``min(srate, frames)`` samples, FFT length window × ``freqfac``, no
+    overlap, no mean removed, density scaling, the epochs' power averaged and
+    then taken to dB. On a 100-sample epoch at 250 Hz that is 51 bins 2.5 Hz
+    apart (0–125 Hz). Under GNU Octave (and in MATLAB without the toolbox)
+    ``license('checkout', 'Signal_Toolbox')`` is false and ``spectopo`` falls
+    back to EEGLAB's ``spec``/``timef`` approximation: two mean-removed
+    64-sample Hann windows per epoch, zero-padded to 128 (64 bins 1.95 Hz
+    apart), scaled by a factor fitted by hand; that is
+    ``method="spectopo_spec"``. ``docs/departures/psd_dipoles.md`` lists the
+    measured effect of each choice.
     """
 
-    method: str = "welch"
-    """``"welch"`` (one zero-padded window per epoch) or ``"multitaper"``."""
+    method: str = "spectopo"
+    """``"spectopo"`` (``spectopo``'s ``pwelch`` branch, the study's),
+    ``"spectopo_spec"`` (its toolbox-free ``spec`` branch, what Octave runs),
+    ``"welch_padded"`` (the project's spectra before issue 12: a periodic
+    window of the whole epoch with its mean removed, zero-padded to ``n_fft``
+    for a 1-Hz grid whose bins fall on the band edges; it lowers the evoked
+    delta rise of a toy case from 4.8 to 3.0 dB) or ``"multitaper"`` (DPSS
+    tapers, trading resolution for lower variance)."""
+    winsize: int | None = None
+    """``spectopo``'s ``'winsize'`` in samples; None is its default, ``min(round(srate), frames)``
+    (the whole 100-sample epoch)."""
+    overlap: int = 0
+    """``spectopo``'s ``'overlap'`` in samples (its default 0)."""
+    freqfac: int = 1
+    """``spectopo``'s ``'freqfac'``: the FFT length is ``winsize × freqfac`` (its default 1)."""
     window: str = "hamming"
-    """Welch window (``spectopo`` uses Hamming)."""
+    """Window of ``method="welch_padded"`` (SciPy's periodic form)."""
     n_fft: int = 250
-    """FFT length in samples; 250 at 250 Hz gives 1-Hz bins."""
+    """FFT length of ``method="welch_padded"`` in samples; 250 at 250 Hz gives 1-Hz bins."""
     mt_bandwidth: float = 5.0
     """Full bandwidth of the multitaper method in Hz (time-half-bandwidth 1, one taper
     at 0.4 s, would be 2.5 Hz; 5 Hz gives three tapers)."""
     fmin: float = 1.0
     fmax: float = 50.0
     """Frequency range kept in the spectra, in Hz (the pass-band is 2–50 Hz)."""
+    band_average: str = "db"
+    """How a band's value is taken from the bins of its range: ``"db"`` averages the
+    baseline-normalised dB values of the bins (the study worked on ``spectopo``'s dB
+    output and subtracted the baseline in dB), ``"power"`` takes the ratio of the
+    bins' mean powers to dB (the project's choice before issue 12)."""
     epochs_per_chunk: int = 500
     """Epochs passed to the array PSD at once: bounds memory at paper size."""
 

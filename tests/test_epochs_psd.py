@@ -118,13 +118,13 @@ def test_epochs_without_sigma_markers_are_an_input_error(session):
         make_epochs(bare, robot, Parameters(), path="bare.fif")
 
 
-@pytest.mark.parametrize("method", ["welch", "multitaper"])
+@pytest.mark.parametrize("method", ["welch_padded", "multitaper"])
 def test_fast_psd_equals_epochs_compute_psd(session, method):
     raw, _, robot = session
     epochs, _ = make_epochs(raw, robot, Parameters())
     params = PSDParams(method=method, epochs_per_chunk=7)  # several chunks, one ragged
     fast, freqs = psd_array(epochs.get_data(), SFREQ, params)
-    if method == "welch":
+    if method == "welch_padded":
         slow = epochs.compute_psd("welch", fmin=params.fmin, fmax=params.fmax, n_fft=params.n_fft,
                                   n_per_seg=100, n_overlap=0, window=params.window, verbose="error")
     else:
@@ -132,8 +132,45 @@ def test_fast_psd_equals_epochs_compute_psd(session, method):
                                   bandwidth=params.mt_bandwidth, verbose="error")
     np.testing.assert_allclose(freqs, slow.freqs)
     np.testing.assert_allclose(fast, slow.get_data(), rtol=1e-12, atol=0)
-    if method == "welch":
+    if method == "welch_padded":
         assert np.diff(freqs)[0] == pytest.approx(1.0)  # zero-padded to a 1-Hz grid
+
+
+def test_spectopo_psd_is_one_hamming_window_without_mean_removal():
+    """The default by hand: |FFT(w·x)|² / (fs Σw²), doubled off DC and Nyquist, on spectopo's 2.5-Hz grid."""
+    rng = np.random.default_rng(5)
+    data = rng.normal(size=(3, 2, 100)) + 4.0  # an offset: spectopo keeps each epoch's mean
+    psd, freqs = psd_array(data, SFREQ, PSDParams(fmin=0.0, fmax=SFREQ / 2))
+    np.testing.assert_allclose(freqs, np.arange(51) * 2.5)
+    n = np.arange(100)
+    window = 0.54 - 0.46 * np.cos(2 * np.pi * n / 99)  # MATLAB's symmetric hamming(100)
+    expected = np.abs(np.fft.rfft(data * window, axis=-1)) ** 2 / (SFREQ * np.sum(window ** 2))
+    expected[..., 1:-1] *= 2
+    np.testing.assert_allclose(psd, expected, rtol=1e-12)
+    # the offset is in the DC bin and leaks into 2.5 Hz; removing each epoch's mean (the old way) hides it
+    padded, padded_freqs = psd_array(data, SFREQ, PSDParams(method="welch_padded", fmin=0.0))
+    assert psd[..., 1].mean() > 10 * padded[..., padded_freqs == 2.0].mean()
+
+
+def test_spectopo_spec_branch_grid_and_short_epochs():
+    psd, freqs = psd_array(np.ones((1, 1, 100)), SFREQ, PSDParams(method="spectopo_spec", fmin=0.0, fmax=SFREQ))
+    np.testing.assert_allclose(freqs, np.arange(1, 65) * SFREQ / 128)  # 64-sample windows padded to 128
+    np.testing.assert_allclose(psd, 0.0, atol=1e-30)  # timef removes each window's mean
+    with pytest.raises(ValueError, match="longer than its 64-sample window"):
+        psd_array(np.ones((1, 1, 64)), SFREQ, PSDParams(method="spectopo_spec"))
+    with pytest.raises(ValueError, match="PSD method must be one of"):
+        psd_array(np.ones((1, 1, 100)), SFREQ, PSDParams(method="welch"))
+
+
+def test_band_average_in_db_or_in_power():
+    """Two bins of a band at +0 and +10 dB: the dB mean is 5 dB, the power ratio 10 log10(5.5) = 7.4 dB."""
+    spectra = pd.DataFrame({"channel": "Fz", "freq": [5.0, 7.5], "n_epochs": 1, "psd": [1.0, 10.0],
+                            "baseline_psd": [1.0, 1.0], "power_db": [0.0, 10.0]})
+    bands = {"theta": (4.0, 8.0)}
+    assert band_power(spectra, bands)["power_db"].item() == pytest.approx(5.0)
+    assert band_power(spectra, bands, "power")["power_db"].item() == pytest.approx(10 * np.log10(5.5))
+    with pytest.raises(ValueError, match="band average"):
+        band_power(spectra, bands, "median")
 
 
 def _sine_raw(amplitude: np.ndarray, freq: float, rng: np.random.Generator) -> mne.io.RawArray:
@@ -184,7 +221,7 @@ def test_run_psd_writes_spectra_with_names(tmp_path, session):
     table = pd.read_csv(out, sep="\t", keep_default_na=False, dtype={"participant": str})
     assert set(table["participant"]) == {"07"} and set(table["condition"]) == {"closedloop"}
     assert set(table["segment"]) == {"T1", "T2", "T3"}
-    assert len(table) == 3 * 4 * 50  # thirds × channels × 1..50 Hz
+    assert len(table) == 3 * 4 * 20  # thirds × channels × 2.5..50 Hz in 2.5-Hz steps
     assert names_from_path("sub-AB_task-singularity_acq-openloop_robot.mcap") == ("AB", "openloop")
     with pytest.raises(InputError, match="sub-<id>"):
         names_from_path("recording.fif")

@@ -1,24 +1,26 @@
 """Baseline-normalised power spectra per third, and band power.
 
-Each 400-ms epoch's spectrum is computed with :class:`~pipeline.parameters.PSDParams`
-(by default Welch's method with one Hamming window over the whole 100-sample
-epoch, zero-padded to 250 points: 1-Hz bins, 2.5-Hz resolution, as EEGLAB's
-``spectopo`` treats short epochs). The spectra are averaged (in power) over
-the epochs of each third. The eyes-open baseline goes through the same chain:
-its clean recording is cut into consecutive, non-overlapping windows of the
-epoch's length, whose spectra are averaged. The normalised spectrum is the
-difference in dB, ``10 log10(P_third / P_baseline)``.
+Each 400-ms epoch's spectrum is what EEGLAB's ``spectopo`` computes
+(:class:`~pipeline.parameters.PSDParams`): by default its ``pwelch`` branch,
+the one MATLAB with the Signal Processing Toolbox takes, i.e. one symmetric
+Hamming window over the whole 100-sample epoch, a 100-point FFT (51 bins
+2.5 Hz apart), no mean removed, density scaling. ``method="spectopo_spec"``
+is its branch without the toolbox (GNU Octave's): EEGLAB's ``spec``, which
+runs ``timef`` on 64-sample Hann windows. The spectra are averaged (in power)
+over the epochs of each third, as ``spectopo`` averages over the epochs it is
+given. The eyes-open baseline goes through the same chain: its clean recording
+is cut into consecutive, non-overlapping windows of the epoch's length, whose
+spectra are averaged. The normalised spectrum is the difference in dB,
+``10 log10(P_third) - 10 log10(P_baseline)``, bin by bin.
 
-Band power is the mean power over the bins in ``[low, high)`` Hz (the last
-band keeps its upper edge), taken to dB and minus the baseline's band power in
-dB, so a band's value is its power relative to rest.
+Band power is taken over the bins in ``[low, high)`` Hz (the last band keeps
+its upper edge): by default the mean of the bins' normalised dB values
+(``PSDParams.band_average``).
 
 The spectra of thousands of epochs are computed on the whole
-``(n_epochs, n_channels, n_times)`` array, a chunk of epochs at a time.
-:meth:`mne.Epochs.compute_psd` and :func:`mne.time_frequency.psd_array_welch`
-(MNE 1.13) call SciPy once per epoch × channel through ``apply_along_axis``;
-:func:`scipy.signal.welch` on the array gives the same numbers (a test checks
-it) 10–20× faster on a paper-size condition (benchmarks/bench_epochs_stats.py). Multitaper uses
+``(n_epochs, n_channels, n_times)`` array, a chunk of epochs at a time, with
+:func:`scipy.signal.welch` (one call per chunk; a test checks it against
+:meth:`mne.Epochs.compute_psd` for ``welch_padded``). Multitaper uses
 :func:`mne.time_frequency.psd_array_multitaper`, which is already vectorised.
 """
 
@@ -32,7 +34,9 @@ import mne
 import numpy as np
 import pandas as pd
 from mne.time_frequency import psd_array_multitaper
+from numpy.typing import NDArray
 from scipy.signal import welch
+from scipy.signal.windows import hamming
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_tsv
@@ -47,6 +51,90 @@ logger = logging.getLogger(__name__)
 SPECTRA_COLUMNS = ("participant", "condition", "segment", "channel", "freq", "n_epochs",
                    "psd", "baseline_psd", "power_db")
 
+#: ``method`` values of :class:`~pipeline.parameters.PSDParams`.
+PSD_METHODS = ("spectopo", "spectopo_spec", "welch_padded", "multitaper")
+
+#: EEGLAB's ``timef`` scales a Hann-windowed FFT's power by ``2 / 0.375`` (one-sided, and
+#: the Hann window's mean square 0.375), and its ``spec`` the mean over windows by
+#: ``2.7 / window`` (a factor its author fitted to MATLAB's ``psd``): constants of the
+#: reference code, not choices.
+_TIMEF_POWER_FACTOR = 2.0 / 0.375
+_SPEC_SCALE = 2.7
+
+
+def _nextpow2(value: float) -> int:
+    """MATLAB's ``nextpow2``: the smallest integer ``p`` with ``2**p >= |value|``."""
+    return int(np.ceil(np.log2(abs(value))))
+
+
+def spectopo_window(n_times: int, sfreq: float, params: PSDParams) -> tuple[int, int]:
+    """``spectopo``'s window length and FFT length in samples.
+
+    Parameters
+    ----------
+    n_times : int
+        Samples per epoch (``spectopo``'s ``frames``).
+    sfreq : float
+        Sampling rate in Hz.
+    params : PSDParams
+        ``winsize`` (None: ``min(round(srate), frames)``) and ``freqfac``.
+
+    Returns
+    -------
+    window, n_fft : int
+    """
+    window = params.winsize if params.winsize is not None else min(int(np.floor(sfreq + 0.5)), n_times)
+    return window, window * params.freqfac
+
+
+def _spectopo_pwelch(data: NDArray, sfreq: float, params: PSDParams) -> tuple[NDArray, NDArray]:
+    """``spectopo``'s ``pwelch`` branch on every epoch and channel."""
+    window, n_fft = spectopo_window(data.shape[-1], sfreq, params)
+    freqs, psd = welch(data, sfreq, window=hamming(window, sym=True), nperseg=window, noverlap=params.overlap,
+                       nfft=n_fft, detrend=False, scaling="density", axis=-1)
+    return psd, freqs
+
+
+def _eeglab_hanning(n: int) -> NDArray:
+    """EEGLAB's (and MATLAB's) symmetric ``hanning(n)``: no zero at either end."""
+    return 0.5 * (1.0 - np.cos(2.0 * np.pi * np.arange(1, n + 1) / (n + 1)))
+
+
+def _spectopo_spec(data: NDArray, sfreq: float, params: PSDParams) -> tuple[NDArray, NDArray]:
+    """``spectopo``'s toolbox-free branch: EEGLAB's ``spec`` (through ``timef``) on every epoch and channel."""
+    n_times = data.shape[-1]
+    window, n_fft = spectopo_window(n_times, sfreq, params)
+    # spec(): the FFT length and window are promoted to powers of two and capped by the epoch
+    n_fft = min(n_times, 2 ** _nextpow2(n_fft))
+    win = min(2 ** _nextpow2(window), n_times)
+    win = 2 ** int(np.floor(np.log2(win)))
+    padratio = 2 ** _nextpow2(n_fft / win)
+    n_windows = max(n_times // (win - params.overlap), 2)
+    # timef(): at most frames - winsize windows, spread evenly from the first to the last sample
+    n_windows = min(n_windows, n_times - win)
+    if n_windows < 2:
+        raise ValueError(f"EEGLAB's spec needs epochs longer than its {win}-sample window, got {n_times} samples")
+    step = (n_times - win) / (n_windows - 1)
+    taper = _eeglab_hanning(win)
+    length = padratio * win
+    power = np.zeros((*data.shape[:-1], length // 2))
+    for j in range(n_windows):
+        start = int(np.floor(j * step))
+        segment = data[..., start:start + win]
+        segment = segment - segment.mean(axis=-1, keepdims=True)
+        spectrum = np.fft.fft(segment * taper, n=length, axis=-1) / win
+        power += _TIMEF_POWER_FACTOR * np.abs(spectrum[..., 1:length // 2 + 1]) ** 2
+    freqs = np.linspace(0.0, sfreq / 2, length // 2 + 1)[1:]
+    return power / n_windows * _SPEC_SCALE / win, freqs
+
+
+def _welch_padded(data: NDArray, sfreq: float, params: PSDParams) -> tuple[NDArray, NDArray]:
+    """What :func:`mne.time_frequency.psd_array_welch` computes with one zero-padded window per epoch."""
+    n_times = data.shape[-1]
+    freqs, psd = welch(data, sfreq, window=params.window, nperseg=n_times, noverlap=0,
+                       nfft=max(params.n_fft, n_times), detrend="constant", axis=-1)
+    return psd, freqs
+
 
 def psd_array(data: np.ndarray, sfreq: float, params: PSDParams) -> tuple[np.ndarray, np.ndarray]:
     """Power spectral density of every epoch and channel (the fast path).
@@ -54,7 +142,7 @@ def psd_array(data: np.ndarray, sfreq: float, params: PSDParams) -> tuple[np.nda
     Parameters
     ----------
     data : ndarray, shape (n_epochs, n_channels, n_times)
-        Epochs in volts.
+        Epochs (volts in the pipeline; any unit U gives U²/Hz).
     sfreq : float
         Sampling rate in Hz.
     params : PSDParams
@@ -63,26 +151,24 @@ def psd_array(data: np.ndarray, sfreq: float, params: PSDParams) -> tuple[np.nda
     Returns
     -------
     psd : ndarray, shape (n_epochs, n_channels, n_freqs)
-        In V²/Hz.
+        In V²/Hz, the bins within ``[fmin, fmax]``.
     freqs : ndarray, shape (n_freqs,)
     """
-    n_times = data.shape[-1]
+    if params.method not in PSD_METHODS:
+        raise ValueError(f"PSD method must be one of {', '.join(PSD_METHODS)}, not {params.method!r}")
     chunks = []
     freqs = None
     for start in range(0, len(data), params.epochs_per_chunk):
-        chunk = data[start:start + params.epochs_per_chunk]
-        if params.method == "welch":
-            # what psd_array_welch computes (constant detrend, density scaling,
-            # one window per epoch), vectorised over epochs × channels
-            all_freqs, psd = welch(chunk, sfreq, window=params.window, nperseg=n_times, noverlap=0,
-                                   nfft=max(params.n_fft, n_times), detrend="constant", axis=-1)
-            keep = (all_freqs >= params.fmin) & (all_freqs <= params.fmax)
-            psd, freqs = psd[..., keep], all_freqs[keep]
-        elif params.method == "multitaper":
+        chunk = np.asarray(data[start:start + params.epochs_per_chunk], dtype=float)
+        if params.method == "multitaper":
             psd, freqs = psd_array_multitaper(chunk, sfreq, fmin=params.fmin, fmax=params.fmax,
                                               bandwidth=params.mt_bandwidth, verbose="error")
         else:
-            raise ValueError(f"PSD method must be 'welch' or 'multitaper', not {params.method!r}")
+            compute = {"spectopo": _spectopo_pwelch, "spectopo_spec": _spectopo_spec,
+                       "welch_padded": _welch_padded}[params.method]
+            psd, all_freqs = compute(chunk, sfreq, params)
+            keep = (all_freqs >= params.fmin) & (all_freqs <= params.fmax)
+            psd, freqs = psd[..., keep], all_freqs[keep]
         chunks.append(psd)
     return np.concatenate(chunks), freqs
 
@@ -142,12 +228,13 @@ def normalised_spectra(epochs: mne.BaseEpochs, baseline: mne.BaseEpochs, params:
             "n_epochs": int(selected.sum()),
             "psd": mean.ravel(),
             "baseline_psd": base_mean.ravel(),
-            "power_db": 10 * np.log10(mean.ravel() / base_mean.ravel()),
+            "power_db": 10 * np.log10(mean.ravel()) - 10 * np.log10(base_mean.ravel()),
         }))
     return pd.concat(frames, ignore_index=True)
 
 
-def band_power(spectra: pd.DataFrame, bands: dict[str, tuple[float, float]]) -> pd.DataFrame:
+def band_power(spectra: pd.DataFrame, bands: dict[str, tuple[float, float]],
+               average: str | None = None) -> pd.DataFrame:
     """Baseline-normalised band power in dB from per-third spectra.
 
     Parameters
@@ -158,12 +245,19 @@ def band_power(spectra: pd.DataFrame, bands: dict[str, tuple[float, float]]) -> 
     bands : dict
         ``{name: (low, high)}`` in Hz; a bin belongs to ``[low, high)``, and to the
         last band also at its upper edge.
+    average : {"db", "power"} | None
+        ``"db"``: the mean of the bins' ``power_db``; ``"power"``: 10 log10 of the
+        bins' mean power over their mean baseline power. None:
+        ``PSDParams().band_average``.
 
     Returns
     -------
     power : DataFrame
-        The key columns, ``band`` and ``power_db`` = 10 log10(band power / baseline band power).
+        The key columns, ``band`` and ``power_db``.
     """
+    average = PSDParams().band_average if average is None else average
+    if average not in ("db", "power"):
+        raise ValueError(f"band average must be 'db' or 'power', not {average!r}")
     keys = [c for c in spectra.columns if c not in ("freq", "n_epochs", "psd", "baseline_psd", "power_db")]
     freqs = spectra["freq"].to_numpy()
     top = max(high for _, high in bands.values())
@@ -172,9 +266,13 @@ def band_power(spectra: pd.DataFrame, bands: dict[str, tuple[float, float]]) -> 
         in_band = (freqs >= low) & ((freqs < high) | ((high == top) & (freqs == high)))
         if not np.any(in_band):
             raise ValueError(f"band {name} ({low}–{high} Hz) holds no frequency bin of the spectra")
-        sums = spectra[in_band].groupby(keys, sort=False)[["psd", "baseline_psd"]].mean()
-        frames.append(pd.DataFrame({"band": name, "power_db": 10 * np.log10(sums["psd"] / sums["baseline_psd"])})
-                      .reset_index())
+        groups = spectra[in_band].groupby(keys, sort=False)
+        if average == "db":
+            value = groups["power_db"].mean()
+        else:
+            means = groups[["psd", "baseline_psd"]].mean()
+            value = 10 * np.log10(means["psd"] / means["baseline_psd"])
+        frames.append(pd.DataFrame({"band": name, "power_db": value}).reset_index())
     return pd.concat(frames, ignore_index=True)[[*keys, "band", "power_db"]]
 
 
