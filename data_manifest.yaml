@@ -79,6 +79,12 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 #   channel: Fz
 #   dipoles:
 #     talairach_variant: other
+#     sphere_radii_mm: [71.0, 72.0, 79.0, 85.0]
+#     sphere_sigmas: [0.33, 1.0, 0.0042, 0.33]
+#     acc_region: atlas
+#     acc_brodmann_areas: [24, 32, 33]
+#     acc_gyrus: Anterior Cingulate
+#     acc_search_mm: 5.0
 #     acc_abs_x_mm: 15.0
 #     acc_y_mm: [-10.0, 45.0]
 #     acc_z_mm: [-5.0, 45.0]

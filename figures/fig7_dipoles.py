@@ -4,9 +4,10 @@ Input: ``group/dipoles.tsv`` (``participant, condition, ic, x, y, z, tal_x,
 tal_y, tal_z, rv, in_acc``). Drawn in Talairach coordinates, on the outlines
 of fsaverage's scalp and inner skull (the surfaces MNE ships, in fsaverage's
 MRI frame ≈ MNI space, taken to Talairach space by the same Lancaster
-transform as the dipoles), with the anterior-cingulate box of
-:mod:`pipeline.talairach`. Dipoles in the region with a residual variance up
-to ``DipoleParams.max_rv`` are drawn in colour by condition; the other
+transform as the dipoles), with the outline of the anterior-cingulate region
+of :mod:`pipeline.talairach` (its atlas voxels, or the box with
+``acc_region="box"``). Dipoles in the region with a residual variance up to
+``DipoleParams.max_rv`` are drawn in colour by condition; the other
 well-fitted dipoles in grey.
 """
 
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import mne
 import numpy as np
+from contourpy import contour_generator
 import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
@@ -26,7 +28,7 @@ from scipy.spatial import ConvexHull
 from figures.output import DrawnFigure
 from figures.style import CONDITION_COLORS, condition_label, condition_order, panel_label
 from pipeline.parameters import DipoleParams
-from pipeline.talairach import mni_to_talairach
+from pipeline.talairach import anterior_cingulate_voxels, mni_to_talairach
 
 #: The three views: name, (horizontal, vertical) axes as indices of x, y, z.
 VIEWS: tuple[tuple[str, tuple[int, int]], ...] = (("Sagittal", (1, 2)), ("Coronal", (0, 2)), ("Axial", (0, 1)))
@@ -50,6 +52,23 @@ def _outline(points: NDArray[np.float64], axes: tuple[int, int]) -> NDArray[np.f
     return plane[np.append(hull.vertices, hull.vertices[0])]
 
 
+def _draw_region(ax, params: DipoleParams, voxels: NDArray[np.float64] | None, axes: tuple[int, int]) -> None:
+    """The anterior-cingulate region in one view: the box, or the outline of the atlas voxels' projection."""
+    h, v = axes
+    style = {"ls": "--", "lw": 0.8, "color": "tab:green"}
+    if voxels is None:
+        box = np.array([[-params.acc_abs_x_mm, params.acc_abs_x_mm], list(params.acc_y_mm), list(params.acc_z_mm)])
+        ax.add_patch(Rectangle((box[h, 0], box[v, 0]), np.ptp(box[h]), np.ptp(box[v]), fill=False, **style))
+        return
+    plane = np.rint(voxels[:, [h, v]]).astype(int)
+    low = plane.min(axis=0) - 1
+    mask = np.zeros(tuple(plane.max(axis=0) - low + 2), dtype=float)
+    mask[tuple((plane - low).T)] = 1.0
+    outline = contour_generator(np.arange(mask.shape[0]) + low[0], np.arange(mask.shape[1]) + low[1], mask.T)
+    for line in outline.lines(0.5):
+        ax.plot(line[:, 0], line[:, 1], **style)
+
+
 def plot_dipoles(dipoles: pd.DataFrame, params: DipoleParams | None = None) -> DrawnFigure:
     """Figure 7: the dipoles of the anterior cingulate in three views.
 
@@ -59,7 +78,7 @@ def plot_dipoles(dipoles: pd.DataFrame, params: DipoleParams | None = None) -> D
         The dipole table.
     params : DipoleParams | None
         Residual-variance limit, Talairach variant of the outlines and the
-        region's box; defaults when None.
+        anterior-cingulate region; defaults when None.
 
     Returns
     -------
@@ -74,7 +93,7 @@ def plot_dipoles(dipoles: pd.DataFrame, params: DipoleParams | None = None) -> D
     other = dipoles[~in_acc & fitted].reset_index(drop=True)
     scalp = _surface_talairach("head", params.talairach_variant)
     skull = _surface_talairach("inner_skull-bem", params.talairach_variant)
-    box = np.array([[-params.acc_abs_x_mm, params.acc_abs_x_mm], list(params.acc_y_mm), list(params.acc_z_mm)])
+    region = None if params.acc_region == "box" else anterior_cingulate_voxels(params)
 
     figure = Figure(figsize=(12, 4.2), layout="constrained")
     axes = figure.subplots(1, len(VIEWS))
@@ -82,8 +101,7 @@ def plot_dipoles(dipoles: pd.DataFrame, params: DipoleParams | None = None) -> D
         for surface, style in ((scalp, {"color": "0.3", "lw": 1.2}), (skull, {"color": "0.6", "lw": 0.8})):
             outline = _outline(surface, (h, v))
             ax.plot(outline[:, 0], outline[:, 1], **style)
-        ax.add_patch(Rectangle((box[h, 0], box[v, 0]), np.ptp(box[h]), np.ptp(box[v]), fill=False,
-                               ls="--", lw=0.8, color="tab:green"))
+        _draw_region(ax, params, region, (h, v))
         coords = ["tal_x", "tal_y", "tal_z"]
         ax.scatter(other[coords[h]], other[coords[v]], s=10, color="0.75", label="other dipoles")
         for condition in condition_order(acc["condition"]):

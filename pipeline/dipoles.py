@@ -1,11 +1,13 @@
 """Single equivalent dipoles of the kept ICA components, in MNI and Talairach space.
 
 What the study did with EEGLAB's DIPFIT, done with MNE: each kept component's
-scalp map is fitted with one current dipole in a spherical multi-shell head
-model fitted to the electrode positions (:func:`mne.make_sphere_model` with
-``'auto'`` centre and radius: MNE's four shells — brain, CSF, skull, scalp —
-evaluated through the Berg & Scherg (1994) approximation, as DIPFIT's
-spherical model is).
+scalp map is fitted with one current dipole in DIPFIT's default head model,
+the 4-shell spherical BESA model (brain, CSF, skull, scalp radii 71, 72, 79,
+85 mm; conductivities 0.33, 1.0, 0.0042, 0.33 S/m: DIPFIT's ``dipfitdefs.m``),
+evaluated through the Berg & Scherg (1994) approximation as DIPFIT's
+spherical model is (the study cites it). :func:`mne.make_sphere_model` fits
+the sphere's centre and scalp radius to the electrodes (``'auto'``) and scales
+the shells by DIPFIT's ratios (``DipoleParams.sphere_*``).
 
 How a map becomes a fit: the maps of all kept components are the "time
 points" of one :class:`mne.EvokedArray` (a map is a spatial pattern; its
@@ -60,7 +62,6 @@ FIT_COLUMNS: tuple[str, ...] = (
 )
 
 
-
 @lru_cache(maxsize=1)
 def fsaverage_head_to_mri() -> mne.transforms.Transform:
     """The head→MRI transform of fsaverage that MNE ships (its MRI frame ≈ MNI-305)."""
@@ -79,6 +80,14 @@ def mni_to_head(pos_mni_mm: NDArray[np.float64]) -> NDArray[np.float64]:
     return mne.transforms.apply_trans(head_from_mri, np.asarray(pos_mni_mm, float) * 1e-3)
 
 
+def head_sphere(info: mne.Info, params: DipoleParams | None = None) -> mne.bem.ConductorModel:
+    """DIPFIT's 4-shell sphere (``DipoleParams.sphere_*``), centred and sized on the electrodes of ``info``."""
+    params = params or DipoleParams()
+    radii = np.asarray(params.sphere_radii_mm, dtype=float)
+    return mne.make_sphere_model("auto", "auto", info, relative_radii=tuple(radii / radii[-1]),
+                                 sigmas=tuple(params.sphere_sigmas), verbose=False)
+
+
 def fit_map_dipoles(maps: NDArray[np.float64], info: mne.Info,
                     params: DipoleParams | None = None) -> pd.DataFrame:
     """Fit one dipole to each scalp map.
@@ -90,7 +99,7 @@ def fit_map_dipoles(maps: NDArray[np.float64], info: mne.Info,
     info : mne.Info
         The channels with their positions (a montage must be set).
     params : DipoleParams | None
-        Talairach variant and anterior-cingulate region; defaults when None.
+        Head model, Talairach variant and anterior-cingulate region; defaults when None.
 
     Returns
     -------
@@ -106,7 +115,7 @@ def fit_map_dipoles(maps: NDArray[np.float64], info: mne.Info,
         raise ValueError(f"maps must be (n_channels={len(info['ch_names'])}, n_maps), got {maps.shape}")
     if not info["dig"]:
         raise ValueError("the channels have no positions: set a montage before fitting dipoles")
-    sphere = mne.make_sphere_model("auto", "auto", info, verbose=False)
+    sphere = head_sphere(info, params)
     evoked = mne.EvokedArray(maps, info, tmin=0.0, verbose=False)
     evoked.set_eeg_reference("average", projection=True, verbose=False)
     cov = mne.make_ad_hoc_cov(evoked.info, verbose=False)

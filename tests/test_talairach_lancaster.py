@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import socket
+
 import numpy as np
 import pytest
 
+from pipeline import talairach
 from pipeline.parameters import DipoleParams
-from pipeline.talairach import in_anterior_cingulate, mni_to_talairach, talairach_to_mni
+from pipeline.talairach import (anterior_cingulate_voxels, atlas_labels, in_anterior_cingulate, mni_to_talairach,
+                                talairach_to_mni)
 
 
 @pytest.mark.parametrize(("mni", "tal"), [
@@ -43,11 +47,49 @@ def test_unknown_variant_is_refused():
 
 
 def test_anterior_cingulate_region():
-    tal = mni_to_talairach([[0, 20, 35],      # the simulated ACC source
-                            [25, -85, 10],    # occipital
-                            [-40, -20, 55],   # left motor cortex
-                            [2, 40, 5]])      # pregenual cingulate
-    assert in_anterior_cingulate(tal).tolist() == [True, False, False, True]
-    # The edges are parameters: a narrower box drops the pregenual point.
-    narrow = DipoleParams(acc_y_mm=(-10.0, 30.0))
-    assert in_anterior_cingulate(tal, narrow).tolist() == [True, False, False, False]
+    mni = np.array([[0, 20, 35],      # the simulated ACC source: midline, nearest grey matter BA 32
+                    [25, -85, 10],    # occipital
+                    [-40, -20, 55],   # left motor cortex
+                    [2, 40, 5],       # pregenual cingulate
+                    [5, 30, 20],      # BA 24, gyrus "Anterior Cingulate"
+                    [5, 35, 40],      # medial BA 8: inside the old box, not the cingulate
+                    [5, 10, 50]])     # medial BA 6 (supplementary motor area)
+    tal = mni_to_talairach(mni)
+    assert in_anterior_cingulate(tal).tolist() == [True, False, False, True, True, False, False]
+    box = DipoleParams(acc_region="box")
+    assert in_anterior_cingulate(tal, box).tolist() == [True, False, False, True, True, True, False]
+    # The box's edges are parameters: a narrower box drops the pregenual point.
+    narrow = DipoleParams(acc_region="box", acc_y_mm=(-10.0, 30.0))
+    assert in_anterior_cingulate(tal, narrow).tolist() == [True, False, False, False, True, True, False]
+    # Without the nearest-grey-matter search the midline point has no label.
+    assert in_anterior_cingulate(tal, DipoleParams(acc_search_mm=0.0)).tolist()[:2] == [False, False]
+    with pytest.raises(ValueError, match="acc_region"):
+        in_anterior_cingulate(tal, DipoleParams(acc_region="sphere"))
+
+
+def test_atlas_labels_of_known_places():
+    points = [[5, 30, 20], [25, -85, 10], [-40, -20, 55], [0, 20, 35], [0, 0, -200]]
+    assert atlas_labels(points, "talairach_gyrus", 5.0) == [
+        "Anterior Cingulate", "Cuneus", "Postcentral Gyrus", "Cingulate Gyrus", ""]
+    assert atlas_labels(points, "talairach_ba", 5.0)[0] == "Brodmann area 24"
+    assert atlas_labels([[0, 20, 35]], "talairach_ba") == [""]  # the interhemispheric midline itself
+    with pytest.raises(ValueError, match="unknown atlas"):
+        atlas_labels(points, "aal")
+
+
+def test_atlas_is_read_offline(monkeypatch):
+    """The atlas comes from the installed package: nothing touches the network."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the atlas look-up tried to open a network connection")
+
+    monkeypatch.setattr(socket.socket, "connect", refuse)
+    monkeypatch.setattr(socket, "create_connection", refuse)
+    talairach._atlas.cache_clear()
+    assert atlas_labels([[5, 30, 20]], "talairach_ba") == ["Brodmann area 24"]
+
+
+def test_region_voxels_are_the_cingulate():
+    voxels = anterior_cingulate_voxels()
+    assert len(voxels) > 10_000  # cm³ of cortex in both hemispheres
+    assert np.all(np.abs(voxels[:, 0]) < 25)
+    assert in_anterior_cingulate(voxels[::997]).all()
