@@ -233,9 +233,10 @@ class PSDParams:
     ``"spectopo_spec"`` (its toolbox-free ``spec`` branch, what Octave runs),
     ``"welch_padded"`` (the project's spectra before issue 12: a periodic
     window of the whole epoch with its mean removed, zero-padded to ``n_fft``
-    for a 1-Hz grid whose bins fall on the band edges; it lowers the evoked
-    delta rise of a toy case from 4.8 to 3.0 dB) or ``"multitaper"`` (DPSS
-    tapers, trading resolution for lower variance)."""
+    for a 1-Hz grid whose bins fall on the band edges; removing the mean keeps an
+    epoch's offset out of the delta bins, which lowers the evoked delta rise of the
+    fixtures' toy case from 7.2 to 3.1 dB) or ``"multitaper"`` (DPSS tapers,
+    trading resolution for lower variance)."""
     winsize: int | None = None
     """``spectopo``'s ``'winsize'`` in samples; None is its default, ``min(round(srate), frames)``
     (the whole 100-sample epoch)."""
