@@ -65,8 +65,8 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 #     processing_window_s: 0.5, max_dims: 0.66}
 #   ica: {method: picard, random_state: 97, max_iter: 500, fit_data: before_asr, rank_tol: 1.0e-06, min_samples_per_weight: 20.0,
 #     fit_samples_per_weight: 60.0}
-#   adjust: {epoch_s: 5.0, mev_trim_fraction: 0.01, mev_trim_min_epochs: 100, gdsf_neighbours: 10, gdsf_length_scale: 1.0,
-#     em_max_iter: 500, em_tol: 1.0e-10}
+#   adjust: {epoch_s: 5.0, mev_trim_fraction: 0.01, mev_trim_min_epochs: 100, gdsf_neighbours: 10, gdsf_sphere_radius: 85.0,
+#     gdsf_normalise_weights: false, gdsf_skip_last_channel: true, em_stop: 0.0001, em_init_margin: 0.01, em_max_iter: 100000}
 #   epochs: {tmin: 0.0, tmax: 0.4, n_segments: 3, segment_span: trials, alignment_tolerance_s: 0.05}
 #   psd: {method: welch, window: hamming, n_fft: 250, mt_bandwidth: 5.0, fmin: 1.0, fmax: 50.0, epochs_per_chunk: 500}
 #   stats: {alpha: 0.05}

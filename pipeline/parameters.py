@@ -166,26 +166,48 @@ class ICAParams:
 
 @dataclass(frozen=True)
 class ADJUSTParams:
-    """ADJUST component rejection."""
+    """ADJUST component rejection, as SASICA's ``private/ADJUST.m`` computes it.
+
+    The defaults reproduce the reference (the study ran ADJUST through
+    SASICA); each departure is a named field whose documentation gives its
+    reason (see ``docs/departures/adjust.md`` for their measured effect).
+    """
 
     epoch_s: float = 5.0
     """Length of the epochs the features are computed on (the plugin's 5 s)."""
     mev_trim_fraction: float = 0.01
-    """With more than ``mev_trim_min_epochs`` epochs, this top share of epoch variances is dropped for MEV."""
+    """With more than ``mev_trim_min_epochs`` epochs, ``floor(fraction · n)`` of the
+    largest epoch variances are left out of MEV's maximum and mean (the reference's
+    ``trim_and_max``/``trim_and_mean``)."""
     mev_trim_min_epochs: int = 100
     """Epoch count above which MEV trims its largest variances (ADJUST)."""
     gdsf_neighbours: int = 10
     """Nearest channels whose weighted mean a channel's map value is compared with (ADJUST's 10)."""
-    gdsf_length_scale: float = 1.0
-    """Distance scale of the GDSF weights exp(−d/scale), in head radii: positions are
-    projected on the unit sphere fitted to the electrodes. The weights are
-    normalised to sum to one, so a smooth map scores near zero and a map
-    concentrated on one electrode near one. (ADJUST's code takes d in
-    millimetres, where the weights vanish and GDSF becomes max |a_i|.)"""
-    em_max_iter: int = 500
-    """Iteration limit of the two-Gaussian EM fit of each feature."""
-    em_tol: float = 1e-10
-    """Change in log-likelihood per value below which the EM fit has converged."""
+    gdsf_sphere_radius: float = 85.0
+    """Radius of the sphere the GDSF distances are measured on, in EEGLAB's chanlocs
+    units: the reference takes d between the chanlocs' X, Y, Z, which for the study's
+    template (``Standard-10-5-Cap385_witheog.elp``) lie on an 85-mm sphere. The
+    weights exp(−d) are then 1e-9 or smaller and GDSF is in effect the largest |a_i|.
+    1.0 (head radii) with ``gdsf_normalise_weights`` is the departure that makes GDSF
+    a local-discontinuity measure, as the paper describes it."""
+    gdsf_normalise_weights: bool = False
+    """False (the reference): a channel is compared with Σ w_j a_j / k over its k
+    neighbours; True: with Σ w_j a_j / Σ w_j, a weighted mean (a smooth map then
+    scores near zero whatever the length scale)."""
+    gdsf_skip_last_channel: bool = True
+    """The reference's loop runs over all channels but the last one (``1:length-1``),
+    so the last channel's discontinuity never counts; False includes it."""
+    em_stop: float = 1e-4
+    """The EM fit stops as soon as any of the two means, variances or priors
+    changes by at most this much (absolute) in one iteration (the reference's
+    ``stop = 0.0001``)."""
+    em_init_margin: float = 0.01
+    """EM starts from the split at the mid-range; values within this share of the
+    half-range above or below the mid-range belong to neither class (the
+    reference's α = 0.01·(max − mid))."""
+    em_max_iter: int = 100000
+    """Safety cap on EM iterations. The reference has none (its loop would run
+    forever if no parameter settled); reaching the cap logs a warning."""
 
 
 @dataclass(frozen=True)
