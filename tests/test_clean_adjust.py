@@ -149,7 +149,7 @@ def test_gdsf_as_the_reference_and_as_the_local_departure():
     assert np.all(np.count_nonzero(weights, axis=1) == 10) and np.all(np.diag(weights) == 0)
     # unnormalised on the unit sphere: Σ w a / 10 with w = exp(−d)
     plain = A.neighbour_weights(pos, dataclasses.replace(PARAMS, gdsf_sphere_radius=1.0))
-    unit = A.sphere_positions(pos, 1.0)
+    unit = A.unit_sphere_positions(pos)
     d = np.linalg.norm(unit[0] - unit, axis=1)
     nearest = np.argsort(d)[1:11]
     np.testing.assert_allclose(plain[0, nearest], np.exp(-d[nearest]) / 10)
@@ -243,7 +243,7 @@ def test_constructed_mixture_finds_blink_and_pop():
     rng = np.random.default_rng(7)
     info, pos = layout()
     vertex = A.vertex_position(info)
-    unit = A.sphere_positions(pos, 1.0)
+    unit = A.unit_sphere_positions(pos)
     theta, radius = A.polar_coordinates(pos, vertex)
     n_times = 250 * 120
     maps, sources = [], []

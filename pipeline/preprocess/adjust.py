@@ -47,6 +47,7 @@ import numpy as np
 
 from pipeline.io.montage import standard_montage
 from pipeline.parameters import ADJUSTParams
+from pipeline.preprocess.recording import unit_sphere_positions
 
 logger = logging.getLogger(__name__)
 
@@ -90,15 +91,15 @@ class AdjustResult:
         return [i for i, labels in enumerate(self.labels) if labels]
 
 
-def fit_sphere(pos: np.ndarray) -> tuple[np.ndarray, float]:
-    """Least-squares sphere through positions: centre and radius.
+def sphere_centre(pos: np.ndarray) -> np.ndarray:
+    """Centre of the least-squares sphere through positions.
 
-    |p − c|² = r² is linear in (c, r² − |c|²): 2 p·c + (r² − |c|²) = |p|².
+    |p − c|² = r² is linear in (c, r² − |c|²): 2 p·c + (r² − |c|²) = |p|² (the fit
+    :func:`pipeline.preprocess.recording.unit_sphere_positions` projects on).
     """
     design = np.column_stack([2 * pos, np.ones(len(pos))])
     solution, *_ = np.linalg.lstsq(design, np.sum(pos**2, axis=1), rcond=None)
-    centre = solution[:3]
-    return centre, float(np.sqrt(solution[3] + centre @ centre))
+    return solution[:3]
 
 
 def head_sphere_frame(pos: np.ndarray, vertex: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -127,7 +128,7 @@ def head_sphere_frame(pos: np.ndarray, vertex: np.ndarray) -> tuple[np.ndarray, 
     axes : array, shape (3, 3)
         Rows: the frame's x, y and z axes in head coordinates.
     """
-    centre, _ = fit_sphere(pos)
+    centre = sphere_centre(pos)
     up = vertex - centre
     up = up / np.linalg.norm(up)
     front = np.array([0.0, 1.0, 0.0]) - up[1] * up
@@ -195,13 +196,6 @@ def maximum_epoch_variance(epochs: np.ndarray, params: ADJUSTParams) -> np.ndarr
     return variances[:, -1] / variances.mean(axis=1)
 
 
-def sphere_positions(pos: np.ndarray, radius: float) -> np.ndarray:
-    """Positions projected on the sphere fitted to them, rescaled to ``radius`` and centred on it."""
-    centre, _ = fit_sphere(pos)
-    centred = pos - centre
-    return radius * centred / np.linalg.norm(centred, axis=1, keepdims=True)
-
-
 def neighbour_weights(pos: np.ndarray, params: ADJUSTParams) -> np.ndarray:
     """GDSF weights (n_channels, n_channels): row i holds w_ij / k over channel i's k nearest channels.
 
@@ -209,7 +203,7 @@ def neighbour_weights(pos: np.ndarray, params: ADJUSTParams) -> np.ndarray:
     them with radius ``params.gdsf_sphere_radius``; w = exp(−d). With
     ``params.gdsf_normalise_weights`` the rows are divided by Σ w instead of k.
     """
-    sphere = sphere_positions(pos, params.gdsf_sphere_radius)
+    sphere = params.gdsf_sphere_radius * unit_sphere_positions(pos)
     distances = np.sqrt(np.sum((sphere[:, None] - sphere[None]) ** 2, axis=2))
     n_neighbours = min(params.gdsf_neighbours, len(pos) - 1)
     weights = np.zeros_like(distances)

@@ -28,6 +28,7 @@ Every JSON records the references' commits and the Octave version.
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import logging
 import subprocess
@@ -39,6 +40,7 @@ import numpy as np
 import scipy.io
 
 from pipeline.channels import CH_NAMES_32
+from pipeline.io.atomic import atomic_path
 from pipeline.io.montage import standard_montage
 from pipeline.parameters import Parameters
 from pipeline.preprocess.bandpass import bandpass_raw
@@ -51,6 +53,9 @@ SAMPLE_EPOCHS = 30
 #: The reference snapshots' commits (the snapshots carry no .git; these are the commits they were taken at).
 REFERENCE_COMMITS = {"eeglab": "94b8557aa27484c4e2cb4775315802d420b93f32",
                      "SASICA": "9ab76d7552e28b3ee6537256d1b66fa8ed4744e1"}
+#: A MAT 5 file opens with 116 bytes of free text (scipy writes its creation time there).
+MAT_HEADER_TEXT_BYTES = 116
+MAT_HEADER = "MATLAB 5.0 MAT-file, neuroadapt tests/reference/adjust/make_fixtures.py"
 EM_SEED = 20261216
 EM_RANDOM_VECTORS = 40
 #: Values whose two-Gaussian fit has a negative discriminant (found by a seeded search; SASICA's EM errors on it).
@@ -121,6 +126,16 @@ def sample_input(ref: Path) -> dict:
                    "chanlocs_source": "stored", "pos_head_m": pos, "vertex_head_m": pos[names.index("Cz")],
                    "n_components": np.asarray(eeg.icaweights).shape[0]})
     return record
+
+
+def save_mat(path: Path, record: dict) -> None:
+    """``savemat`` with a fixed header text in place of its creation time, so the same inputs give the same bytes."""
+    buffer = io.BytesIO()
+    scipy.io.savemat(buffer, record, do_compression=True)
+    data = bytearray(buffer.getvalue())
+    data[:MAT_HEADER_TEXT_BYTES] = MAT_HEADER.ljust(MAT_HEADER_TEXT_BYTES).encode("ascii")
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(bytes(data))
 
 
 def em_vectors() -> list[np.ndarray]:
@@ -195,13 +210,13 @@ def main() -> None:
     logging.basicConfig(level=logging.INFO)
     inputs = {"sim32_ica.mat": sim32_input(), "eeglab_sample_ica.mat": sample_input(args.ref)}
     for name, record in inputs.items():
-        scipy.io.savemat(HERE / name, record, do_compression=True)
+        save_mat(HERE / name, record)
     for case, (input_name, _) in CASES.items():
         reference_outputs(case, HERE / input_name, HERE, args.ref)
     template_zones(HERE, args.ref)
     vectors = np.empty(len(em_vectors()), dtype=object)
     vectors[:] = em_vectors()
-    scipy.io.savemat(HERE / "em_vectors.mat", {"vectors": vectors}, do_compression=True)
+    save_mat(HERE / "em_vectors.mat", {"vectors": vectors})
     em_outputs(HERE / "em_vectors.mat", HERE, args.ref)
 
 
