@@ -15,23 +15,28 @@ it, never a literal inside a function.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
-from typing import Any
+from typing import Annotated, Any, Literal
+
+from annotated_types import Ge, Gt, Interval
+
+#: A probability or significance level, strictly between 0 and 1 (the checker reads the bound).
+Probability = Annotated[float, Interval(gt=0, lt=1)]
 
 
 @dataclass(frozen=True)
 class ResampleParams:
     """Resampling, the first stage of the chain."""
 
-    sfreq: float = 250.0
+    sfreq: Annotated[float, Gt(0)] = 250.0
     """Target rate in Hz (the study's 250 Hz)."""
-    min_sfreq: float = 100.0
+    min_sfreq: Annotated[float, Gt(0)] = 100.0
     """Lowest input rate accepted, in Hz. Rates between this and ``sfreq`` are
     upsampled: that adds no information but keeps every later stage (window
     lengths, filters, the 1200-sample classifier epochs) at the study's rate.
     At 100 Hz the input's Nyquist frequency equals the band-pass's upper edge
     (50 Hz), so the whole analysed band is still present; below it part of the
     band would be missing, and the chain refuses the recording."""
-    method: str = "polyphase"
+    method: Literal["polyphase", "fft"] = "polyphase"
     """``mne.io.Raw.resample`` method; polyphase filtering is faster and lighter
     than FFT resampling for the rational ratios of EEG rates (1000/250, 200/250)."""
 
@@ -40,11 +45,11 @@ class ResampleParams:
 class BandpassParams:
     """Zero-phase FIR band-pass."""
 
-    l_freq: float = 2.0
+    l_freq: Annotated[float, Gt(0)] = 2.0
     """Lower pass-band edge in Hz (the study's 2 Hz)."""
-    h_freq: float = 50.0
+    h_freq: Annotated[float, Gt(0)] = 50.0
     """Upper pass-band edge in Hz (the study's 50 Hz)."""
-    fir_design: str = "firwin"
+    fir_design: Literal["firwin", "firwin2"] = "firwin"
     """Window-method FIR design with MNE's automatic transition bands and length
     (MNE's default; the study names no design)."""
 
@@ -94,7 +99,7 @@ class BadChannelParams:
 class ASRParams:
     """Artifact Subspace Reconstruction (clean_rawdata semantics)."""
 
-    cutoff: float = 20.0
+    cutoff: Annotated[float, Gt(0)] = 20.0
     """Burst criterion k in standard deviations (the EEGLAB dialog's default, which most users run)."""
     calibration_max_z: float = 5.5
     """Largest channel RMS z-score a calibration window may have (clean_asr's reference
@@ -138,13 +143,13 @@ class ASRParams:
 class ICAParams:
     """Extended-infomax ICA (picard)."""
 
-    method: str = "picard"
+    method: Literal["picard"] = "picard"
     """Picard with ``ortho=False, extended=True`` reaches extended infomax's solution (EEGLAB runica)."""
     random_state: int = 97
     """Seed of the unmixing initialisation, so the same input gives the same components."""
     max_iter: int = 500
     """Iteration limit of picard."""
-    fit_data: str = "before_asr"
+    fit_data: Literal["before_asr", "after_asr"] = "before_asr"
     """What the unmixing is learned from: ``"before_asr"``, the band-passed
     recording without its bad channels (average reference), or ``"after_asr"``,
     the ASR output. The components are removed from the ASR output either way,
@@ -195,14 +200,14 @@ class EpochParams:
     tmin: float = 0.0
     tmax: float = 0.4
     """Epochs run from the marker to +400 ms (the study)."""
-    n_segments: int = 3
+    n_segments: Annotated[int, Ge(1)] = 3
     """The session is split into thirds T1, T2, T3 (the study)."""
-    segment_span: str = "trials"
+    segment_span: Literal["trials", "recording"] = "trials"
     """What is split into thirds: ``"trials"``, the span from the first ``trial_start``
     to the last ``trial_end`` marker (the task itself, without the set-up minutes
     before and after it), or ``"recording"``, the whole recording. The study says
     only "the first 1/3, second 1/3 and third 1/3"."""
-    alignment_tolerance_s: float = 0.05
+    alignment_tolerance_s: Annotated[float, Gt(0)] = 0.05
     """How far (s) an EEG/robot pair of equal markers may lie from the common offset
     to count as the same event. LSL marker latencies are a few ms; markers of one
     trial are hundreds of ms apart, so 50 ms keeps the two apart."""
@@ -221,11 +226,11 @@ class PSDParams:
     trades resolution for lower variance.
     """
 
-    method: str = "welch"
+    method: Literal["welch", "multitaper"] = "welch"
     """``"welch"`` (one zero-padded window per epoch) or ``"multitaper"``."""
     window: str = "hamming"
     """Welch window (``spectopo`` uses Hamming)."""
-    n_fft: int = 250
+    n_fft: Annotated[int, Gt(0)] = 250
     """FFT length in samples; 250 at 250 Hz gives 1-Hz bins."""
     mt_bandwidth: float = 5.0
     """Full bandwidth of the multitaper method in Hz (time-half-bandwidth 1, one taper
@@ -241,7 +246,7 @@ class PSDParams:
 class StatsParams:
     """Group statistics."""
 
-    alpha: float = 0.05
+    alpha: Annotated[float, Interval(gt=0, lt=1)] = 0.05
     """Significance level of the sentences ("there was a significant difference")."""
 
 
@@ -249,7 +254,7 @@ class StatsParams:
 class DipoleParams:
     """Single equivalent dipoles of the kept ICA components (the study's DIPFIT step)."""
 
-    talairach_variant: str = "other"
+    talairach_variant: Literal["spm", "fsl", "other"] = "other"
     """Which of Lancaster et al.'s (2007) MNI-to-Talairach matrices to use: ``"spm"``,
     ``"fsl"`` or ``"other"``. Positions come from MNE's fsaverage (MNI-305 space), which
     was normalised with neither SPM nor FSL, so the transform for other templates."""
@@ -269,11 +274,11 @@ class DipoleParams:
 class FigureParams:
     """The study's figures."""
 
-    star_levels: tuple[float, float, float] = (0.05, 0.005, 0.0005)
+    star_levels: tuple[Probability, Probability, Probability] = (0.05, 0.005, 0.0005)
     """p below these draws one, two, three stars (the study's figure 5 and 6 captions)."""
     action_bounds: tuple[float, float] = (0.35, 0.45)
     """Bounds of σ̄1 drawn in figure 8 (the study's range approaching the singularity)."""
-    dpi: int = 150
+    dpi: Annotated[int, Gt(0)] = 150
     """Resolution of the PNG files."""
 
 
@@ -285,15 +290,15 @@ def _default_bands() -> dict[str, tuple[float, float]]:
 class ScreenParams:
     """Screening: is a recording worth cleaning at all (the study excluded two for corrupted data)?"""
 
-    window_s: float = 1.0
+    window_s: Annotated[float, Gt(0)] = 1.0
     """Length of the windows a recording is judged in, s."""
-    max_rms_uv: float = 100.0
+    max_rms_uv: Annotated[float, Gt(0)] = 100.0
     """A window whose median channel RMS (after removing each channel's linear trend) exceeds this
     holds no usable EEG (a floating input, an amplifier fault), µV. Scalp EEG is tens of µV;
     a blink raises only the frontal channels, not the median."""
-    min_rms_uv: float = 0.1
+    min_rms_uv: Annotated[float, Ge(0)] = 0.1
     """A window whose median channel RMS is below this is flat (amplifier off or saturated), µV."""
-    max_bad_share: float = 0.5
+    max_bad_share: Annotated[float, Interval(ge=0, le=1)] = 0.5
     """A recording with more than this share of unusable windows is excluded from EEG analysis."""
 
 

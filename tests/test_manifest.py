@@ -86,7 +86,7 @@ def test_default_manifest_comments_show_the_study_defaults(tmp_path):
 
 def test_paths_resolve_against_the_manifest_folder(tmp_path, dataset, monkeypatch):
     path = write_manifest(tmp_path, """
-        dataset: {root: rec, derivatives: out}
+        dataset: {root: rec, derivatives: rec/out}
         participants:
           - id: "01"
             recordings:
@@ -96,7 +96,7 @@ def test_paths_resolve_against_the_manifest_folder(tmp_path, dataset, monkeypatc
     """)
     monkeypatch.chdir(dataset / "sub-01")
     manifest = load_manifest(path)
-    assert manifest.root == dataset and manifest.derivatives == tmp_path / "out"
+    assert manifest.root == dataset and manifest.derivatives == dataset / "out"
     recordings = {rec.role: rec for _, rec in manifest.recordings()}
     assert recordings["openloop"].eeg == dataset / "sub-01" / "ol.vhdr"
     assert recordings["openloop"].robot == dataset / "sub-01" / "ol.mcap"

@@ -1,0 +1,552 @@
+"""Validation of a manifest: every problem at once, each with its key path and line.
+
+:func:`load_manifest` reads the YAML (:mod:`pipeline.config.yaml_lines`), walks it with
+:class:`_Checker` (known keys with did-you-mean, types, files, ids, ICA override files,
+each parameter against its type hint: ``Literal`` choices and ``annotated_types`` bounds
+read from :mod:`pipeline.parameters`), then checks what no single value shows
+(:mod:`pipeline.config.semantics`: orderings, Nyquist, bands inside the pass band, ...).
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+import types
+import typing
+from dataclasses import is_dataclass, replace
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import annotated_types
+
+from pipeline.config.model import (
+    DEFAULT_SIMULATION_SEED, ROLES, SIMULATION_PRESETS, TASK_ROLES, ComponentOverride, Manifest, ManifestError,
+    Participant, Recording, Simulation,
+)
+from pipeline.config.semantics import parameter_problems
+from pipeline.config.yaml_lines import LineMapping, LineSequence, read_yaml
+from pipeline.errors import InputError
+from pipeline.parameters import Parameters, field_names, parameters_from_mapping, section_names
+
+#: Participant ids are BIDS labels: letters and digits only.
+_ID_PATTERN = re.compile(r"[A-Za-z0-9]+")
+
+_TOP_KEYS = ("dataset", "simulate", "participants", "questionnaire", "parameters")
+_DATASET_KEYS = ("root", "derivatives")
+_SIMULATE_KEYS = ("preset", "seed")
+_PARTICIPANT_KEYS = ("id", "recordings", "exclude", "ica_override")
+_RECORDING_KEYS = ("eeg", "robot")
+_OVERRIDE_KEYS = ("reject", "keep")
+
+
+def _type_name(value: Any) -> str:
+    if value is None:
+        return "nothing"
+    return {bool: "true/false", int: "a whole number", float: "a number", str: "text",
+            LineMapping: "a mapping", LineSequence: "a list"}.get(type(value), type(value).__name__)
+
+
+class _Checker:
+    """Walks a parsed manifest, building the :class:`Manifest` and collecting every problem."""
+
+    def __init__(self, path: Path, derivatives: Path | None = None) -> None:
+        self.path = path
+        self.derivatives = derivatives
+        self.problems: list[str] = []
+        self.file_lines: dict[str, int] = {}
+
+    def problem(self, keypath: str, message: str, line: int | None = None) -> None:
+        where = f"{keypath} (line {line})" if line else keypath
+        self.problems.append(f"{where}: {message}")
+
+    # generic checks
+
+    def mapping(self, value: Any, keypath: str, allowed: typing.Sequence[str], line: int | None,
+                required: typing.Sequence[str] = ()) -> LineMapping | None:
+        """Check that ``value`` is a mapping with known keys; report unknown, repeated and missing ones."""
+        if not isinstance(value, dict):
+            self.problem(keypath, f"must be a mapping with the keys {', '.join(allowed)}, not {_type_name(value)}",
+                         line)
+            return None
+        for key, key_line in value.repeated:
+            self.problem(_join(keypath, key), "this key is given twice (the later value would win)", key_line)
+        for key in value:
+            if key not in allowed:
+                self.problem(_join(keypath, key), _unknown_key(key, allowed), value.key_lines[key])
+        for key in required:
+            if value.get(key) is None:
+                self.problem(_join(keypath, key), "required key is missing or empty", value.line)
+        return value
+
+    def text(self, value: Any, keypath: str, line: int | None) -> str | None:
+        if isinstance(value, str) and value.strip():
+            return value
+        self.problem(keypath, f"must be non-empty text, not {_type_name(value)}", line)
+        return None
+
+    def relative_path(self, value: Any, keypath: str, base: Path, line: int | None) -> Path | None:
+        text = self.text(value, keypath, line)
+        return None if text is None else (base / Path(text).expanduser()).resolve()
+
+    def existing_file(self, path: Path, keypath: str, line: int | None, may_be_generated: bool) -> None:
+        if path.is_dir():
+            self.problem(keypath, f"is a folder, not a file: {path}", line)
+        elif not path.exists() and not may_be_generated:
+            self.problem(keypath, f"file not found: {path}", line)
+
+    # the blocks of a manifest
+
+    def check(self, data: Any) -> Manifest | None:
+        if data is None:
+            raise InputError(self.path, "the manifest is empty")
+        top = self.mapping(data, "<top level>", _TOP_KEYS, 1, required=("dataset", "participants"))
+        if top is None:
+            raise ManifestError(self.path, self.problems)
+        # A simulate block, even a faulty one, means the data files may not exist yet.
+        simulated = "simulate" in top
+        simulate = self.simulate(top["simulate"], top.key_lines["simulate"]) if simulated else None
+        root, derivatives = self.dataset(top.get("dataset"), top.key_lines.get("dataset"), simulated)
+        participants = self.participants(top.get("participants"), top.key_lines.get("participants"), root,
+                                         simulated)
+        if participants and all(participant.exclude is not None for participant in participants):
+            self.problem("participants", "every participant is excluded: nothing would be analysed",
+                         top.key_lines["participants"])
+        questionnaire = None
+        if top.get("questionnaire") is not None and root is not None:
+            line = top.key_lines["questionnaire"]
+            questionnaire = self.relative_path(top["questionnaire"], "questionnaire", root, line)
+            if questionnaire is not None:
+                self.existing_file(questionnaire, "questionnaire", line, simulated)
+        parameters = self.parameters(top.get("parameters"), top.key_lines.get("parameters"))
+        if self.problems:
+            return None
+        sources = {(participant.id, role, kind): (keypath, self.file_lines[keypath])
+                   for index, participant in enumerate(participants) for role in participant.recordings
+                   for kind in _RECORDING_KEYS
+                   if (keypath := f"participants[{index}].recordings.{role}.{kind}") in self.file_lines}
+        return Manifest(path=self.path.resolve(), root=root, derivatives=derivatives,
+                        participants=tuple(participants), simulate=simulate, parameters=parameters,
+                        questionnaire=questionnaire, sources=sources)
+
+    def simulate(self, value: Any, line: int) -> Simulation | None:
+        block = self.mapping(value, "simulate", _SIMULATE_KEYS, line, required=("preset",))
+        if block is None:
+            return None
+        preset = block.get("preset")
+        if preset is not None and preset not in SIMULATION_PRESETS:
+            self.problem("simulate.preset", f"unknown preset {preset!r}: choose one of {', '.join(SIMULATION_PRESETS)}",
+                         block.key_lines["preset"])
+            preset = None
+        seed = block.get("seed", DEFAULT_SIMULATION_SEED)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            self.problem("simulate.seed", f"must be a whole number ≥ 0, not {seed!r}", block.key_lines["seed"])
+            seed = None
+        return None if preset is None or seed is None else Simulation(preset=preset, seed=seed)
+
+    def dataset(self, value: Any, line: int | None, simulated: bool) -> tuple[Path | None, Path | None]:
+        if value is None:  # reported as a missing required key
+            return None, None
+        block = self.mapping(value, "dataset", _DATASET_KEYS, line, required=("root",))
+        if block is None or block.get("root") is None:
+            return None, None
+        base = self.path.resolve().parent
+        root = self.relative_path(block["root"], "dataset.root", base, block.key_lines["root"])
+        if root is None:
+            return None, None
+        if root.exists() and not root.is_dir():
+            self.problem("dataset.root", f"is a file, not a folder: {root}", block.key_lines["root"])
+        elif not root.exists() and not simulated:
+            self.problem("dataset.root", f"folder not found: {root}", block.key_lines["root"])
+        if self.derivatives is not None:  # given on the command line: it replaces the manifest's
+            derivatives = self.derivatives
+            keypath, line = "--derivatives", None
+        elif block.get("derivatives") is not None:
+            keypath, line = "dataset.derivatives", block.key_lines["derivatives"]
+            derivatives = self.relative_path(block["derivatives"], keypath, base, line)
+        else:
+            keypath, line, derivatives = "dataset.root", block.key_lines["root"], root / "derivatives"
+        if derivatives is not None:
+            self.derivatives_folder(derivatives, root, keypath, line)
+        return root, derivatives
+
+    def derivatives_folder(self, derivatives: Path, root: Path, keypath: str, line: int | None) -> None:
+        """Refuse a derivatives folder that is a file, below a file, in a system location, or (from the
+        manifest) outside the dataset root."""
+        blocking = next((folder for folder in (derivatives, *derivatives.parents) if folder.exists()), None)
+        if blocking is not None and not blocking.is_dir():
+            where = "is a file" if blocking == derivatives else f"lies below the file {blocking}"
+            self.problem(keypath, f"{where}, not a folder: {derivatives}", line)
+        elif system_location(derivatives):
+            self.problem(keypath, f"outputs would be written into a system location: {derivatives}", line)
+        elif keypath == "dataset.derivatives" and not derivatives.is_relative_to(root):
+            self.problem(keypath, f"{derivatives} is outside the dataset root {root}: to write there, give it "
+                                  "on the command line (--derivatives DIR)", line)
+
+    def participants(self, value: Any, line: int | None, root: Path | None, simulated: bool) -> list[Participant]:
+        if value is None:
+            return []
+        if not isinstance(value, list) or not value:
+            self.problem("participants", f"must be a non-empty list of participants, not {_type_name(value)}", line)
+            return []
+        participants, first_seen = [], {}
+        for index, (item, item_line) in enumerate(zip(value, value.item_lines)):
+            keypath = f"participants[{index}]"
+            participant = self.participant(item, keypath, item_line, root, simulated)
+            if participant is None:
+                continue
+            if participant.id in first_seen:
+                self.problem(f"{keypath}.id", f"duplicate id {participant.id!r} (also {first_seen[participant.id]})",
+                             item.key_lines["id"])
+            else:
+                first_seen[participant.id] = keypath
+            participants.append(participant)
+        return participants
+
+    def participant(self, value: Any, keypath: str, line: int, root: Path | None,
+                    simulated: bool) -> Participant | None:
+        block = self.mapping(value, keypath, _PARTICIPANT_KEYS, line, required=("id", "recordings"))
+        if block is None:
+            return None
+        ident = self.participant_id(block.get("id"), f"{keypath}.id", block.key_lines.get("id"))
+        exclude = None
+        if "exclude" in block:
+            exclude = self.text(block["exclude"], f"{keypath}.exclude", block.key_lines["exclude"])
+        # An excluded participant's files may be missing: that is often why they are excluded.
+        may_be_missing = simulated or "exclude" in block
+        recordings = self.recordings(block.get("recordings"), f"{keypath}.recordings",
+                                     block.key_lines.get("recordings"), root, may_be_missing)
+        ica_override = None
+        if block.get("ica_override") is not None and root is not None:
+            override_path, override_line = f"{keypath}.ica_override", block.key_lines["ica_override"]
+            ica_override = self.relative_path(block["ica_override"], override_path, root, override_line)
+            if ica_override is not None:
+                self.existing_file(ica_override, override_path, override_line, may_be_generated=False)
+            if ica_override is not None and ica_override.is_file() and recordings is not None:
+                entries = self.ica_override(ica_override, override_path, override_line, recordings)
+                recordings = {role: replace(recording, ica_override=entries.get(role))
+                              for role, recording in recordings.items()}
+        if ident is None or recordings is None:
+            return None
+        return Participant(id=ident, recordings=recordings, exclude=exclude, ica_override=ica_override)
+
+    def ica_override(self, path: Path, keypath: str, line: int,
+                     recordings: dict[str, Recording]) -> dict[str, ComponentOverride]:
+        """Read and check an ICA override file; report its problems under ``keypath``, each naming the file."""
+        try:
+            content = read_yaml(path, "ICA override")
+        except InputError as err:
+            self.problem(keypath, f"{path}: {err.problem}", line)
+            return {}
+        in_file = _Checker(path)
+        entries = in_file.component_overrides(content, recordings)
+        for problem in in_file.problems:
+            self.problem(keypath, f"{path}: {problem}", line)
+        return entries
+
+    def component_overrides(self, content: Any, recordings: dict[str, Recording]) -> dict[str, ComponentOverride]:
+        """Check the content of an ICA override file (this checker's file): its entries by role."""
+        if isinstance(content, dict) and set(content) & set(_OVERRIDE_KEYS):
+            flat = next(key for key in content if key in _OVERRIDE_KEYS)
+            self.problem(flat, "a flat reject/keep list would apply the same component indices to every recording, "
+                         "but each recording has its own ICA: key the entries by role "
+                         f"({', '.join(ROLES)}), e.g. closedloop: {{reject: [3]}}", content.key_lines[flat])
+            return {}
+        block = self.mapping(content, "<top level>", ROLES, 1)
+        if block is None:
+            return {}
+        entries = {}
+        for role in (role for role in ROLES if role in block):
+            if role not in recordings:
+                self.problem(role, f"the participant has no {role} recording (only {', '.join(recordings)})",
+                             block.key_lines[role])
+                continue
+            entry = self.component_override(block[role], role, block.key_lines[role])
+            if entry is not None:
+                entries[role] = entry
+        return entries
+
+    def component_override(self, value: Any, role: str, line: int) -> ComponentOverride | None:
+        """Check one role's ``{reject: [...], keep: [...]}`` entry of an ICA override file."""
+        known_problems = len(self.problems)
+        block = self.mapping(value, role, _OVERRIDE_KEYS, line)
+        if block is None:
+            return None
+        indices: dict[str, set[int]] = {}
+        for key in _OVERRIDE_KEYS:
+            items, keypath = block.get(key), f"{role}.{key}"
+            if items is None:  # absent, or given with nothing after the colon
+                indices[key] = set()
+                continue
+            if not isinstance(items, list):
+                self.problem(keypath, f"must be a list of component indices such as [1, 3], not "
+                             f"{_type_name(items)} ({items!r})", block.key_lines[key])
+                continue
+            for i, (item, item_line) in enumerate(zip(items, items.item_lines)):
+                if isinstance(item, bool) or not isinstance(item, int) or item < 0:
+                    self.problem(f"{keypath}[{i}]", f"must be a component index (a whole number ≥ 0), not "
+                                 f"{item!r}", item_line)
+            indices[key] = {item for item in items if isinstance(item, int) and not isinstance(item, bool)}
+        both = sorted(indices.get("reject", set()) & indices.get("keep", set()))
+        if both:
+            self.problem(role, f"component {', '.join(map(str, both))} is both rejected and kept", line)
+        if len(self.problems) > known_problems:
+            return None
+        return ComponentOverride(reject=tuple(sorted(indices["reject"])), keep=tuple(sorted(indices["keep"])),
+                                 file=str(self.path), role=role)
+
+    def participant_id(self, value: Any, keypath: str, line: int | None) -> str | None:
+        if value is None:
+            return None
+        if isinstance(value, int) and not isinstance(value, bool):
+            self.problem(keypath, f"must be quoted text, e.g. id: \"{value:02d}\" (YAML reads a bare {value} as a "
+                         "number and drops leading zeros)", line)
+            return None
+        if not isinstance(value, str) or not _ID_PATTERN.fullmatch(value):
+            self.problem(keypath, f"{value!r} is not a BIDS label: use letters and digits only, without 'sub-'",
+                         line)
+            return None
+        return value
+
+    def recordings(self, value: Any, keypath: str, line: int | None, root: Path | None,
+                   may_be_missing: bool) -> dict[str, Recording] | None:
+        if value is None:
+            return None
+        block = self.mapping(value, keypath, ROLES, line)
+        if block is None:
+            return None
+        if not block:
+            self.problem(keypath, f"lists no recordings: give at least one of {', '.join(ROLES)}", line)
+            return None
+        recordings = {}
+        for role in (role for role in ROLES if role in block):
+            role_path = f"{keypath}.{role}"
+            files = self.mapping(block[role], role_path, _RECORDING_KEYS, block.key_lines[role])
+            if files is None:
+                continue
+            if not files:
+                self.problem(role_path, "names no file: give eeg (and robot for a task condition)",
+                             block.key_lines[role])
+                continue
+            if "robot" in files and role not in TASK_ROLES:
+                self.problem(f"{role_path}.robot", f"a robot log belongs to a task condition "
+                             f"({', '.join(TASK_ROLES)}), not to the {role} rest recording",
+                             files.key_lines["robot"])
+            paths = {}
+            for kind in _RECORDING_KEYS:
+                if kind not in files or root is None:
+                    paths[kind] = None
+                    continue
+                file_path, file_line = f"{role_path}.{kind}", files.key_lines[kind]
+                paths[kind] = self.relative_path(files[kind], file_path, root, file_line)
+                if paths[kind] is not None:
+                    self.file_lines[file_path] = file_line
+                    self.file_kind(paths[kind], kind, file_path, file_line)
+                    self.existing_file(paths[kind], file_path, file_line, may_be_missing)
+            recordings[role] = Recording(role=role, eeg=paths["eeg"], robot=paths["robot"])
+        return recordings
+
+    def file_kind(self, path: Path, kind: str, keypath: str, line: int) -> None:
+        """Report an EEG entry that names no readable EEG format, or a robot entry that is not MCAP."""
+        from pipeline.io.eeg import recording_format
+
+        if kind == "robot":
+            if not path.name.lower().endswith(".mcap"):
+                self.problem(keypath, f"a robot log is an .mcap file, not {path.name}", line)
+            return
+        try:
+            recording_format(path)
+        except InputError as err:
+            self.problem(keypath, f"{path}: {err.problem}", line)
+
+    def parameters(self, value: Any, line: int | None) -> Parameters:
+        if value is None:
+            return Parameters()
+        block = self.mapping(value, "parameters", section_names(), line)
+        if block is None:
+            return Parameters()
+        defaults = Parameters()
+        hints = typing.get_type_hints(Parameters, include_extras=True)
+        given: dict[str, int] = {}
+        invalid: set[str] = set()
+        cleaned: dict[str, Any] = {}
+        for section in (name for name in block if name in section_names()):
+            keypath, section_line = f"parameters.{section}", block.key_lines[section]
+            default = getattr(defaults, section)
+            if is_dataclass(default):
+                entries = self.mapping(block[section], keypath, field_names(section), section_line)
+                if entries is None:
+                    continue
+                field_hints = typing.get_type_hints(type(default), include_extras=True)
+                checked = {name: self.parameter_value(entries[name], field_hints[name], _join(keypath, name),
+                                                      entries.key_lines[name])
+                           for name in entries if name in field_hints}
+                given.update({_join(keypath, name): entries.key_lines[name] for name in checked})
+                invalid.update(_join(keypath, name) for name, value in checked.items() if value is None)
+                cleaned[section] = {name: None if value is _NULL else value
+                                    for name, value in checked.items() if value is not None}
+            elif typing.get_origin(hints[section]) is dict and isinstance(block[section], dict):
+                # a mapping section (bands): each entry stands on its own
+                item_hint, entries = typing.get_args(hints[section])[1], block[section]
+                checked = {key: self.parameter_value(item, item_hint, _join(keypath, key), entries.key_lines[key])
+                           for key, item in entries.items()}
+                given.update({_join(keypath, key): entries.key_lines[key] for key in entries})
+                invalid.update(_join(keypath, key) for key, item in checked.items() if item is None)
+                cleaned[section] = {key: item for key, item in checked.items() if item is not None}
+            else:
+                checked = self.parameter_value(block[section], hints[section], keypath, section_line)
+                given[keypath] = section_line
+                if checked is not None:
+                    cleaned[section] = checked
+                else:
+                    invalid.add(keypath)
+        parameters = parameters_from_mapping(cleaned)
+        for keypath, key_line, message in parameter_problems(parameters, given, invalid):
+            self.problem(keypath, message, key_line)
+        return parameters
+
+    def parameter_value(self, value: Any, hint: Any, keypath: str, line: int) -> Any:
+        """Check ``value`` against a field's type hint; return it converted, or None after a problem.
+
+        ``Annotated[T, bound, ...]`` checks T, then each ``annotated_types`` bound (``Gt``, ``Ge``,
+        ``Lt``, ``Le``, ``Interval``); ``Literal[...]`` takes one of its values; a float must be finite.
+        """
+        origin, args = typing.get_origin(hint), typing.get_args(hint)
+        if origin is typing.Annotated:
+            checked = self.parameter_value(value, args[0], keypath, line)
+            if checked is None or checked is _NULL:
+                return checked
+            broken = [bound for bound in hint.__metadata__ if not _within(checked, bound)]
+            if broken:
+                self.problem(keypath, f"must be {' and '.join(map(_bound_text, broken))}, not {checked!r}", line)
+                return None
+            return checked
+        if origin is typing.Literal:
+            if any(type(value) is type(choice) and value == choice for choice in args):
+                return value
+            guess = difflib.get_close_matches(str(value), [str(choice) for choice in args], n=1, cutoff=0.6)
+            hint_text = f" (did you mean {guess[0]!r}?)" if guess else ""
+            self.problem(keypath, f"must be one of {', '.join(map(repr, args))}, not {value!r}{hint_text}", line)
+            return None
+        if origin in (typing.Union, types.UnionType) and type(None) in args and len(args) == 2:
+            if value is None:  # an optional parameter switched off (YAML null)
+                return _NULL
+            return self.parameter_value(value, next(a for a in args if a is not type(None)), keypath, line)
+        if hint is float and isinstance(value, int | float) and not isinstance(value, bool):
+            if not math.isfinite(value):
+                self.problem(keypath, f"must be a finite number, not {value!r}", line)
+                return None
+            return float(value)
+        if hint in (int, str, bool) and type(value) is hint:
+            return value
+        if origin is tuple and isinstance(value, list) and len(value) == len(args):
+            items = [self.parameter_value(item, arg, f"{keypath}[{i}]", line) for i, (item, arg)
+                     in enumerate(zip(value, args))]
+            return None if any(item is None for item in items) else tuple(items)
+        if origin is tuple:
+            expected = f"a list of {len(args)} numbers"
+        elif origin is dict:
+            expected = "a mapping"
+        elif hint in (int, float, str, bool):
+            expected = _type_name(hint())
+        else:
+            raise TypeError(f"{keypath}: parameters of type {hint} are not supported by the manifest")
+        self.problem(keypath, f"must be {expected}, not {_type_name(value)} ({value!r})", line)
+        return None
+
+
+#: What :meth:`_Checker.parameter_value` returns for an optional parameter given as null
+#: (None there means a problem was reported).
+_NULL = object()
+
+
+#: ``annotated_types`` bounds as (attribute, comparison, symbol).
+_BOUNDS = (("gt", lambda v, b: v > b, ">"), ("ge", lambda v, b: v >= b, "≥"),
+           ("lt", lambda v, b: v < b, "<"), ("le", lambda v, b: v <= b, "≤"))
+
+
+def _bound_parts(bound: Any) -> list[tuple[Any, Any, str]]:
+    """``(limit, comparison, symbol)`` of each side an ``annotated_types`` bound sets."""
+    if not isinstance(bound, annotated_types.Gt | annotated_types.Ge | annotated_types.Lt | annotated_types.Le
+                      | annotated_types.Interval):
+        raise TypeError(f"parameter bound {bound!r} is not one of annotated_types' Gt, Ge, Lt, Le, Interval")
+    return [(getattr(bound, name), compare, symbol) for name, compare, symbol in _BOUNDS
+            if getattr(bound, name, None) is not None]
+
+
+def _within(value: Any, bound: Any) -> bool:
+    return all(compare(value, limit) for limit, compare, _ in _bound_parts(bound))
+
+
+def _bound_text(bound: Any) -> str:
+    return " and ".join(f"{symbol} {limit:g}" for limit, _, symbol in _bound_parts(bound))
+
+
+def _join(keypath: str, key: Any) -> str:
+    return str(key) if keypath == "<top level>" else f"{keypath}.{key}"
+
+
+def _unknown_key(key: Any, allowed: typing.Sequence[str]) -> str:
+    guess = difflib.get_close_matches(str(key), allowed, n=1, cutoff=0.6)
+    hint = f"did you mean {guess[0]!r}?" if guess else f"valid keys: {', '.join(allowed)}"
+    return f"unknown key {key!r} ({hint})"
+
+
+# --- the public function ------------------------------------------------------------------------
+
+
+#: Folders outputs are never written into, nor anywhere below them.
+SYSTEM_FOLDERS: tuple[Path, ...] = tuple(Path(p) for p in (
+    "/bin", "/boot", "/dev", "/etc", "/lib", "/lib32", "/lib64", "/proc", "/run", "/sbin", "/sys", "/usr", "/var/lib",
+    "/var/log"))
+
+
+def system_location(folder: Path) -> bool:
+    """Whether ``folder`` (absolute) is ``/``, the home folder itself, ``/home``, or inside a :data:`SYSTEM_FOLDERS`."""
+    return (folder in (Path("/"), Path("/home"), Path.home())
+            or any(folder == system or folder.is_relative_to(system) for system in SYSTEM_FOLDERS))
+
+
+def load_manifest(path: str | PathLike, *, derivatives: str | PathLike | None = None) -> Manifest:
+    """Read and validate a manifest.
+
+    Parameters
+    ----------
+    path : path-like
+        The YAML file. Paths inside it are relative to its folder (``dataset``) or to the
+        dataset root (recordings, ``questionnaire``, ``ica_override``).
+    derivatives : path-like | None
+        A derivatives folder given on the command line (``--derivatives DIR``), relative to the
+        current folder: it replaces the manifest's and may lie outside the dataset root. One
+        named in the manifest must lie inside the root (``<root>/derivatives`` by default).
+        Either way it may not be a file, lie below a file, or be a system location
+        (:func:`system_location`).
+
+    Returns
+    -------
+    Manifest
+        With absolute paths and the parameters merged over the study's defaults.
+
+    Raises
+    ------
+    InputError
+        When the file cannot be read or is not valid YAML (with the line).
+    ManifestError
+        Listing every problem at once, each with its key path and line: unknown keys (with
+        the nearest valid one), wrong types, a choice not among its ``Literal`` values, a value
+        outside its bounds or not finite, orderings and relations between parameters
+        (:func:`pipeline.config.semantics.parameter_problems`), duplicate or non-BIDS
+        participant ids, every participant excluded, a robot log on a rest recording, an EEG
+        entry that names no readable EEG format, missing files (with the resolved path; allowed
+        when a ``simulate:`` block will generate them), a derivatives folder refused as above,
+        and in an ICA override file: a flat (not role-keyed) form, unknown roles, roles the
+        participant has no recording for, indices that are not whole numbers ≥ 0, a
+        component both rejected and kept (each naming the file and the place in it).
+    """
+    path = Path(path)
+    checker = _Checker(path, None if derivatives is None else Path(derivatives).expanduser().resolve())
+    manifest = checker.check(read_yaml(path))
+    if manifest is None:
+        raise ManifestError(path, checker.problems)
+    return manifest
