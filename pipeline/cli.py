@@ -49,13 +49,25 @@ def _inspect(args: argparse.Namespace) -> int:
 
 def _check_manifest_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("manifest", nargs="?", default="data_manifest.yaml", help="the manifest (default: %(default)s)")
+    parser.add_argument("--derivatives", metavar="DIR", default=None,
+                        help="write outputs under DIR/neuroadapt instead of the manifest's derivatives folder "
+                             "(may lie outside the dataset root)")
+    parser.add_argument("--deep", action="store_true",
+                        help="also open every listed file (channels, rate, duration, markers, robot-log topics) "
+                             "and report what will fail")
 
 
 @command("check-manifest", "validate a data manifest and say what it will process", _check_manifest_arguments)
 def _check_manifest(args: argparse.Namespace) -> int:
-    from pipeline.manifest import describe_manifest, load_manifest
+    from pipeline.config.deep import deep_problems
+    from pipeline.manifest import ManifestError, describe_manifest, load_manifest
 
-    print(describe_manifest(load_manifest(args.manifest)))
+    manifest = load_manifest(args.manifest, derivatives=args.derivatives)
+    if args.deep:
+        problems = deep_problems(manifest)
+        if problems:
+            raise ManifestError(manifest.path, problems)
+    print(describe_manifest(manifest))
     return 0
 
 
@@ -80,8 +92,10 @@ def _clean_arguments(parser: argparse.ArgumentParser) -> None:
 
 @command("clean", "run the cleaning chain on one recording", _clean_arguments)
 def _clean(args: argparse.Namespace) -> int:
+    from pipeline.io.atomic import check_output_folder
     from pipeline.preprocess.chain import clean_file
 
+    check_output_folder(args.out)  # before any work: the chain takes minutes
     outputs = clean_file(args.file, args.out, manifest=args.manifest)
     for path in outputs.values():
         print(path)

@@ -54,7 +54,7 @@ def _relations(params: Parameters) -> Iterator[tuple[tuple[str, ...], str]]:
     if not psd.fmin < psd.fmax:
         yield (("psd.fmin", "psd.fmax"), f"the spectra's range must be ordered: fmin {psd.fmin:g} Hz, "
                                          f"fmax {psd.fmax:g} Hz")
-    for name, edges in params.bands.items():
+    for name, edges in params.bands.items() if bandpass.l_freq < bandpass.h_freq else ():
         keys = (f"bands.{name}", "bandpass.l_freq", "bandpass.h_freq", "psd.fmin", "psd.fmax")
         low, high = max(bandpass.l_freq, psd.fmin), min(bandpass.h_freq, psd.fmax)
         if not _ordered(edges):

@@ -39,6 +39,37 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             tmp_path.unlink()
 
 
+def check_output_folder(folder: str | os.PathLike) -> Path:
+    """Check, before any work, that outputs can be written into ``folder`` (made if missing).
+
+    Parameters
+    ----------
+    folder : path-like
+        The output folder; it or its nearest existing parent must be a writable folder.
+
+    Returns
+    -------
+    Path
+        The folder, absolute.
+
+    Raises
+    ------
+    InputError
+        If it is a file, lies below a file, or it (or the parent it would be made in) is not writable.
+    """
+    from pipeline.errors import InputError
+
+    folder = Path(folder).expanduser().absolute()
+    existing = next(path for path in (folder, *folder.parents) if path.exists())
+    if not existing.is_dir():
+        where = "is a file" if existing == folder else f"lies below the file {existing}"
+        raise InputError(folder, f"{where}, not a folder: outputs cannot be written there")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        what = "the folder is" if existing == folder else f"its parent {existing} is"
+        raise InputError(folder, f"{what} not writable: outputs cannot be written there")
+    return folder
+
+
 def current_umask() -> int:
     """The process's file-creation mask (read without changing it)."""
     mask = os.umask(0)

@@ -2,8 +2,12 @@
 
 :func:`read_raw` is the one entry point. It picks the reader from the file's
 extension (BrainVision ``.vhdr``, EDF, BDF, EEGLAB ``.set``, FIF ``.fif`` /
-``.fif.gz``, XDF), checks what MNE's readers do not (a BrainVision data file
-that is missing or shorter than its header says, NaN in the data), turns
+``.fif.gz``, XDF), checks what MNE's readers do not (an empty file; a
+BrainVision data file that is missing, or whose size differs from what its
+header announces, in either direction; an EDF/BDF file whose size differs from
+its header's record count; NaN in the data; any error while the data are read),
+reads a BrainVision header in its ``Codepage`` (UTF-8, as pybv writes it, or
+latin-1), turns
 triggers in a stim channel into annotations when the file has no other
 markers, takes marker labels from a BIDS ``*_events.tsv`` beside the file
 when there is one (BIDS keeps the words there; a ``.vmrk`` holds only codes
@@ -17,6 +21,7 @@ from __future__ import annotations
 import configparser
 import logging
 import os
+import re
 from pathlib import Path
 
 import mne
@@ -38,6 +43,10 @@ BRAINVISION_SAMPLE_BYTES = {"INT_16": 2, "UINT_16": 2, "INT_32": 4, "IEEE_FLOAT_
 _FINITE_CHECK_BLOCK_S = 60.0
 #: BioSemi keeps triggers in the low 16 bits of its Status channel; the rest are status flags.
 _BIOSEMI_TRIGGER_MASK = 0xFFFF
+#: Bytes per sample of EDF (16-bit) and BDF (24-bit) data records.
+EDF_SAMPLE_BYTES = {"EDF": 2, "BDF": 3}
+#: Errors MNE's readers and numpy raise on damaged data while the samples are read.
+_READ_ERRORS = (ValueError, OSError, EOFError, RuntimeError, KeyError, IndexError, TypeError, AttributeError)
 
 
 def recording_format(path: str | os.PathLike) -> str:
@@ -48,15 +57,46 @@ def recording_format(path: str | os.PathLike) -> str:
     InputError
         If the extension is not one of :data:`FORMATS`.
     """
+    return FORMATS[_format_suffix(path)]
+
+
+def _format_suffix(path: str | os.PathLike) -> str:
+    """The ending of :data:`FORMATS` the file's name has (the longest, so ``.fif.gz`` over ``.gz``)."""
     name = Path(path).name.lower()
     for suffix in sorted(FORMATS, key=len, reverse=True):
         if name.endswith(suffix):
-            return FORMATS[suffix]
-    raise InputError(path, f"unsupported file type; readable are {', '.join(FORMATS)} (and .mcap robot logs)")
+            return suffix
+    if name.endswith(".mcap"):
+        raise InputError(path, "is a robot log (MCAP), not an EEG recording: name it as a recording's robot log")
+    raise InputError(path, f"not an EEG recording: unsupported file type; readable are {', '.join(FORMATS)}")
+
+
+def recording_stem(path: str | os.PathLike) -> str:
+    """The file's name without its format's ending, all other dots kept (``session.1.edf`` → ``session.1``).
+
+    Raises
+    ------
+    InputError
+        If the ending is not one of :data:`FORMATS`.
+    """
+    name = Path(path).name
+    return name[:len(name) - len(_format_suffix(path))]
 
 
 def _read_brainvision_header(vhdr: Path) -> configparser.ConfigParser:
-    text = vhdr.read_text(encoding="latin-1")
+    """Parse a ``.vhdr`` in the code page it declares (``Codepage=UTF-8``; latin-1 without one)."""
+    data = vhdr.read_bytes()
+    codepage = re.search(rb"^\s*codepage\s*=\s*(\S+)", data, flags=re.IGNORECASE | re.MULTILINE)
+    encoding = "latin-1"
+    if codepage is not None:
+        encoding = codepage.group(1).decode("ascii", "replace").lower().replace("utf8", "utf-8")
+        if encoding not in ("utf-8", "latin-1", "ansi"):
+            raise InputError(vhdr, f"unknown Codepage {codepage.group(1).decode('ascii', 'replace')} (UTF-8 or ANSI)")
+        encoding = "latin-1" if encoding == "ansi" else encoding
+    try:
+        text = data.decode(encoding)
+    except UnicodeDecodeError as err:
+        raise InputError(vhdr, f"the header declares Codepage=UTF-8 but is not UTF-8 at byte {err.start}") from None
     start = text.find("[")
     if not text.startswith("Brain Vision") or start < 0:
         raise InputError(vhdr, "not a BrainVision header (it should begin 'Brain Vision Data Exchange Header File')")
@@ -102,12 +142,80 @@ def check_brainvision_files(vhdr: str | os.PathLike) -> None:
         raise InputError(vhdr, f"NumberOfChannels/DataPoints missing or not a number: {err}") from err
     frame = n_channels * BRAINVISION_SAMPLE_BYTES[sample_format]
     size = data_file.stat().st_size
-    if n_points is not None and size < n_points * frame:
-        raise InputError(data_file, f"truncated: {size} bytes, the header announces {n_points} samples × "
+    if n_points is not None and size != n_points * frame:
+        state = "truncated" if size < n_points * frame else "larger than its header says (wrong BinaryFormat?)"
+        raise InputError(data_file, f"{state}: {size} bytes, the header announces {n_points} samples × "
                                     f"{n_channels} channels of {sample_format} = {n_points * frame} bytes")
     if size == 0 or size % frame:
         raise InputError(data_file, f"truncated: {size} bytes is not a whole number of samples of "
                                     f"{n_channels} channels of {sample_format}")
+    if "markerfile" in common:
+        _check_markers_inside(vhdr.parent / common["markerfile"], size // frame)
+
+
+def _check_markers_inside(vmrk: Path, n_samples: int) -> None:
+    """Refuse a marker file whose markers lie beyond the data's last sample (data cut short)."""
+    positions = []
+    for line in vmrk.read_bytes().decode("latin-1").splitlines():
+        match = re.match(r"\s*Mk\d+\s*=([^,]*),([^,]*),\s*(\d+)", line)
+        if match:
+            positions.append(int(match.group(3)))
+    if positions and max(positions) > n_samples:
+        raise InputError(vmrk, f"a marker lies at sample {max(positions)}, beyond the data's {n_samples} samples "
+                               "(the data file is cut short, or its BinaryFormat or NumberOfChannels is wrong)")
+
+
+def check_edf_size(path: str | os.PathLike, fmt: str) -> None:
+    """Check that an EDF/BDF file holds exactly the data records its header announces.
+
+    The header gives its own length, the number of data records (−1: unknown, then the
+    file must hold a whole number of them) and each signal's samples per record.
+
+    Raises
+    ------
+    InputError
+        If the header cannot be parsed, or the file is shorter or longer than announced.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    with path.open("rb") as file:
+        fixed = file.read(256)
+        try:
+            header_bytes, n_records, n_signals = int(fixed[184:192]), int(fixed[236:244]), int(fixed[252:256])
+            signal_fields = file.read(n_signals * 216 + n_signals * 8)
+            per_record = [int(signal_fields[n_signals * 216 + 8 * i:n_signals * 216 + 8 * (i + 1)])
+                          for i in range(n_signals)]
+        except ValueError:
+            raise InputError(path, f"not a readable {fmt} file: its header's sizes are not numbers") from None
+    record_bytes = sum(per_record) * EDF_SAMPLE_BYTES[fmt]
+    if len(fixed) < 256 or n_signals <= 0 or record_bytes <= 0 or header_bytes != 256 * (n_signals + 1):
+        raise InputError(path, f"not a readable {fmt} file: inconsistent header ({n_signals} signals, "
+                               f"{header_bytes} header bytes)")
+    data_bytes = size - header_bytes
+    if n_records == -1:
+        if data_bytes <= 0 or data_bytes % record_bytes:
+            raise InputError(path, f"truncated: {data_bytes} data bytes is not a whole number of "
+                                   f"{record_bytes}-byte data records")
+        return
+    expected = n_records * record_bytes
+    if data_bytes != expected:
+        state = ("truncated" if data_bytes < expected
+                 else f"{data_bytes - expected} bytes beyond the data records its header announces")
+        raise InputError(path, f"{state}: the header announces {n_records} data records of {record_bytes} bytes "
+                               f"({expected} bytes), the file holds {max(data_bytes, 0)} "
+                               f"({max(data_bytes, 0) / record_bytes:.2f} records)")
+
+
+def check_input_file(path: Path) -> None:
+    """Refuse a path that is missing, not a regular file (a folder, a device) or empty."""
+    if path.is_dir():
+        raise InputError(path, "is a folder, not a recording")
+    if not path.exists():
+        raise InputError(path, "no such file")
+    if not path.is_file():
+        raise InputError(path, "not a regular file (a device or pipe?)")
+    if path.stat().st_size == 0:
+        raise InputError(path, "the file is empty (0 bytes)")
 
 
 def _read_with_mne(path: Path, fmt: str, preload: bool) -> mne.io.BaseRaw:
@@ -120,14 +228,19 @@ def _read_with_mne(path: Path, fmt: str, preload: bool) -> mne.io.BaseRaw:
     except InputError:
         raise
     except Exception as err:  # each MNE reader has its own errors for a damaged file
-        raise InputError(path, f"not a readable {fmt} file: {type(err).__name__}: {err}") from err
+        raise InputError(path, f"not a readable {fmt} file (cut short or corrupt): {type(err).__name__}: "
+                               f"{err}") from err
 
 
 def check_finite(path: str | os.PathLike, raw: mne.io.BaseRaw) -> None:
     """Raise :class:`InputError` if ``raw`` holds NaN or infinite samples (read in blocks if not preloaded)."""
     block = max(1, int(_FINITE_CHECK_BLOCK_S * raw.info["sfreq"]))
     for start in range(0, raw.n_times, block):
-        data = raw.get_data(start=start, stop=min(start + block, raw.n_times))
+        try:
+            data = raw.get_data(start=start, stop=min(start + block, raw.n_times))
+        except _READ_ERRORS as err:  # damage the header did not show: a buffer cut short, a bad tag
+            raise InputError(path, f"the data cannot be read (cut short or corrupt): {type(err).__name__}: "
+                                   f"{err}") from err
         bad = ~np.isfinite(data)
         if bad.any():
             channels = sorted({raw.ch_names[i] for i in np.nonzero(bad.any(axis=1))[0]})
@@ -214,8 +327,7 @@ def read_raw(path: str | os.PathLike, *, preload: bool = True) -> mne.io.BaseRaw
     """
     path = Path(path)
     fmt = recording_format(path)
-    if not path.is_file():
-        raise InputError(path, "no such file")
+    check_input_file(path)
     if fmt == "XDF":
         from pipeline.io.xdf import read_raw_xdf
 
@@ -223,6 +335,8 @@ def read_raw(path: str | os.PathLike, *, preload: bool = True) -> mne.io.BaseRaw
     else:
         if fmt == "BrainVision":
             check_brainvision_files(path)
+        elif fmt in EDF_SAMPLE_BYTES:
+            check_edf_size(path, fmt)
         raw = _read_with_mne(path, fmt, preload)
         check_finite(path, raw)
         n_triggers = stim_events_as_annotations(raw, mask=_BIOSEMI_TRIGGER_MASK if fmt == "BDF" else None)

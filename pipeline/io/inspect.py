@@ -64,15 +64,12 @@ def inspect_file(path: str | os.PathLike) -> dict[str, Any]:
     InputError
         If the file cannot be read (see the readers).
     """
-    from pipeline.errors import InputError
     from pipeline.io.eeg import read_raw, recording_format
 
     path = Path(path)
     if path.name.lower().endswith(".mcap"):
         return _inspect_robot_log(path)
     fmt = recording_format(path)
-    if not path.is_file():
-        raise InputError(path, "no such file")
     raw = read_raw(path, preload=False)
     markers = [d for d in raw.annotations.description if d not in BOUNDARY_LABELS]
     return _summary(fmt, raw.ch_names, raw.info["sfreq"], raw.n_times, markers)

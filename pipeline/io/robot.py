@@ -373,6 +373,7 @@ def read_robot_log(path: str | os.PathLike, topics: Sequence[str] | None = None)
         If the file is missing, is not MCAP, is cut short or corrupt, or its
         messages do not follow the robot-log schema.
     """
+    import zstandard  # mcap's chunk decompressor: damaged chunks raise its ZstdError
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
 
@@ -399,7 +400,7 @@ def read_robot_log(path: str | os.PathLike, topics: Sequence[str] | None = None)
                        rl_trials=_decode_rl(by_topic[RL_TOPIC]), metadata=metadata)
     except InputError:
         raise
-    except (McapError, OSError, EOFError, struct.error, UnicodeDecodeError) as err:
+    except (McapError, OSError, EOFError, struct.error, UnicodeDecodeError, zstandard.ZstdError) as err:
         detail = str(err) or type(err).__name__
         raise InputError(path, f"not a readable MCAP file (cut short or corrupt): {detail}") from err
     except (ValueError, KeyError, TypeError) as err:  # json.JSONDecodeError is a ValueError

@@ -145,6 +145,28 @@ def _markers_as_annotations(path: Path, eeg: dict, markers: list[dict], sfreq: f
     return annotations
 
 
+class _PyxdfRecords(logging.Handler):
+    """Collect what pyxdf logs while a file loads, instead of letting it reach the console unnamed."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.DEBUG)
+        self.records: list[logging.LogRecord] = []
+        self._logger = logging.getLogger("pyxdf")
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.records.append(record)
+
+    def __enter__(self) -> _PyxdfRecords:
+        self._propagate = self._logger.propagate
+        self._logger.addHandler(self)
+        self._logger.propagate = False
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._logger.removeHandler(self)
+        self._logger.propagate = self._propagate
+
+
 def read_raw_xdf(path: str | os.PathLike) -> mne.io.RawArray:
     """Read the EEG stream of an XDF file and its markers.
 
@@ -168,11 +190,18 @@ def read_raw_xdf(path: str | os.PathLike) -> mne.io.RawArray:
     import pyxdf
 
     path = Path(path)
-    try:
-        streams, _header = pyxdf.load_xdf(str(path), synchronize_clocks=True, handle_clock_resets=True,
-                                          dejitter_timestamps=True)
-    except Exception as err:  # pyxdf reports damage as OSError, KeyError, XML or struct errors alike
-        raise InputError(path, f"not a readable XDF file (cut short or corrupt): {type(err).__name__}: {err}") from err
+    with _PyxdfRecords() as records:
+        try:
+            streams, _header = pyxdf.load_xdf(str(path), synchronize_clocks=True, handle_clock_resets=True,
+                                              dejitter_timestamps=True)
+        except Exception as err:  # pyxdf reports damage as OSError, KeyError, XML or struct errors alike
+            raise InputError(path, f"not a readable XDF file (cut short or corrupt): {type(err).__name__}: "
+                                   f"{err}") from err
+    for record in records.records:  # pyxdf's messages do not name the file: they are repeated with it
+        logger.log(record.levelno, "%s: %s", path, record.getMessage())
+    damage = [record.getMessage() for record in records.records if record.levelno >= logging.ERROR]
+    if damage:  # pyxdf skipped over a damaged chunk: part of the recording is lost
+        raise InputError(path, f"corrupt: {damage[0]}" + (f" (and {len(damage) - 1} more)" if len(damage) > 1 else ""))
     cut = [_field(s["info"], "name") for s in streams if not s.get("footer")]
     if cut:
         raise InputError(path, f"the file is cut short: stream(s) {cut} have no footer")

@@ -301,8 +301,11 @@ def _read_recording(path: Path) -> mne.io.BaseRaw:
 
 
 def output_stem(path: str | PathLike) -> str:
-    """The derivative stem of a recording: its name without extension and without a BIDS ``_eeg`` suffix."""
-    stem = Path(path).name.split(".")[0]
+    """The derivative stem of a recording: its name without its format's ending (other dots kept, so
+    ``session.1.edf`` and ``session.2.bdf`` differ) and without a BIDS ``_eeg`` suffix."""
+    from pipeline.io.eeg import recording_stem
+
+    stem = recording_stem(path)
     return stem[:-len("_eeg")] if stem.endswith("_eeg") else stem
 
 

@@ -10,11 +10,18 @@ everything above 50 Hz), so its probabilities are recorded, not acted upon.
 from __future__ import annotations
 
 import logging
+import os
 import warnings
 
-import mne
-import numpy as np
-from mne_icalabel.iclabel import iclabel_label_components
+#: onnxruntime (≥ 1.29), ICLabel's backend, writes a device id and a queue of telemetry events
+#: under ``~/.cache/Microsoft/DeveloperTools`` as soon as it is imported, unless this variable is
+#: set first; nothing of neuroadapt's is written outside its outputs, so it is set before
+#: mne-icalabel (which imports onnxruntime) is. A user's own value is left alone.
+os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
+
+import mne  # noqa: E402 - after the variable above
+import numpy as np  # noqa: E402
+from mne_icalabel.iclabel import iclabel_label_components  # noqa: E402
 
 from pipeline.preprocess.recording import channel_positions
 
