@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -139,3 +140,29 @@ def test_help_lists_subcommands():
     assert result.returncode == 0
     for name in ("inspect", "check-manifest", "run", "clean", "simulate", "plot-trial"):
         assert name in result.stdout
+
+
+@pytest.mark.slow
+def test_clean_keeps_the_full_stem_and_writes_nothing_outside_its_outputs(real_data, tmp_path):
+    """`clean` on session.2.bdf writes session.2_* (not session_*, which session.1.edf also gave), and
+    ICLabel's onnxruntime leaves nothing under the home folder (its telemetry is off)."""
+    recording = tmp_path / "in" / "session.2.bdf"
+    recording.parent.mkdir()
+    shutil.copyfile(real_data / "test.bdf", recording)
+    out, home = tmp_path / "out", tmp_path / "home"
+    out.mkdir()
+    home.mkdir()
+    first = out / "session.1_qc.json"  # what `clean session.1.edf --out out` left
+    first.write_text('{"input": "session.1.edf"}\n')
+    env = {key: value for key, value in os.environ.items()
+           if key not in ("ORT_DISABLE_TELEMETRY", "XDG_CACHE_HOME", "XDG_CONFIG_HOME")}
+    env.update(HOME=str(home), PYTHONPATH=str(PROJECT_ROOT), OMP_NUM_THREADS="1", MPLCONFIGDIR=str(tmp_path / "mpl"))
+    done = subprocess.run([sys.executable, "-m", "pipeline.cli", "clean", str(recording), "--out", str(out)],
+                          capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["session.1_qc.json", "session.2_desc-clean_eeg.fif",
+                                                      "session.2_ica.fif", "session.2_qc.json"]
+    assert first.read_text() == '{"input": "session.1.edf"}\n'
+    qc = json.loads((out / "session.2_qc.json").read_text())
+    assert all(component["iclabel"] for component in qc["ica"]["components"])  # ICLabel (onnxruntime) ran
+    assert sorted(str(p.relative_to(home)) for p in home.rglob("*")) == []

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from io_headers import brainvision_facts, edf_facts
 
+from pipeline.errors import InputError
 from pipeline.io.eeg import read_raw, recording_format
 from pipeline.io.inspect import inspect_file
 from pipeline.io.montage import montage_names, place_on_montage
@@ -121,3 +122,46 @@ def test_place_on_montage_keeps_every_channel():
     place_on_montage(raw)
     assert raw.ch_names == names
     assert raw.get_channel_types() == ["eeg", "eeg", "misc", "stim"]
+
+
+def test_recording_stem_keeps_every_dot_but_the_format_ending():
+    from pipeline.io.eeg import recording_stem
+    from pipeline.preprocess.chain import output_stem
+
+    assert recording_stem("/x/session.1.edf") == "session.1"
+    assert recording_stem("session.2.BDF") == "session.2"
+    assert recording_stem("run.3_raw.fif.gz") == "run.3_raw"
+    assert output_stem("session.1.edf") != output_stem("session.2.bdf")
+    assert output_stem("sub-01_task-rest_eeg.vhdr") == "sub-01_task-rest"
+    with pytest.raises(InputError, match="robot log"):
+        recording_stem("openloop.mcap")
+
+
+def test_brainvision_utf8_codepage_and_non_ascii_name(tmp_path):
+    """pybv writes Codepage=UTF-8 and the file names as they are: a non-ASCII name must read."""
+    import pybv
+
+    rng = np.random.default_rng(0)
+    data = rng.normal(scale=1e-5, size=(3, 500))
+    pybv.write_brainvision(data=data, sfreq=250.0, ch_names=["Fz", "Cz", "Pz"], fname_base="sübject-é",
+                           folder_out=tmp_path, events=np.array([[100, 1], [300, 2]]))
+    vhdr = tmp_path / "sübject-é.vhdr"
+    assert b"Codepage=UTF-8" in vhdr.read_bytes()
+    raw = read_raw(vhdr)
+    assert raw.ch_names == ["Fz", "Cz", "Pz"] and raw.n_times == 500
+    np.testing.assert_allclose(raw.get_data(), data, rtol=1e-6, atol=1e-12)
+
+
+def test_edf_size_checked_both_ways(real_data, tmp_path):
+    from pipeline.io.eeg import check_edf_size
+
+    check_edf_size(real_data / "test.edf", "EDF")  # exactly the 60 records it announces
+    check_edf_size(real_data / "test.bdf", "BDF")  # record count -1: a whole number of records
+    data = (real_data / "test.edf").read_bytes()
+    for name, damaged, words in (("short.edf", data[:-1], "truncated"),
+                                 ("long.edf", data + b"\0" * 8192, "8192 bytes beyond")):
+        path = tmp_path / name
+        path.write_bytes(damaged)
+        with pytest.raises(InputError, match=words) as info:
+            check_edf_size(path, "EDF")
+        assert info.value.path == str(path)
