@@ -472,3 +472,94 @@ def test_optional_parameter_may_be_switched_off(tmp_path, dataset):
           asr: {line_freq_hz: 60}
     """)
     assert load_manifest(path).parameters.asr.line_freq_hz == 60.0
+
+
+def test_derivatives_outside_the_root_only_from_the_command_line(tmp_path, dataset, monkeypatch, capsys):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec, derivatives: ../out}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+    """)
+    problem = problem_at(problems_of(path), "dataset.derivatives")
+    assert "(line 2)" in problem and "outside the dataset root" in problem and "--derivatives DIR" in problem
+    monkeypatch.chdir(tmp_path)
+    manifest = load_manifest(path, derivatives="elsewhere/out")  # relative to the current folder
+    assert manifest.derivatives == tmp_path / "elsewhere" / "out"
+    assert main(["check-manifest", str(path), "--derivatives", "elsewhere/out"]) == 0
+    assert f"Derivatives:   {tmp_path / 'elsewhere' / 'out'}" in capsys.readouterr().out
+    with pytest.raises(ManifestError) as info:
+        load_manifest(path, derivatives="/usr/share/out")
+    assert info.value.problems == ("--derivatives: outputs would be written into a system location: /usr/share/out",)
+
+
+def test_system_locations():
+    from pipeline.config.check import system_location
+
+    for folder in ("/", "/etc", "/etc/x", "/usr/local/out", "/home", str(Path.home()), "/proc/1"):
+        assert system_location(Path(folder)), folder
+    for folder in ("/tmp/out", str(Path.home() / "study" / "derivatives"), "/data/study", "/var/tmp/x"):
+        assert not system_location(Path(folder)), folder
+
+
+def test_parameter_defaults_satisfy_their_own_declarations():
+    """Every Literal default is one of its choices, every bounded default inside its bounds, and the
+    study's values break no relation: the declarations cannot refuse the study itself."""
+    import dataclasses
+    import typing
+
+    from pipeline.config.check import _within
+    from pipeline.config.semantics import parameter_problems
+    from pipeline.parameters import Parameters
+
+    def check(value, hint, where):
+        origin, args = typing.get_origin(hint), typing.get_args(hint)
+        if origin is typing.Annotated:
+            assert all(_within(value, bound) for bound in hint.__metadata__), where
+            check(value, args[0], where)
+        elif origin is typing.Literal:
+            assert value in args, where
+        elif origin is tuple:
+            for item, arg in zip(value, args):
+                check(item, arg, where)
+
+    defaults, n_declared = Parameters(), 0
+    for section in dataclasses.fields(Parameters):
+        value = getattr(defaults, section.name)
+        if dataclasses.is_dataclass(value):
+            hints = typing.get_type_hints(type(value), include_extras=True)
+            for name, hint in hints.items():
+                n_declared += typing.get_origin(hint) in (typing.Annotated, typing.Literal)
+                check(getattr(value, name), hint, f"{section.name}.{name}")
+    assert n_declared >= 20
+    assert parameter_problems(defaults, {}) == []
+
+
+def test_relations_are_not_judged_on_a_refused_value(tmp_path, dataset):
+    """h_freq: .inf is one problem, not also 'l_freq must be below h_freq' against the default."""
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+        parameters:
+          bandpass: {h_freq: .inf, l_freq: 60}
+    """)
+    assert problems_of(path) == ["parameters.bandpass.h_freq (line 7): must be a finite number, not inf"]
+
+
+def test_deep_check_passes_on_readable_files(tmp_path, real_data, capsys):
+    import shutil
+
+    for name in ("test.bdf", "testbva.vhdr", "testbva.vmrk", "testbva.dat"):
+        shutil.copyfile(real_data / name, tmp_path / name)
+    path = write_manifest(tmp_path, """
+        dataset: {root: .}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {eeg: test.bdf}
+              eyesclosed: {eeg: testbva.vhdr}
+    """)
+    assert main(["check-manifest", "--deep", str(path)]) == 0
+    assert "Participants:  1 (1 included, 0 excluded)" in capsys.readouterr().out
