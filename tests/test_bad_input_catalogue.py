@@ -102,6 +102,23 @@ def fif_copy(folder: Path) -> Path:
     return path
 
 
+def eeglab_with_fdt(folder: Path) -> Path:
+    """The real EDF as an EEGLAB ``.set`` whose data sit in a separate ``.fdt`` (float32, sample by sample)."""
+    import mne
+    from scipy.io import loadmat, savemat
+
+    folder.mkdir(parents=True, exist_ok=True)
+    raw = mne.io.read_raw_edf(REAL_DATA / "test.edf", preload=True, verbose="error")
+    inline = folder / "inline.set"
+    mne.export.export_raw(inline, raw, fmt="eeglab", verbose="error")
+    header = {k: v for k, v in loadmat(inline, struct_as_record=False).items() if not k.startswith("__")}
+    data = np.asarray(header.pop("data"), dtype="<f4")
+    inline.unlink()
+    savemat(folder / "rec.set", {**header, "data": np.array(["rec.fdt"])}, appendmat=False)
+    data.T.tofile(folder / "rec.fdt")
+    return folder / "rec.set"
+
+
 def xdf_copy(folder: Path, name: str = "test.xdf") -> Path:
     return copy_real(folder, name)
 
@@ -302,6 +319,27 @@ def unsupported_extension(tmp):
     path = tmp / "recording.txt"
     path.write_text("1 2 3\n")
     return Case(["inspect", str(path)], path, ("unsupported file type",))
+
+
+@case
+def eeglab_fdt_longer_than_announced(tmp):
+    path = eeglab_with_fdt(tmp)
+    edit_bytes(tmp / "rec.fdt", lambda b: b + b[:4096])
+    return Case(["inspect", str(path)], tmp / "rec.fdt", ("larger than its header says", "16 channels × 15360"))
+
+
+@case
+def eeglab_fdt_cut(tmp):
+    path = eeglab_with_fdt(tmp)
+    edit_bytes(tmp / "rec.fdt", lambda b: b[:len(b) // 2])
+    return Case(["inspect", str(path)], tmp / "rec.fdt", ("truncated", "983040 bytes"))
+
+
+@case
+def eeglab_fdt_missing(tmp):
+    path = eeglab_with_fdt(tmp)
+    (tmp / "rec.fdt").unlink()
+    return Case(["inspect", str(path)], path, ("rec.fdt is missing",))
 
 
 # --- damaged robot logs: `inspect` --------------------------------------------------------------
@@ -707,3 +745,20 @@ def test_bad_input_is_refused_in_one_line(name, tmp_path, capsys):
 def test_catalogue_size():
     semantic = [name for name in CASES if name.startswith("manifest_")]
     assert len(CASES) >= 40 and len(semantic) >= 15, (len(CASES), len(semantic))
+
+
+@pytest.mark.parametrize("build", [
+    lambda tmp: copy_real(tmp, "test.edf"), lambda tmp: copy_real(tmp, "test.bdf"), copy_brainvision, fif_copy,
+    xdf_copy, eeglab_with_fdt, lambda tmp: robot_log(tmp / "robot.mcap"),
+], ids=["edf", "bdf", "brainvision", "fif", "xdf", "eeglab-fdt", "mcap"])
+def test_the_undamaged_inputs_are_read(build, tmp_path, capsys):
+    """The control of the cases above: what they damage reads before the damage."""
+    path = build(tmp_path)
+    assert main(["inspect", str(path)]) == 0
+    assert "samples" in capsys.readouterr().out
+
+
+def test_the_undamaged_manifest_passes(tmp_path, capsys):
+    built = manifest_case(tmp_path, "", [])
+    assert main(built.argv) == 0
+    assert "Participants:  2 (2 included, 0 excluded)" in capsys.readouterr().out

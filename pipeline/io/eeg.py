@@ -2,13 +2,12 @@
 
 :func:`read_raw` is the one entry point. It picks the reader from the file's
 extension (BrainVision ``.vhdr``, EDF, BDF, EEGLAB ``.set``, FIF ``.fif`` /
-``.fif.gz``, XDF), checks what MNE's readers do not (an empty file; a
-BrainVision data file that is missing, or whose size differs from what its
-header announces, in either direction; an EDF/BDF file whose size differs from
-its header's record count; NaN in the data; any error while the data are read),
-reads a BrainVision header in its ``Codepage`` (UTF-8, as pybv writes it, or
-latin-1), turns
-triggers in a stim channel into annotations when the file has no other
+``.fif.gz``, XDF), checks what MNE's readers do not (an empty file; a data
+file whose size differs from what its header announces, in either direction:
+a BrainVision ``.eeg``, an EDF/BDF file against its record count, an EEGLAB
+``.fdt``; NaN in the data; any error while the data are read), reads a
+BrainVision header in its ``Codepage`` (UTF-8, as pybv writes it, or
+latin-1), turns triggers in a stim channel into annotations when the file has no other
 markers, takes marker labels from a BIDS ``*_events.tsv`` beside the file
 when there is one (BIDS keeps the words there; a ``.vmrk`` holds only codes
 such as ``S 11``), and places the channels on :data:`pipeline.channels.MONTAGE_NAME`
@@ -163,6 +162,45 @@ def _check_markers_inside(vmrk: Path, n_samples: int) -> None:
     if positions and max(positions) > n_samples:
         raise InputError(vmrk, f"a marker lies at sample {max(positions)}, beyond the data's {n_samples} samples "
                                "(the data file is cut short, or its BinaryFormat or NumberOfChannels is wrong)")
+
+
+def check_eeglab_size(path: str | os.PathLike) -> None:
+    """Check that the ``.fdt`` data file of an EEGLAB ``.set`` holds exactly ``nbchan × pnts × trials`` floats.
+
+    A ``.set`` that holds its data itself has nothing to compare; one saved as MATLAB v7.3
+    (HDF5) is left to MNE's reader.
+
+    Raises
+    ------
+    InputError
+        If the data file is missing or its size differs from what the header announces.
+    """
+    from scipy.io import loadmat
+
+    path = Path(path)
+    fields = ["data", "nbchan", "pnts", "trials"]
+    try:
+        mat = loadmat(path, variable_names=fields + ["EEG"], squeeze_me=True, struct_as_record=False)
+    except NotImplementedError:  # MATLAB v7.3: HDF5, read by MNE alone
+        return
+    except (ValueError, OSError, TypeError) as err:
+        raise InputError(path, f"not a readable EEGLAB file: {err}") from None
+    header = ({name: getattr(mat["EEG"], name, None) for name in fields} if "EEG" in mat
+              else {name: mat.get(name) for name in fields})
+    if not isinstance(header["data"], str):
+        return
+    data_file = path.parent / header["data"]
+    if not data_file.is_file():
+        raise InputError(path, f"its data file {header['data']} is missing")
+    try:
+        n_channels, n_points, n_trials = int(header["nbchan"]), int(header["pnts"]), int(header["trials"] or 1)
+    except (TypeError, ValueError):
+        raise InputError(path, "nbchan/pnts/trials missing or not numbers") from None
+    size, expected = data_file.stat().st_size, 4 * n_channels * n_points * n_trials
+    if size != expected:
+        state = "truncated" if size < expected else "larger than its header says"
+        raise InputError(data_file, f"{state}: {size} bytes, the header announces {n_channels} channels × "
+                                    f"{n_points} samples × {n_trials} trials of float32 = {expected} bytes")
 
 
 def check_edf_size(path: str | os.PathLike, fmt: str) -> None:
@@ -337,6 +375,8 @@ def read_raw(path: str | os.PathLike, *, preload: bool = True) -> mne.io.BaseRaw
             check_brainvision_files(path)
         elif fmt in EDF_SAMPLE_BYTES:
             check_edf_size(path, fmt)
+        elif fmt == "EEGLAB":
+            check_eeglab_size(path)
         raw = _read_with_mne(path, fmt, preload)
         check_finite(path, raw)
         n_triggers = stim_events_as_annotations(raw, mask=_BIOSEMI_TRIGGER_MASK if fmt == "BDF" else None)
