@@ -246,7 +246,7 @@ class PSDParams:
 class StatsParams:
     """Group statistics."""
 
-    alpha: Annotated[float, Interval(gt=0, lt=1)] = 0.05
+    alpha: Probability = 0.05
     """Significance level of the sentences ("there was a significant difference")."""
 
 

@@ -563,3 +563,33 @@ def test_deep_check_passes_on_readable_files(tmp_path, real_data, capsys):
     """)
     assert main(["check-manifest", "--deep", str(path)]) == 0
     assert "Participants:  1 (1 included, 0 excluded)" in capsys.readouterr().out
+
+
+def test_deep_check_on_a_simulated_dataset(tmp_path, monkeypatch, capsys):
+    """The simulator's own files pass the deep check (no false alarm on the pipeline's data); a
+    closed-loop .eeg cut in half is reported at its line (pybv writes no DataPoints: the markers
+    that now lie beyond the data show the cut)."""
+    from pipeline.simulate.dataset import simulate_dataset
+    from pipeline.simulate.presets import PRESETS, Preset
+
+    tiny = Preset("tiny", n_participants=2, n_female=1, age_range=(20, 30), n_corrupted=1, baseline_s=10.0,
+                  openloop_s=20.0, closedloop_trials=2, flat_channel_participants=1, noisy_channel_participants=1,
+                  pretraining_participants=2, pretraining_per_class=6)
+    monkeypatch.setitem(PRESETS, tiny.name, tiny)
+    simulated = simulate_dataset(tiny.name, tmp_path / "sim", seed=3)
+    text = re.sub(r"simulate:\n(  .*\n)+", "", simulated.read_text())  # check the files as a lab's
+    path = write_manifest(tmp_path / "sim", text, name="lab.yaml")
+    assert main(["check-manifest", "--deep", str(path)]) == 0
+    capsys.readouterr()
+
+    manifest = load_manifest(path)
+    closedloop = manifest.participants[1].recordings["closedloop"]
+    eeg = closedloop.eeg.with_suffix(".eeg")
+    eeg.write_bytes(eeg.read_bytes()[:eeg.stat().st_size // 2])
+    assert main(["check-manifest", "--deep", str(path)]) == 2
+    err = capsys.readouterr().err
+    line = next(i + 1 for i, text_line in enumerate(text.splitlines())
+                if text_line.strip() == f"eeg: {closedloop.eeg.relative_to(manifest.root)}")
+    assert "1 problem in the manifest" in err
+    problem = f"  - participants[1].recordings.closedloop.eeg (line {line}): {eeg.with_suffix('.vmrk')}: a marker"
+    assert problem in err and "beyond the data's" in err and "cut short" in err

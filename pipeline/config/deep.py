@@ -87,10 +87,14 @@ def deep_problems(manifest: Manifest) -> list[str]:
     -------
     list of str
         ``key.path (line N): file: problem``, one per problem, in manifest order; empty when
-        every file will be read.
+        every file will be read. A simulated dataset's recordings still to be generated are
+        not judged.
     """
     problems = []
+    to_generate = set(manifest.missing_files()) if manifest.simulate is not None else set()
     for participant, recording in manifest.recordings():
+        if {recording.eeg, recording.robot} & to_generate:  # the simulator will write them
+            continue
         for kind, message in _recording_problems(recording, manifest.parameters):
             keypath, line = manifest.sources.get((participant.id, recording.role, kind),
                                                  (f"sub-{participant.id} {recording.role}.{kind}", None))
