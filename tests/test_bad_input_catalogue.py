@@ -286,7 +286,38 @@ def fif_garbage(tmp):
 @case
 def xdf_cut(tmp):
     path = edit_bytes(xdf_copy(tmp), lambda b: b[:len(b) // 2])
-    return Case(["inspect", str(path)], path, ("corrupt",))
+    return Case(["inspect", str(path)], path, ("cut short", "no footer"))
+
+
+def xdf_samples_chunk(data: bytes) -> int:
+    """Where the tag of the middle Samples chunk (tag 3) of an XDF file starts."""
+    offsets, pos = [], 4  # each chunk: its length's width (1, 4 or 8), the length, a 2-byte tag, the content
+    while pos < len(data):
+        offsets.append(pos)
+        pos += 1 + data[pos] + int.from_bytes(data[pos + 1:pos + 1 + data[pos]], "little")
+    tags = [o + 1 + data[o] for o in offsets]
+    samples = [t for t in tags if int.from_bytes(data[t:t + 2], "little") == 3]
+    return samples[len(samples) // 2]
+
+
+@case
+def xdf_samples_chunk_damaged(tmp):
+    """A samples chunk overwritten: pyxdf logs the corruption and skips ahead (data lost)."""
+    path = xdf_copy(tmp)
+    data = path.read_bytes()
+    content = xdf_samples_chunk(data) + 2
+    path.write_bytes(data[:content] + b"\xff" * 20 + data[content + 20:])
+    return Case(["inspect", str(path)], path, ("corrupt", "XDF file corruption"))
+
+
+@case
+def xdf_samples_chunk_of_unknown_tag(tmp):
+    """pyxdf skips a chunk whose tag it does not know, silently: the footer's sample count shows the loss."""
+    path = xdf_copy(tmp)
+    data = path.read_bytes()
+    tag = xdf_samples_chunk(data)
+    path.write_bytes(data[:tag] + (99).to_bytes(2, "little") + data[tag + 2:])
+    return Case(["inspect", str(path)], path, ("holds 9040 samples", "footer announces 9519"))
 
 
 @case

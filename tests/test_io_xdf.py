@@ -8,7 +8,7 @@ import pyxdf
 
 from pipeline.io.eeg import read_raw
 from pipeline.io.inspect import inspect_file
-from pipeline.io.xdf import BOUNDARY_LABELS, choose_eeg_stream
+from pipeline.io.xdf import BOUNDARY_LABELS, choose_eeg_stream, read_raw_xdf
 
 XDF_FILES = ["test.xdf", "xdf-examples/clock_resets.xdf", "xdf-examples/empty_streams.xdf",
              "xdf-examples/minimal.xdf"]
@@ -80,3 +80,16 @@ def test_minimal_markers_land_on_their_samples(real_data):
     raw = read_raw(path)
     expected = (marker["time_stamps"] - eeg["time_stamps"][0]) * raw.info["sfreq"]
     np.testing.assert_allclose(raw.annotations.onset * raw.info["sfreq"], expected, atol=1e-6)
+
+
+def test_pyxdf_messages_name_the_file(real_data, tmp_path, caplog):
+    """pyxdf logs its warnings without the file's name: they come back once, from our logger, with it."""
+    import logging
+
+    path = tmp_path / "clock_resets.xdf"
+    path.write_bytes((real_data / "xdf-examples" / "clock_resets.xdf").read_bytes())
+    with caplog.at_level(logging.DEBUG):
+        read_raw_xdf(path)
+    assert not [r for r in caplog.records if r.name.startswith("pyxdf")]
+    ours = [r.getMessage() for r in caplog.records if r.name == "pipeline.io.xdf" and r.levelno >= logging.WARNING]
+    assert ours and all(message.startswith(f"{path}: ") for message in ours)

@@ -53,6 +53,10 @@ BOUNDARY_LABELS = ("BAD boundary", "EDGE boundary")
 #: sample are kept (placed on the edge); markers farther out are dropped.
 MARKER_TOLERANCE_SAMPLES = 1.0
 
+#: How far a stream's sample count may differ from its footer's ``sample_count``: some writers
+#: count one sample fewer (the real OpenBCI recording holds 9520 samples, its footer says 9519).
+FOOTER_COUNT_TOLERANCE = 1
+
 #: Scale from a header's unit to volts; ExG streams without a unit are in µV (LSL's convention).
 _UNIT_SCALE = {"microvolts": 1e-6, "microvolt": 1e-6, "uv": 1e-6, "µv": 1e-6, "μv": 1e-6,
                "millivolts": 1e-3, "millivolt": 1e-3, "mv": 1e-3, "volts": 1.0, "volt": 1.0, "v": 1.0}
@@ -199,12 +203,17 @@ def read_raw_xdf(path: str | os.PathLike) -> mne.io.RawArray:
                                    f"{err}") from err
     for record in records.records:  # pyxdf's messages do not name the file: they are repeated with it
         logger.log(record.levelno, "%s: %s", path, record.getMessage())
-    damage = [record.getMessage() for record in records.records if record.levelno >= logging.ERROR]
-    if damage:  # pyxdf skipped over a damaged chunk: part of the recording is lost
-        raise InputError(path, f"corrupt: {damage[0]}" + (f" (and {len(damage) - 1} more)" if len(damage) > 1 else ""))
     cut = [_field(s["info"], "name") for s in streams if not s.get("footer")]
     if cut:
         raise InputError(path, f"the file is cut short: stream(s) {cut} have no footer")
+    damage = [record.getMessage() for record in records.records if record.levelno >= logging.ERROR]
+    if damage:  # pyxdf skipped over a damaged chunk: part of the recording is lost
+        raise InputError(path, f"corrupt: {damage[0]}" + (f" (and {len(damage) - 1} more)" if len(damage) > 1 else ""))
+    for stream in streams:
+        announced = _field((stream.get("footer") or {}).get("info", {}), "sample_count")
+        if announced.isdigit() and abs(_n_samples(stream) - int(announced)) > FOOTER_COUNT_TOLERANCE:
+            raise InputError(path, f"stream {_field(stream['info'], 'name')!r} holds {_n_samples(stream)} samples, "
+                                   f"its footer announces {announced}: chunks were lost or damaged")
     eeg = choose_eeg_stream(streams)
     if eeg is None:
         raise InputError(path, "no EEG stream: no stream has numeric samples at a regular rate")
