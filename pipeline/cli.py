@@ -50,8 +50,8 @@ def _inspect(args: argparse.Namespace) -> int:
 def _check_manifest_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("manifest", nargs="?", default="data_manifest.yaml", help="the manifest (default: %(default)s)")
     parser.add_argument("--derivatives", metavar="DIR", default=None,
-                        help="write outputs under DIR/neuroadapt instead of the manifest's derivatives folder "
-                             "(may lie outside the dataset root)")
+                        help="the derivatives folder, replacing the manifest's; unlike the manifest's it may lie "
+                             "outside the dataset root")
     parser.add_argument("--deep", action="store_true",
                         help="also open every listed file (channels, rate, duration, markers, robot-log topics) "
                              "and report what will fail")
