@@ -86,7 +86,7 @@ def test_default_manifest_comments_show_the_study_defaults(tmp_path):
 
 def test_paths_resolve_against_the_manifest_folder(tmp_path, dataset, monkeypatch):
     path = write_manifest(tmp_path, """
-        dataset: {root: rec, derivatives: out}
+        dataset: {root: rec, derivatives: rec/out}
         participants:
           - id: "01"
             recordings:
@@ -96,7 +96,7 @@ def test_paths_resolve_against_the_manifest_folder(tmp_path, dataset, monkeypatc
     """)
     monkeypatch.chdir(dataset / "sub-01")
     manifest = load_manifest(path)
-    assert manifest.root == dataset and manifest.derivatives == tmp_path / "out"
+    assert manifest.root == dataset and manifest.derivatives == dataset / "out"
     recordings = {rec.role: rec for _, rec in manifest.recordings()}
     assert recordings["openloop"].eeg == dataset / "sub-01" / "ol.vhdr"
     assert recordings["openloop"].robot == dataset / "sub-01" / "ol.mcap"
@@ -472,3 +472,124 @@ def test_optional_parameter_may_be_switched_off(tmp_path, dataset):
           asr: {line_freq_hz: 60}
     """)
     assert load_manifest(path).parameters.asr.line_freq_hz == 60.0
+
+
+def test_derivatives_outside_the_root_only_from_the_command_line(tmp_path, dataset, monkeypatch, capsys):
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec, derivatives: ../out}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+    """)
+    problem = problem_at(problems_of(path), "dataset.derivatives")
+    assert "(line 2)" in problem and "outside the dataset root" in problem and "--derivatives DIR" in problem
+    monkeypatch.chdir(tmp_path)
+    manifest = load_manifest(path, derivatives="elsewhere/out")  # relative to the current folder
+    assert manifest.derivatives == tmp_path / "elsewhere" / "out"
+    assert main(["check-manifest", str(path), "--derivatives", "elsewhere/out"]) == 0
+    assert f"Derivatives:   {tmp_path / 'elsewhere' / 'out'}" in capsys.readouterr().out
+    with pytest.raises(ManifestError) as info:
+        load_manifest(path, derivatives="/usr/share/out")
+    assert info.value.problems == ("--derivatives: outputs would be written into a system location: /usr/share/out",)
+
+
+def test_system_locations():
+    from pipeline.config.check import system_location
+
+    for folder in ("/", "/etc", "/etc/x", "/usr/local/out", "/home", str(Path.home()), "/proc/1"):
+        assert system_location(Path(folder)), folder
+    for folder in ("/tmp/out", str(Path.home() / "study" / "derivatives"), "/data/study", "/var/tmp/x"):
+        assert not system_location(Path(folder)), folder
+
+
+def test_parameter_defaults_satisfy_their_own_declarations():
+    """Every Literal default is one of its choices, every bounded default inside its bounds, and the
+    study's values break no relation: the declarations cannot refuse the study itself."""
+    import dataclasses
+    import typing
+
+    from pipeline.config.check import _within
+    from pipeline.config.semantics import parameter_problems
+    from pipeline.parameters import Parameters
+
+    def check(value, hint, where):
+        origin, args = typing.get_origin(hint), typing.get_args(hint)
+        if origin is typing.Annotated:
+            assert all(_within(value, bound) for bound in hint.__metadata__), where
+            check(value, args[0], where)
+        elif origin is typing.Literal:
+            assert value in args, where
+        elif origin is tuple:
+            for item, arg in zip(value, args):
+                check(item, arg, where)
+
+    defaults, n_declared = Parameters(), 0
+    for section in dataclasses.fields(Parameters):
+        value = getattr(defaults, section.name)
+        if dataclasses.is_dataclass(value):
+            hints = typing.get_type_hints(type(value), include_extras=True)
+            for name, hint in hints.items():
+                n_declared += typing.get_origin(hint) in (typing.Annotated, typing.Literal)
+                check(getattr(value, name), hint, f"{section.name}.{name}")
+    assert n_declared >= 20
+    assert parameter_problems(defaults, {}) == []
+
+
+def test_relations_are_not_judged_on_a_refused_value(tmp_path, dataset):
+    """h_freq: .inf is one problem, not also 'l_freq must be below h_freq' against the default."""
+    path = write_manifest(tmp_path, """
+        dataset: {root: rec}
+        participants:
+          - id: "01"
+            recordings: {eyesopen: {eeg: sub-01/eo.vhdr}}
+        parameters:
+          bandpass: {h_freq: .inf, l_freq: 60}
+    """)
+    assert problems_of(path) == ["parameters.bandpass.h_freq (line 7): must be a finite number, not inf"]
+
+
+def test_deep_check_passes_on_readable_files(tmp_path, real_data, capsys):
+    import shutil
+
+    for name in ("test.bdf", "testbva.vhdr", "testbva.vmrk", "testbva.dat"):
+        shutil.copyfile(real_data / name, tmp_path / name)
+    path = write_manifest(tmp_path, """
+        dataset: {root: .}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {eeg: test.bdf}
+              eyesclosed: {eeg: testbva.vhdr}
+    """)
+    assert main(["check-manifest", "--deep", str(path)]) == 0
+    assert "Participants:  1 (1 included, 0 excluded)" in capsys.readouterr().out
+
+
+def test_deep_check_on_a_simulated_dataset(tmp_path, monkeypatch, capsys):
+    """The simulator's own files pass the deep check (no false alarm on the pipeline's data); a
+    closed-loop .eeg cut in half is reported at its line (pybv writes no DataPoints: the markers
+    that now lie beyond the data show the cut)."""
+    from pipeline.simulate.dataset import simulate_dataset
+    from pipeline.simulate.presets import PRESETS, Preset
+
+    tiny = Preset("tiny", n_participants=2, n_female=1, age_range=(20, 30), n_corrupted=1, baseline_s=10.0,
+                  openloop_s=20.0, closedloop_trials=2, flat_channel_participants=1, noisy_channel_participants=1,
+                  pretraining_participants=2, pretraining_per_class=6)
+    monkeypatch.setitem(PRESETS, tiny.name, tiny)
+    simulated = simulate_dataset(tiny.name, tmp_path / "sim", seed=3)
+    text = re.sub(r"simulate:\n(  .*\n)+", "", simulated.read_text())  # check the files as a lab's
+    path = write_manifest(tmp_path / "sim", text, name="lab.yaml")
+    assert main(["check-manifest", "--deep", str(path)]) == 0
+    capsys.readouterr()
+
+    manifest = load_manifest(path)
+    closedloop = manifest.participants[1].recordings["closedloop"]
+    eeg = closedloop.eeg.with_suffix(".eeg")
+    eeg.write_bytes(eeg.read_bytes()[:eeg.stat().st_size // 2])
+    assert main(["check-manifest", "--deep", str(path)]) == 2
+    err = capsys.readouterr().err
+    line = next(i + 1 for i, text_line in enumerate(text.splitlines())
+                if text_line.strip() == f"eeg: {closedloop.eeg.relative_to(manifest.root)}")
+    assert "1 problem in the manifest" in err
+    problem = f"  - participants[1].recordings.closedloop.eeg (line {line}): {eeg.with_suffix('.vmrk')}: a marker"
+    assert problem in err and "beyond the data's" in err and "cut short" in err
