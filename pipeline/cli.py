@@ -76,13 +76,16 @@ def _clean_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", help="an EEG recording in any readable format")
     parser.add_argument("--out", required=True, help="folder for the cleaned FIF, the ICA and the QC record")
     parser.add_argument("--manifest", default=None, help="take the parameters from this manifest (default: the study's)")
+    parser.add_argument("--keep-stages", action="store_true",
+                        help="also write <stem>_desc-filt_eeg.fif (resampled, band-passed) and <stem>_desc-asr_eeg.fif "
+                             "(bad channels removed, after ASR, before ICA)")
 
 
 @command("clean", "run the cleaning chain on one recording", _clean_arguments)
 def _clean(args: argparse.Namespace) -> int:
     from pipeline.preprocess.chain import clean_file
 
-    outputs = clean_file(args.file, args.out, manifest=args.manifest)
+    outputs = clean_file(args.file, args.out, manifest=args.manifest, keep_stages=args.keep_stages)
     for path in outputs.values():
         print(path)
     return 0

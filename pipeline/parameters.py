@@ -92,46 +92,56 @@ class BadChannelParams:
 
 @dataclass(frozen=True)
 class ASRParams:
-    """Artifact Subspace Reconstruction (clean_rawdata semantics)."""
+    """Artifact Subspace Reconstruction: clean_rawdata's ``clean_asr`` as ``clean_artifacts`` calls it,
+    then the EEGLAB dialog's default rejection of bad bursts and windows."""
 
     cutoff: float = 20.0
     """Burst criterion k in standard deviations (the EEGLAB dialog's default, which most users run)."""
-    calibration_max_z: float = 5.5
-    """Largest channel RMS z-score a calibration window may have (clean_asr's reference
-    tolerance; no lower bound, as in the notes: low-power windows are clean)."""
+    calibration_z_range: tuple[float, float] = (float("-inf"), 5.5)
+    """Tolerated range of a channel's window-RMS z-score in a calibration window (clean_artifacts'
+    ``BurstCriterionRefTolerances``; ``clean_asr`` called alone defaults to (−3.5, 5.5))."""
     calibration_max_bad_channels: float = 0.075
-    """Largest share of channels outside ``calibration_z`` in a calibration window (7.5 %)."""
+    """Largest share of channels outside ``calibration_z_range`` in a calibration window (7.5 %)."""
     calibration_window_s: float = 1.0
-    """Length of the windows calibration data are chosen from (clean_asr's 1 s)."""
-    min_calibration_s: float = 5.0
-    """A recording shorter than this (s) is refused: too few windows to fit a distribution to."""
-    min_clean_calibration_s: float = 15.0
-    """When the clean windows hold fewer seconds than this, the whole recording calibrates
-    instead (clean_asr's fallback; its robust estimators tolerate a minority of artifacts).
-    asr_calibrate asks for "not much less than 30 s"; with a few seconds the fit of each
-    component's RMS distribution rests on a few dozen windows and can come out so narrow
-    that ordinary EEG crosses the threshold (seen with 6 s of a 20-s recording)."""
+    """Length of the windows calibration data are chosen from, and of the dialog's window rejection (1 s)."""
+    min_clean_calibration_s: float = 0.0
+    """Departure, off (0): when the chosen clean windows hold fewer seconds than this, calibrate on the
+    whole recording instead. clean_asr takes whatever its windows keep (it falls back to the whole
+    recording only when the selection fails); asr_calibrate asks for "not much less than 30 s"."""
     threshold_window_s: float = 0.5
     """Window of the per-component RMS distribution that sets the thresholds (0.5 s)."""
     window_overlap: float = 0.66
-    """Overlap of the calibration and threshold windows (clean_rawdata's 0.66)."""
+    """Overlap of the calibration, threshold and rejection windows (clean_rawdata's 0.66)."""
     min_clean_fraction: float = 0.25
     """Smallest share of windows taken as clean in the RMS distribution fit (clean_rawdata)."""
     max_dropout_fraction: float = 0.1
     """Largest share of windows that may be dropouts in the RMS distribution fit (clean_rawdata)."""
-    blocksize: int = 10
-    """Samples per block of the robust calibration covariance: the geometric median is taken over
-    the covariances of successive blocks this long (clean_rawdata's ``asr_calibrate`` default)."""
-    line_freq_hz: float | None = 50.0
-    """Mains frequency left out of ASR's statistics: notches at it and its harmonics below
-    Nyquist join the spectral weighting (see ``pipeline.preprocess.asr`` for why); the output
-    keeps the band. None: clean_rawdata's Yule-Walker weighting alone."""
+    maxmem_mb: float = 64.0
+    """Memory bound (MB) from which asr_calibrate derives the blocksize of its robust covariance,
+    max(10, ⌈C²·S·48 / (maxmem·2²¹)⌉) for S calibration samples (≈ 60 for 15 minutes of 31
+    channels), and asr_process the blocks it processes the recording in, whose ends are update
+    points (clean_artifacts' ``MaxMem``, 64)."""
+    line_freq_hz: float | None = None
+    """Departure, off (None): mains frequency left out of ASR's statistics by notches at it and its
+    harmonics below Nyquist in the spectral weighting (the output keeps the band). Strong mains
+    pickup is a component whose window RMS hardly varies, so its threshold lies close to its
+    typical RMS and ordinary EEG mixed into that direction crosses it."""
     line_notch_width_hz: float = 2.0
-    """Width (−3 dB) of each mains notch in the spectral weighting, Hz."""
+    """Width (−3 dB) of each mains notch when ``line_freq_hz`` is set, Hz."""
     processing_window_s: float = 0.5
     """Shortest processing window; the window is max(this, 1.5·channels/sfreq) (clean_rawdata)."""
     max_dims: float = 0.66
     """Largest share of dimensions that may be reconstructed in one window (clean_rawdata's maxdims)."""
+    burst_rejection: bool = True
+    """The dialog's "Remove bad data periods" (ticked by default, clean_artifacts' ``BurstRejection``
+    on): the samples ASR changed are annotated ``BAD_ASR_burst`` (EEGLAB cuts them out), so ICA
+    fitting and epoching skip them. False: correction only, the ASR output is used throughout."""
+    window_criterion: float | None = 0.25
+    """The dialog's "Additional removal of bad data periods" (ticked by default): a 1-s window of the
+    data left after the burst rejection in which more than this share of the channels lie outside
+    ``window_criterion_z_range`` is annotated ``BAD_ASR_window``. None: no window rejection."""
+    window_criterion_z_range: tuple[float, float] = (float("-inf"), 7.0)
+    """Tolerated channel RMS z-score range of the window rejection (the dialog's "-Inf 7")."""
 
 
 @dataclass(frozen=True)
@@ -144,24 +154,22 @@ class ICAParams:
     """Seed of the unmixing initialisation, so the same input gives the same components."""
     max_iter: int = 500
     """Iteration limit of picard."""
-    fit_data: str = "before_asr"
-    """What the unmixing is learned from: ``"before_asr"``, the band-passed
-    recording without its bad channels (average reference), or ``"after_asr"``,
-    the ASR output. The components are removed from the ASR output either way,
-    so the signal goes through ASR, then ICA, as in the study. ICA assumes a
-    fixed mixing, which ASR's window-by-window reconstruction breaks; and at
-    the study's cutoff ASR already removes most of each blink (see the QC
-    record's ``validation`` on simulated data), so an ICA learned after it has
-    no ocular component to find and ADJUST's EM thresholds then split the
-    brain components instead."""
+    fit_data: str = "after_asr"
+    """What the unmixing is learned from: ``"after_asr"``, the ASR output without the stretches the
+    burst and window rejection annotated (the study: ASR, then ICA), or, as a departure,
+    ``"before_asr"``, the band-passed recording without its bad channels. ICA assumes a fixed
+    mixing, which ASR's window-by-window reconstruction breaks, and ASR removes (or, with
+    rejection, cuts) most of each blink, leaving an ICA learned after it less ocular activity to
+    find; the components are removed from the ASR output either way."""
     rank_tol: float = 1e-6
     """Singular values below this fraction of the largest count as zero when the data's rank is read."""
     min_samples_per_weight: float = 20.0
     """At least this many samples per unmixing weight (n_samples ≥ k·n²): caps the
     number of components of a short recording."""
-    fit_samples_per_weight: float = 60.0
-    """A long recording is fitted on every d-th sample, keeping about this many
-    samples per weight (well over the 20·n² rule of thumb)."""
+    fit_samples_per_weight: float | None = None
+    """Departure, off (None: every sample, as EEGLAB's runica): fit a long recording on every d-th
+    sample, keeping about this many samples per weight (well over the 20·n² rule of thumb), which
+    makes the fit several times faster."""
 
 
 @dataclass(frozen=True)

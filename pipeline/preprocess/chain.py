@@ -1,19 +1,21 @@
 """The cleaning chain of one recording, as a function, a Snakemake stage and the ``neuroadapt clean`` command.
 
-resample → band-pass → bad channels + ASR → ICA → ADJUST (+ ICLabel) →
-removal of the rejected components → interpolation of the bad channels →
-average reference.
+The study's order: resample → band-pass → bad channels → ASR (clean_rawdata's
+``clean_asr``, then the dialog's rejection of bad bursts and windows) → ICA →
+ADJUST (+ ICLabel) → removal of the rejected components → interpolation of the
+bad channels → average reference.
 
-Bad channels are found on the resampled recording before the band-pass (the
-noise criterion needs the band above 50 Hz) and are left out of ASR and ICA.
-ICA is learned from the band-passed recording without its bad channels
-(``parameters.ica.fit_data``, see its documentation for why not from the ASR
-output), re-referenced to the average of the good channels, which is what
-ADJUST's maps and ICLabel expect; its rank (one less than the good channels)
-sets the number of components. The rejected components are then removed from
-the (average-referenced) ASR output. After the removal,
-the bad channels are interpolated from the good ones by spherical splines
-and all channels are re-referenced to their average. Without electrode
+Bad channels are judged on the band-passed recording (clean_rawdata runs on
+what the study had filtered) and are left out of ASR and ICA. ICA is learned
+from the ASR output (``parameters.ica.fit_data``), without the stretches the
+burst and window rejection annotated ``BAD_…`` (as EEGLAB fits it on the data
+left after cutting them), re-referenced to the average of the good channels,
+which is what ADJUST's maps and ICLabel expect; its rank (one less than the
+good channels) sets the number of components. The rejected components are
+then removed from the (average-referenced) ASR output. After the removal, the
+bad channels are interpolated from the good ones by spherical splines and all
+channels are re-referenced to their average; the ``BAD_ASR_…`` annotations
+stay, so epoching drops the epochs that overlap them. Without electrode
 positions the correlation criterion, ADJUST's spatial features and ICLabel
 cannot run (said so in the QC record) and bad channels are dropped instead
 of interpolated. A recording with no channel typed EEG (the reader types
@@ -70,8 +72,10 @@ class CleanResult:
         The fitted ICA with ``exclude`` set to the rejected components.
     qc : dict
         The QC record (docs/contracts.md, "QC record of the cleaning chain").
-    raw_before_asr, raw_after_asr : mne.io.BaseRaw
-        The band-passed recording before and after ASR (for validation against ground truth).
+    raw_before_asr : mne.io.BaseRaw
+        The resampled, band-passed recording, every channel, the bad ones marked in ``info["bads"]``.
+    raw_after_asr : mne.io.BaseRaw
+        The same after ASR, its rejected stretches annotated ``BAD_ASR_…`` (before ICA).
     """
 
     raw_clean: mne.io.BaseRaw
@@ -179,16 +183,16 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
         with stage("bandpass") as facts:
             filtered, done = bandpass_raw(resampled, params.bandpass)
             facts.update(done)
+        del resampled
         with stage("bad_channels") as facts:
-            bads = find_bad_channels(resampled, params.bad_channels)
+            bads = find_bad_channels(filtered, params.bad_channels)
             filtered.info["bads"] = list(bads.reasons)
             facts.update(bads.facts)
             qc["bad_channels"] = bads.reasons
-        del resampled
         with stage("asr") as facts:
             cleaned_asr, done = asr_raw(filtered, params.asr)
             facts.update(done)
-            qc["asr"] = {"share_changed": done["share_changed"], "cutoff": done["cutoff"]}
+            qc["asr"] = {name: done.get(name) for name in ("share_changed", "share_rejected", "cutoff", "skipped")}
         with stage("ica") as facts:
             fit_source = filtered if params.ica.fit_data == "before_asr" else cleaned_asr
             raw_ica = fit_source.copy().set_eeg_reference("average", projection=False, verbose="error")
@@ -233,14 +237,17 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
     return CleanResult(raw_clean=clean, ica=ica, qc=qc, raw_before_asr=filtered, raw_after_asr=cleaned_asr)
 
 
-def _save_outputs(result: CleanResult, clean_fif: Path, ica_fif: Path, qc_json: Path) -> None:
+def _save_fif(obj: mne.io.BaseRaw | mne.preprocessing.ICA, path: Path) -> None:
     with warnings.catch_warnings():
         # the temporary names atomic_path gives do not follow MNE's naming conventions
         warnings.filterwarnings("ignore", message=".*naming conventions.*")
-        with atomic_path(clean_fif) as tmp:
-            result.raw_clean.save(tmp, overwrite=True, verbose="error")
-        with atomic_path(ica_fif) as tmp:
-            result.ica.save(tmp, overwrite=True, verbose="error")
+        with atomic_path(path) as tmp:
+            obj.save(tmp, overwrite=True, verbose="error")
+
+
+def _save_outputs(result: CleanResult, clean_fif: Path, ica_fif: Path, qc_json: Path) -> None:
+    _save_fif(result.raw_clean, clean_fif)
+    _save_fif(result.ica, ica_fif)
     write_json(qc_json, result.qc)
 
 
@@ -282,6 +289,12 @@ def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_f
         result.qc["validation"] = _score(result, truth)
     outputs = {"clean": Path(clean_fif), "ica": Path(ica_fif), "qc": Path(qc_json)}
     _save_outputs(result, outputs["clean"], outputs["ica"], outputs["qc"])
+    if keep_stages:
+        outputs["filt"] = out_dir / f"{stem}_desc-filt_eeg.fif"
+        outputs["asr"] = out_dir / f"{stem}_desc-asr_eeg.fif"
+        _save_fif(result.raw_before_asr, outputs["filt"])
+        after_asr = result.raw_after_asr.copy().drop_channels(result.raw_after_asr.info["bads"])
+        _save_fif(after_asr, outputs["asr"])
     return outputs
 
 
@@ -307,10 +320,14 @@ def output_stem(path: str | PathLike) -> str:
 
 
 def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | PathLike | None = None,
-               ica_override: ComponentOverride | None = None) -> dict[str, Path]:
+               ica_override: ComponentOverride | None = None, keep_stages: bool = False) -> dict[str, Path]:
     """``neuroadapt clean FILE --out DIR``: the whole chain on one recording in any readable format.
 
-    Writes ``<stem>_desc-clean_eeg.fif``, ``<stem>_ica.fif`` and ``<stem>_qc.json`` in ``out_dir``.
+    Writes ``<stem>_desc-clean_eeg.fif``, ``<stem>_ica.fif`` and ``<stem>_qc.json`` in ``out_dir``;
+    with ``keep_stages`` also ``<stem>_desc-filt_eeg.fif`` (after resample and band-pass, every
+    channel, the bad ones marked) and ``<stem>_desc-asr_eeg.fif`` (after the bad channels' removal
+    and ASR, with its ``BAD_ASR_…`` annotations, before ICA), so that a stage can be held against
+    a reference from outside.
 
     Parameters
     ----------
@@ -321,11 +338,13 @@ def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | Pa
         Take the parameters from this manifest (default: the study's).
     ica_override : ComponentOverride | None
         Components of this recording's ICA to reject/keep regardless of ADJUST.
+    keep_stages : bool
+        Also write the intermediate stages' recordings.
 
     Returns
     -------
     dict
-        ``{"clean": …, "ica": …, "qc": …}`` paths.
+        ``{"clean": …, "ica": …, "qc": …}`` paths, and ``"filt"``, ``"asr"`` with ``keep_stages``.
     """
     path = Path(path)
     if manifest is None:
@@ -340,4 +359,10 @@ def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | Pa
     outputs = {"clean": out_dir / f"{stem}_desc-clean_eeg.fif", "ica": out_dir / f"{stem}_ica.fif",
                "qc": out_dir / f"{stem}_qc.json"}
     _save_outputs(result, outputs["clean"], outputs["ica"], outputs["qc"])
+    if keep_stages:
+        outputs["filt"] = out_dir / f"{stem}_desc-filt_eeg.fif"
+        outputs["asr"] = out_dir / f"{stem}_desc-asr_eeg.fif"
+        _save_fif(result.raw_before_asr, outputs["filt"])
+        after_asr = result.raw_after_asr.copy().drop_channels(result.raw_after_asr.info["bads"])
+        _save_fif(after_asr, outputs["asr"])
     return outputs

@@ -27,15 +27,18 @@ def ica_size(n_samples: int, rank: int, params: ICAParams) -> tuple[int, int]:
     """Number of components and decimation for a recording.
 
     The components are the data's rank, capped so that there are at least
-    ``min_samples_per_weight`` samples per unmixing weight; a long recording
-    is decimated to keep about ``fit_samples_per_weight`` samples per weight.
+    ``min_samples_per_weight`` samples per unmixing weight; with
+    ``fit_samples_per_weight`` set, a long recording is decimated to keep about
+    that many samples per weight (by default every sample is used).
 
     Returns
     -------
     n_components, decim : int
     """
     n_components = min(rank, int(np.sqrt(n_samples / params.min_samples_per_weight)))
-    decim = max(1, int(n_samples // (params.fit_samples_per_weight * n_components**2))) if n_components else 1
+    if params.fit_samples_per_weight is None or not n_components:
+        return n_components, 1
+    decim = max(1, int(n_samples // (params.fit_samples_per_weight * n_components**2)))
     return n_components, decim
 
 
@@ -45,7 +48,8 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
     Parameters
     ----------
     raw : mne.io.BaseRaw
-        Band-passed, ASR-cleaned recording; channels in ``info["bads"]`` are left out.
+        Band-passed, ASR-cleaned recording; channels in ``info["bads"]`` are left out, and so are
+        the stretches annotated ``BAD_…``.
     params : ICAParams
 
     Returns
@@ -60,12 +64,14 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
         When the data support fewer than two components.
     """
     picks = mne.pick_types(raw.info, eeg=True, exclude="bads")
-    probe = raw.get_data(picks=picks)[:, ::max(1, raw.n_times // RANK_PROBE_SAMPLES)]
-    rank = data_rank(probe, params.rank_tol)
-    n_components, decim = ica_size(raw.n_times, rank, params)
+    good = raw.get_data(picks=picks, reject_by_annotation="omit")
+    n_samples = good.shape[1]
+    rank = data_rank(good[:, ::max(1, n_samples // RANK_PROBE_SAMPLES)], params.rank_tol)
+    del good
+    n_components, decim = ica_size(n_samples, rank, params)
     if n_components < 2:
-        raise InputError(source_of(raw), f"{raw.n_times} samples of rank {rank} support {n_components} independent "
-                                         "component(s); ICA needs at least 2")
+        raise InputError(source_of(raw), f"{n_samples} samples (outside BAD annotations) of rank {rank} support "
+                                         f"{n_components} independent component(s); ICA needs at least 2")
     ica = mne.preprocessing.ICA(n_components=n_components, method=params.method,
                                 fit_params=dict(ortho=False, extended=True), rng=params.random_state,
                                 max_iter=params.max_iter)
