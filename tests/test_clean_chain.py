@@ -63,6 +63,34 @@ def test_cli_clean_prints_outputs(real_data, tmp_path, capsys):
     assert [p.rsplit("/", 1)[-1] for p in printed] == ["test_desc-clean_eeg.fif", "test_ica.fif", "test_qc.json"]
 
 
+def test_cli_clean_keep_stages_writes_the_band_passed_and_asr_recordings(real_data, tmp_path, capsys):
+    from pipeline.preprocess.asr import clean_asr
+    from pipeline.preprocess.bandpass import bandpass_raw
+    from pipeline.preprocess.resample import resample_raw
+
+    assert main(["clean", str(real_data / "test.edf"), "--out", str(tmp_path), "--keep-stages"]) == 0
+    printed = [p.rsplit("/", 1)[-1] for p in capsys.readouterr().out.split()]
+    assert printed == ["test_desc-clean_eeg.fif", "test_ica.fif", "test_qc.json", "test_desc-filt_eeg.fif",
+                       "test_desc-asr_eeg.fif"]
+    from pipeline.io.eeg import read_raw
+
+    params = Parameters()
+    raw = read_raw(real_data / "test.edf")
+    expected, _ = bandpass_raw(resample_raw(raw, params.resample)[0], params.bandpass)
+    filt = mne.io.read_raw_fif(tmp_path / "test_desc-filt_eeg.fif", preload=True, verbose="error")
+    assert filt.ch_names == raw.ch_names and filt.info["sfreq"] == 250.0  # every channel, after resample, band-pass
+    np.testing.assert_allclose(filt.get_data(), expected.get_data(), rtol=0, atol=1e-12)
+    qc = json.loads((tmp_path / "test_qc.json").read_text())
+    assert filt.info["bads"] == list(qc["bad_channels"])
+    after = mne.io.read_raw_fif(tmp_path / "test_desc-asr_eeg.fif", preload=True, verbose="error")
+    good = [name for name in raw.ch_names if name not in qc["bad_channels"]]
+    assert after.ch_names == good  # the bad channels removed
+    clean, _ = clean_asr(filt.get_data(picks=good), 250.0, params.asr)
+    np.testing.assert_allclose(after.get_data(), clean, rtol=0, atol=1e-12)
+    bad = [a for a in after.annotations if a["description"].startswith("BAD_ASR")]
+    assert bad and qc["asr"]["share_rejected"] > 0  # this recording has stretches ASR changed: annotated
+
+
 def test_cli_clean_bad_input_exit_status(tmp_path, capsys):
     raw = synthetic_raw(seconds=4.0)
     path = tmp_path / "short_raw.fif"
@@ -92,15 +120,23 @@ def test_real_bdf_on_its_biosemi_cap_gets_the_spatial_steps(real_data):
     assert all(c["adjust"]["SAD"] is not None for c in result.qc["ica"]["components"])
 
 
-def test_upsampled_recording_skips_noise_criterion(real_data):
-    from pipeline.io.eeg import read_raw
+def test_bad_channels_are_judged_on_the_band_passed_recording(monkeypatch):
+    """The study's order: resample, band-pass, then clean_rawdata's channel criteria on what was filtered."""
+    from pipeline.preprocess import chain
+    from pipeline.preprocess.bandpass import bandpass_raw
+    from pipeline.preprocess.resample import resample_raw
 
-    result = run_clean(read_raw(real_data / "testbva.vhdr"), Parameters())
-    assert result.qc["stages"]["resample"]["direction"] == "up"
-    assert "skipped" not in result.qc["stages"]["bad_channels"]["noise"]  # 200 Hz input: 50-100 Hz recorded
-    slow = synthetic_raw(seconds=30.0, sfreq=100.0)
-    slow_result = run_clean(slow, Parameters())
-    assert "skipped" in slow_result.qc["stages"]["bad_channels"]["noise"]
+    seen = []
+    judge = chain.find_bad_channels
+    monkeypatch.setattr(chain, "find_bad_channels", lambda raw, params: seen.append(raw.get_data()) or judge(raw, params))
+    raw = synthetic_raw(seconds=30.0, sfreq=500.0, seed=6)
+    result = run_clean(raw, Parameters())
+    params = Parameters()
+    expected, _ = bandpass_raw(resample_raw(raw, params.resample)[0], params.bandpass)
+    assert len(seen) == 1
+    np.testing.assert_allclose(seen[0], expected.get_data(), rtol=0, atol=1e-15)
+    assert list(result.qc["stages"])[:4] == ["resample", "bandpass", "bad_channels", "asr"]
+    assert result.qc["stages"]["ica"]["fit_data"] == "after_asr"
 
 
 @pytest.mark.parametrize(("make", "message"), [

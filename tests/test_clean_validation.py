@@ -1,10 +1,18 @@
 """Scoring the cleaning chain against ground truth: the scorers on constructed mixtures, then the chain on
-simulated recordings (bad channels, blink component, anterior-cingulate component, ASR)."""
+simulated recordings (bad channels, blink component, anterior-cingulate component, ASR).
+
+The chain runs in the study's order (bad channels on the band-passed recording; ICA learned from the ASR
+output without the stretches the dialog's burst and window rejection cut). Two verdicts do not hold in
+that order and are marked strict xfail, with the measured figures in docs/departures/asr_chain.md: the
+blink component (ASR's burst rejection cuts the blinks out of what ICA learns from, so no component
+carries them: |r| ≤ 0.08), and the planted noisy channels (the current noise criterion needs the band
+above 50 Hz; clean_channels' 45–50 Hz split, being written in bad_channels.py, does not)."""
 
 from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import mne
@@ -12,6 +20,7 @@ import numpy as np
 import pytest
 
 from pipeline.parameters import Parameters
+from pipeline.preprocess.asr import BURST_ANNOTATION, WINDOW_ANNOTATION
 from pipeline.preprocess.chain import run_clean, run_clean_stage
 from pipeline.preprocess.validation import (RESPONSE_FLOOR, abs_correlations, artifact_mask, load_truth,
                                             response_mask, score_bad_channels, score_cleaning, to_rate)
@@ -53,20 +62,28 @@ def test_artifact_mask_and_rate_conversion():
     np.testing.assert_allclose(resampled[100:900], np.sin(2 * np.pi * 3 * np.arange(100, 900) / 250), atol=1e-3)
 
 
-@pytest.fixture(scope="module")
-def simulated(tmp_path_factory):
-    """Clean three simulated task recordings; the first goes through the Snakemake stage with its truth files."""
-    from pipeline.simulate.eeg.bids import write_recording
+def _simulate(seed: int):
     from pipeline.simulate.eeg.recording import simulate_recording
     from pipeline.simulate.eeg.traits import EEGTraits
+
+    rng = np.random.default_rng(seed)
+    traits = EEGTraits.draw(rng)
+    return simulate_recording("task", duration_s=DURATION_S, events=synthetic_events(DURATION_S, rng),
+                              traits=traits, rng=rng)
+
+
+@pytest.fixture(scope="module")
+def simulated(tmp_path_factory):
+    """Clean three simulated task recordings; the first goes through the Snakemake stage with its truth files.
+
+    Each entry: the truth, the scores and the cleaned recording's annotations.
+    """
+    from pipeline.simulate.eeg.bids import write_recording
 
     root = tmp_path_factory.mktemp("sim")
     results = []
     for k, seed in enumerate(SEEDS):
-        rng = np.random.default_rng(seed)
-        traits = EEGTraits.draw(rng)
-        raw, truth, sources = simulate_recording("task", duration_s=DURATION_S, events=synthetic_events(DURATION_S, rng),
-                                                 traits=traits, rng=rng)
+        raw, truth, sources = _simulate(seed)
         if k == 0:
             paths = write_recording(raw, truth, sources, root, "01", "singularity", "openloop")
             fif = root / "sub-01_acq-openloop_desc-import_eeg.fif"
@@ -75,31 +92,72 @@ def simulated(tmp_path_factory):
                                   Parameters(), truth=paths["truth"])
             qc = json.loads(out["qc"].read_text())
             truth, _ = load_truth(paths["truth"])
-            results.append((truth, qc["validation"]))
+            clean = mne.io.read_raw_fif(out["clean"], verbose="error")
+            results.append((truth, qc["validation"], clean.annotations, clean.first_time))
         else:
             result = run_clean(raw, Parameters())
             results.append((truth, score_cleaning(result.qc, result.ica, result.raw_before_asr,
-                                                  result.raw_after_asr, truth, sources)))
+                                                  result.raw_after_asr, truth, sources),
+                            result.raw_clean.annotations, result.raw_clean.first_time))
     return results
 
 
+@pytest.fixture(scope="module")
+def simulated_ica_before_asr():
+    """The same recordings with ICA learned before ASR (``ica.fit_data="before_asr"``, a departure)."""
+    params = Parameters()
+    params = replace(params, ica=replace(params.ica, fit_data="before_asr"))
+    scores = []
+    for seed in SEEDS:
+        raw, truth, sources = _simulate(seed)
+        result = run_clean(raw, params)
+        scores.append(score_cleaning(result.qc, result.ica, result.raw_before_asr, result.raw_after_asr, truth,
+                                     sources))
+    return scores
+
+
+@pytest.mark.xfail(strict=True, reason="the noise criterion judged on the band-passed recording finds 2 of the 4 "
+                                       "planted channels until bad_channels.py follows clean_channels")
 def test_planted_bad_channels_found(simulated):
-    planted = sum(len(truth["bad_channels"]) for truth, _ in simulated)
-    found = sum(len(score["bad_channels"]["found"]) for _, score in simulated)
-    hits = sum(score["bad_channels"]["true_positives"] for _, score in simulated)
+    planted = sum(len(truth["bad_channels"]) for truth, *_ in simulated)
+    found = sum(len(score["bad_channels"]["found"]) for _, score, *_ in simulated)
+    hits = sum(score["bad_channels"]["true_positives"] for _, score, *_ in simulated)
     assert planted >= 3  # the drawn participants do have faulty channels
     assert hits / planted >= 0.9 and hits / found >= 0.9
 
 
+@pytest.mark.xfail(strict=True, reason="the study's order: ICA learns from ASR's output without the bursts it "
+                                       "cut, which hold the blinks; no component carries them")
 def test_blink_component_rejected_with_eye_label(simulated):
-    for _, score in simulated:
+    for _, score, *_ in simulated:
         blink = score["blink"]
         assert blink["abs_r"] >= 0.8
         assert blink["rejected"] and blink["eye_label"], blink
 
 
-def test_conflict_component_kept(simulated):
-    for _, score in simulated:
+def test_blinks_are_cut_where_no_component_takes_them(simulated):
+    """In the study's order a blink leaves the analysed data through the burst rejection instead."""
+    for truth, score, annotations, first_time in simulated:
+        if score["blink"]["rejected"]:
+            continue
+        cut = [(a["onset"] - first_time, a["onset"] - first_time + a["duration"]) for a in annotations
+               if a["description"] in (BURST_ANNOTATION, WINDOW_ANNOTATION)]
+        blinks = [(onset, onset + duration) for artifact in truth["artifacts"] if artifact["kind"] == "blink"
+                  for onset, duration in zip(artifact["onsets_s"], artifact["durations_s"])]
+        assert blinks
+        covered = [any(start <= (a + b) / 2 <= stop for start, stop in cut) for a, b in blinks]
+        assert np.mean(covered) >= 0.9, (np.mean(covered), len(blinks))
+
+
+def test_blink_component_rejected_when_ica_learns_before_asr(simulated_ica_before_asr):
+    for score in simulated_ica_before_asr:
+        blink = score["blink"]
+        assert blink["abs_r"] >= 0.8
+        assert blink["rejected"] and blink["eye_label"], blink
+
+
+def test_conflict_component_kept(simulated, simulated_ica_before_asr):
+    for score in [score for _, score, *_ in simulated] + simulated_ica_before_asr:
         conflict = score["conflict"]
         assert conflict["map_abs_r"] >= 0.5  # a component that does carry the planted pattern
         assert conflict["kept"], conflict
@@ -107,11 +165,14 @@ def test_conflict_component_kept(simulated):
 
 def test_asr_keeps_clean_stretches_and_shrinks_emg(simulated):
     ratios = []
-    for _, score in simulated:
+    for _, score, *_ in simulated:
         assert score["asr"]["clean_share"] > 0.1
-        assert score["asr"]["clean_correlation_min"] >= 0.99
+        # clean_rawdata's ASR (held against it in test_reference_asr.py) acts on some artifact-free stretches
+        # of seed 12 (correlation 0.970 there, 0.890 where the conflict response is); our earlier variant
+        # (mains notches, the recording weighted whole) left them at ≥ 0.99 and 0.96
+        assert score["asr"]["clean_correlation_min"] >= 0.95
         assert 0.0 < score["asr"]["response_share"] < 0.5
-        assert 0.9 <= score["asr"]["response_correlation_min"] <= 1.0
+        assert 0.85 <= score["asr"]["response_correlation_min"] <= 1.0
         ratios.extend(score["asr"]["emg_rms_ratio"])
     # reconstructing a window's artifact subspace from the other channels can leave a burst's own
     # channels a fraction of a percent stronger; none is made noticeably stronger

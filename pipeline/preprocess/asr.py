@@ -387,8 +387,11 @@ def calibrate_asr(data: np.ndarray, sfreq: float, params: ASRParams, path: str |
     except (IndexError, TypeError, ValueError):  # the reference's clean_windows errors in the same cases
         mask = None
     whole = mask is None or mask.sum() / sfreq < params.min_clean_calibration_s
-    if whole:
+    if mask is None:
         logger.warning("no clean calibration windows could be chosen: calibrating ASR on the whole recording")
+    elif whole:
+        logger.warning("only %.1f s of clean calibration windows (min_clean_calibration_s = %g): calibrating ASR on "
+                       "the whole recording", mask.sum() / sfreq, params.min_clean_calibration_s)
     reference = data if whole else data[:, mask]
     M, T, zi, blocksize = asr_calibrate(reference, sfreq, params, path)
     return ASRCalibration(M=M, T=T, weighting=spectral_weighting(sfreq, params), zi=zi,

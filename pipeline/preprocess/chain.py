@@ -289,12 +289,6 @@ def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_f
         result.qc["validation"] = _score(result, truth)
     outputs = {"clean": Path(clean_fif), "ica": Path(ica_fif), "qc": Path(qc_json)}
     _save_outputs(result, outputs["clean"], outputs["ica"], outputs["qc"])
-    if keep_stages:
-        outputs["filt"] = out_dir / f"{stem}_desc-filt_eeg.fif"
-        outputs["asr"] = out_dir / f"{stem}_desc-asr_eeg.fif"
-        _save_fif(result.raw_before_asr, outputs["filt"])
-        after_asr = result.raw_after_asr.copy().drop_channels(result.raw_after_asr.info["bads"])
-        _save_fif(after_asr, outputs["asr"])
     return outputs
 
 

@@ -64,7 +64,7 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
         When the data support fewer than two components.
     """
     picks = mne.pick_types(raw.info, eeg=True, exclude="bads")
-    good = raw.get_data(picks=picks, reject_by_annotation="omit")
+    good = raw.get_data(picks=picks, reject_by_annotation="omit", verbose="error")
     n_samples = good.shape[1]
     rank = data_rank(good[:, ::max(1, n_samples // RANK_PROBE_SAMPLES)], params.rank_tol)
     del good
