@@ -128,7 +128,12 @@ def test_bad_channels_are_judged_on_the_band_passed_recording(monkeypatch):
 
     seen = []
     judge = chain.find_bad_channels
-    monkeypatch.setattr(chain, "find_bad_channels", lambda raw, params: seen.append(raw.get_data()) or judge(raw, params))
+
+    def spy(raw, params):
+        seen.append(raw.get_data())
+        return judge(raw, params)
+
+    monkeypatch.setattr(chain, "find_bad_channels", spy)
     raw = synthetic_raw(seconds=30.0, sfreq=500.0, seed=6)
     result = run_clean(raw, Parameters())
     params = Parameters()

@@ -386,7 +386,7 @@ def calibrate_asr(data: np.ndarray, sfreq: float, params: ASRParams, path: str |
                                       params)
     except (IndexError, TypeError, ValueError):  # the reference's clean_windows errors in the same cases
         mask = None
-    whole = mask is None or mask.sum() / sfreq < params.min_clean_calibration_s
+    whole = bool(mask is None or mask.sum() / sfreq < params.min_clean_calibration_s)
     if mask is None:
         logger.warning("no clean calibration windows could be chosen: calibrating ASR on the whole recording")
     elif whole:
@@ -444,7 +444,7 @@ def process_asr(data: np.ndarray, sfreq: float, calibration: ASRCalibration,
     n_channels, n_samples = data.shape
     window, lookahead, step = processing_geometry(n_channels, sfreq, params)
     # clean_asr reflects the end by half a window; asr_process prefixes its carry, the start's reflection
-    end = 2 * data[:, -1:] - data[:, -2:-2 - lookahead:-1] if n_samples > lookahead else data[:, ::-1]
+    end = 2 * data[:, -1:] - data[:, -2:-2 - lookahead:-1]
     signal = np.concatenate([data, end], axis=1)
     total = signal.shape[1]
     carry = 2 * data[:, :1] - signal[:, (np.arange(lookahead, 0, -1)) % total]
@@ -511,8 +511,7 @@ def clean_asr(data: np.ndarray, sfreq: float, params: ASRParams, path: str | Non
 def burst_mask(before_uv: np.ndarray, after_uv: np.ndarray) -> np.ndarray:
     """Samples the dialog's burst rejection keeps: unchanged by ASR, in runs of more than ``MIN_KEPT_RUN``."""
     keep = np.sum(np.abs(before_uv - after_uv), axis=0) < UNCHANGED_UV
-    edges = np.flatnonzero(np.diff(np.concatenate([[False], keep, [False]]).astype(int)))
-    for start, stop in zip(edges[::2], edges[1::2]):
+    for start, stop in _runs(keep):
         if stop - 1 - start < MIN_KEPT_RUN:
             keep[start:stop] = False
     return keep
