@@ -59,11 +59,11 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 #   bad_channels: {flatline_s: 5.0, flat_jitter: 4.440892098500626e-15, flat_amplitude_ratio: 0.05, highpass_hz: 0.5,
 #     correlation: 0.8, correlation_window_s: 5.0, max_bad_time: 0.5, ransac_samples: 50, ransac_fraction: 0.25,
 #     ransac_seed: 435656, line_noise_z: 4.0, noise_split_hz: 50.0, min_channels: 4, max_bad_share: 0.5}
-#   asr: {cutoff: 20.0, calibration_z_range: [-.inf, 5.5], calibration_max_bad_channels: 0.075,
+#   asr: {cutoff: 20.0, calibration_z_range: [null, 5.5], calibration_max_bad_channels: 0.075,
 #     calibration_window_s: 1.0, min_clean_calibration_s: 0.0, threshold_window_s: 0.5, window_overlap: 0.66,
 #     min_clean_fraction: 0.25, max_dropout_fraction: 0.1, maxmem_mb: 64.0, line_freq_hz: null,
 #     line_notch_width_hz: 2.0, processing_window_s: 0.5, max_dims: 0.66, burst_rejection: true,
-#     window_criterion: 0.25, window_criterion_z_range: [-.inf, 7.0]}
+#     window_criterion: 0.25, window_criterion_z_range: [null, 7.0]}
 #   ica: {method: picard, random_state: 97, max_iter: 500, fit_data: after_asr, rank_tol: 1.0e-06, min_samples_per_weight: 20.0,
 #     fit_samples_per_weight: null}
 #   adjust: {epoch_s: 5.0, mev_trim_fraction: 0.01, mev_trim_min_epochs: 100, gdsf_neighbours: 10, gdsf_sphere_radius: 85.0,

@@ -102,9 +102,10 @@ class ASRParams:
 
     cutoff: Annotated[float, Gt(0)] = 20.0
     """Burst criterion k in standard deviations (the EEGLAB dialog's default, which most users run)."""
-    calibration_z_range: tuple[float, float] = (float("-inf"), 5.5)
+    calibration_z_range: tuple[float | None, float | None] = (None, 5.5)
     """Tolerated range of a channel's window-RMS z-score in a calibration window (clean_artifacts'
-    ``BurstCriterionRefTolerances``; ``clean_asr`` called alone defaults to (−3.5, 5.5))."""
+    ``BurstCriterionRefTolerances``, ``[-Inf 5.5]``; ``clean_asr`` called alone defaults to
+    (−3.5, 5.5)). None: no bound on that side (clean_rawdata's ±Inf)."""
     calibration_max_bad_channels: float = 0.075
     """Largest share of channels outside ``calibration_z_range`` in a calibration window (7.5 %)."""
     calibration_window_s: float = 1.0
@@ -145,8 +146,9 @@ class ASRParams:
     """The dialog's "Additional removal of bad data periods" (ticked by default): a 1-s window of the
     data left after the burst rejection in which more than this share of the channels lie outside
     ``window_criterion_z_range`` is annotated ``BAD_ASR_window``. None: no window rejection."""
-    window_criterion_z_range: tuple[float, float] = (float("-inf"), 7.0)
-    """Tolerated channel RMS z-score range of the window rejection (the dialog's "-Inf 7")."""
+    window_criterion_z_range: tuple[float | None, float | None] = (None, 7.0)
+    """Tolerated channel RMS z-score range of the window rejection (the dialog's ``[-Inf 7]``);
+    None: no bound on that side."""
 
 
 @dataclass(frozen=True)

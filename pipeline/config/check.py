@@ -443,7 +443,9 @@ class _Checker:
         if origin is tuple and isinstance(value, list) and len(value) == len(args):
             items = [self.parameter_value(item, arg, f"{keypath}[{i}]", line) for i, (item, arg)
                      in enumerate(zip(value, args))]
-            return None if any(item is None for item in items) else tuple(items)
+            if any(item is None for item in items):
+                return None
+            return tuple(None if item is _NULL else item for item in items)  # null: that side unbounded
         if origin is tuple:
             expected = f"a list of {len(args)} numbers"
         elif origin is dict:

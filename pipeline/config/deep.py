@@ -25,6 +25,7 @@ def _eeg_problems(path: Path, role: str, params: Parameters) -> Iterator[str]:
     import mne
 
     from pipeline.io.eeg import read_raw
+    from pipeline.preprocess.chain import minimum_duration_s
     from pipeline.preprocess.epochs import SIGMA_MARKERS
 
     try:
@@ -41,10 +42,10 @@ def _eeg_problems(path: Path, role: str, params: Parameters) -> Iterator[str]:
                f"{params.bad_channels.min_channels} the bad-channel detection needs")
     if params.channel not in raw.ch_names:
         yield f"{path}: has no channel {params.channel} (parameters.channel), which the per-channel analysis reads"
-    duration = raw.n_times / sfreq
-    if duration < params.asr.min_calibration_s:
-        yield (f"{path}: {duration:.1f} s long, shorter than the {params.asr.min_calibration_s:g} s ASR needs "
-               "(parameters.asr.min_calibration_s)")
+    duration, needed = raw.n_times / sfreq, minimum_duration_s(params)
+    if duration < needed:
+        yield (f"{path}: {duration:.1f} s long, shorter than the {needed:g} s the cleaning chain needs "
+               "(one bad-channel correlation window, two ADJUST epochs)")
     if role in TASK_ROLES and not set(raw.annotations.description) & set(SIGMA_MARKERS):
         seen = sorted(set(raw.annotations.description))
         yield (f"{path}: no σ-threshold markers {list(SIGMA_MARKERS)}, which the epochs are cut after "

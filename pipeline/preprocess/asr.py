@@ -181,8 +181,8 @@ def _z_bounds(quants: np.ndarray, shape: float) -> np.ndarray:
     return sign * gammaincinv(1 / shape, sign * (2 * quants - 1)) ** (1 / shape)
 
 
-def clean_windows_mask(data: np.ndarray, sfreq: float, max_bad_channels: float, z_range: tuple[float, float],
-                       params: ASRParams) -> np.ndarray:
+def clean_windows_mask(data: np.ndarray, sfreq: float, max_bad_channels: float,
+                       z_range: tuple[float | None, float | None], params: ASRParams) -> np.ndarray:
     """Samples clean_rawdata's ``clean_windows`` keeps.
 
     Parameters
@@ -191,8 +191,8 @@ def clean_windows_mask(data: np.ndarray, sfreq: float, max_bad_channels: float, 
     sfreq : float
     max_bad_channels : float
         Share of channels (below 1) or number of channels that may lie outside ``z_range`` in a kept window.
-    z_range : (float, float)
-        Tolerated range of a channel's window-RMS z-score.
+    z_range : (float | None, float | None)
+        Tolerated range of a channel's window-RMS z-score; None leaves that side unbounded.
     params : ASRParams
         ``calibration_window_s``, ``window_overlap`` and the distribution fit's settings.
 
@@ -215,10 +215,11 @@ def clean_windows_mask(data: np.ndarray, sfreq: float, max_bad_channels: float, 
         z[c] = (rms[c] - mu) / sigma
     ordered = np.sort(z, axis=0)
     bad = np.zeros(offsets.size, dtype=bool)
-    if max(z_range) > 0:
-        bad |= ordered[n_channels - 1 - n_bad] > max(z_range)
-    if min(z_range) < 0:
-        bad |= ordered[n_bad] < min(z_range)
+    low, high = (-np.inf if z_range[0] is None else z_range[0]), (np.inf if z_range[1] is None else z_range[1])
+    if high > 0:
+        bad |= ordered[n_channels - 1 - n_bad] > high
+    if low < 0:
+        bad |= ordered[n_bad] < low
     mask = np.ones(n_samples, dtype=bool)
     for offset in offsets[bad]:
         mask[offset:offset + window] = False

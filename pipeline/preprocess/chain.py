@@ -113,6 +113,11 @@ def rejection_rules(adjust: AdjustResult, override: ComponentOverride | None) ->
     return dict(sorted(rules.items()))
 
 
+def minimum_duration_s(params: Parameters) -> float:
+    """The shortest recording the chain cleans, s: one bad-channel correlation window, two ADJUST epochs."""
+    return max(params.bad_channels.correlation_window_s, 2 * params.adjust.epoch_s)
+
+
 def _eeg_only(raw: mne.io.BaseRaw, params: Parameters) -> mne.io.BaseRaw:
     path = source_of(raw)
     picks = mne.pick_types(raw.info, eeg=True, exclude=[])
@@ -127,7 +132,7 @@ def _eeg_only(raw: mne.io.BaseRaw, params: Parameters) -> mne.io.BaseRaw:
     eeg.info["bads"] = []
     if not np.all(np.isfinite(eeg._data)):
         raise InputError(path, "the EEG contains NaN or infinite samples")
-    min_s = max(params.bad_channels.correlation_window_s, 2 * params.adjust.epoch_s)
+    min_s = minimum_duration_s(params)
     if eeg.times[-1] + 1 / eeg.info["sfreq"] < min_s:
         raise InputError(path, f"recording of {eeg.n_times / eeg.info['sfreq']:.2f} s is shorter than the "
                                f"{min_s:g} s the cleaning chain needs (two {params.adjust.epoch_s:g}-s ADJUST epochs)")
