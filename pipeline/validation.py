@@ -6,8 +6,10 @@ section, one verdict per stage:
 
 - screening: the recordings the simulator corrupted are the ones excluded;
 - cleaning: planted bad channels found (recall, precision over all
-  recordings), the blink component rejected with an eye label, the
-  anterior-cingulate component kept, ASR leaving clean stretches untouched
+  recordings), the blinks removed from the analysed data (a blink component
+  rejected with an eye label, or the blinks inside the stretches ASR's
+  rejection removed), the anterior-cingulate component kept, ASR leaving the
+  clean stretches it keeps untouched
   and shrinking EMG (each recording's ``qc["validation"]``, pooled); how
   much ASR changed the planted conflict responses is reported beside it
   (``response_correlation_min``), without a verdict;
@@ -39,6 +41,10 @@ logger = logging.getLogger(__name__)
 
 BLINK_MIN_ABS_R = 0.8
 """A blink component must correlate at least this well with the planted blink (issue 6)."""
+BLINKS_MIN_REJECTED_SHARE = 0.9
+"""Where no component carries the blinks, at least this share of them must lie in stretches ASR's burst or
+window rejection removed (the study's order: ICA learns after that rejection, so the blinks leave the
+analysed data through it instead)."""
 ASR_MIN_CLEAN_CORRELATION = 0.99
 """ASR must leave artifact-free stretches at least this correlated with its input (issue 6)."""
 DIPOLE_MAX_DISTANCE_MM = 15.0
@@ -75,7 +81,7 @@ def score_screening(manifest: Manifest, screen_files: Iterable[str | PathLike]) 
 def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
     """Pool the per-recording cleaning scores (``qc["validation"]``) into the issue's criteria."""
     planted = found = hits = 0
-    blinks, conflicts, correlations, responses, emg = [], [], [], [], []
+    blinks, blinks_by_asr, conflicts, correlations, responses, emg = [], [], [], [], [], []
     for path in qc_files:
         scores = _read_json(path).get("validation")
         if not scores:
@@ -86,7 +92,10 @@ def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
         hits += channels["true_positives"]
         if scores.get("blink"):
             blink = scores["blink"]
-            blinks.append(blink["abs_r"] >= BLINK_MIN_ABS_R and blink["rejected"] and blink["eye_label"])
+            as_component = blink["abs_r"] >= BLINK_MIN_ABS_R and blink["rejected"] and blink["eye_label"]
+            by_asr = (blink.get("rejected_by_asr_share") or 0.0) >= BLINKS_MIN_REJECTED_SHARE
+            blinks.append(as_component or by_asr)
+            blinks_by_asr.append(by_asr and not as_component)
         if scores.get("conflict"):
             conflicts.append(bool(scores["conflict"]["kept"]))
         if scores["asr"]["clean_correlation_min"] is not None:
@@ -100,7 +109,8 @@ def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
         "bad_channels": {"planted": planted, "found": found, "true_positives": hits, "recall": recall,
                          "precision": precision,
                          "passed": (recall is None or recall >= 0.9) and (precision is None or precision >= 0.9)},
-        "blink": {"recordings": len(blinks), "rejected_as_eye": int(sum(blinks)), "passed": all(blinks)},
+        "blink": {"recordings": len(blinks), "removed": int(sum(blinks)), "removed_by_asr": int(sum(blinks_by_asr)),
+                  "passed": all(blinks)},
         "conflict_component": {"recordings": len(conflicts), "kept": int(sum(conflicts)), "passed": all(conflicts)},
         "asr": {"clean_correlation_min": min(correlations) if correlations else None,
                 "response_correlation_min": min(responses) if responses else None,

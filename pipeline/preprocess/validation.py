@@ -6,12 +6,16 @@ this: the chain itself never sees the truth. Scores:
 - bad channels: recall and precision of the planted ones;
 - blinks: the component whose activation correlates best with the planted
   blink source (resampled and band-passed like the recording), its |r|, and whether it was rejected with a blink or eye label;
+  and the share of planted blinks that ASR's burst or window rejection took out of the analysed data
+  (in the study's order ICA learns after that rejection, so a blink leaves either way);
 - the conflict (anterior-cingulate) source: the component whose scalp map
   correlates best with the planted (average-referenced) pattern — its evoked
   time course is too sparse to pick a component by — and whether it was kept;
-- ASR: per-channel correlation between its input and output on stretches
-  without transient artifacts, and the RMS ratio (output/input) within the
-  planted EMG bursts on the channels they reach. The recording's first and
+- ASR: per-channel correlation between its input and output on the stretches
+  without transient artifacts that its rejection kept (what the later stages
+  analyse), the share of artifact-free samples the rejection removed (clean EEG
+  lost), and the RMS ratio (output/input) within the planted EMG bursts on the
+  channels they reach. The recording's first and
   last half band-pass FIR length (plus the same margin) do not count as
   artifact-free either: there the band-passed input is the filter's response
   to its padding rather than the recorded EEG (a transient of tens of µV where
@@ -31,6 +35,7 @@ from scipy.signal import resample_poly
 
 from pipeline.errors import InputError
 from pipeline.preprocess.adjust import BLINK, HORIZONTAL_EYE, VERTICAL_EYE
+from pipeline.preprocess.asr import BURST_ANNOTATION, WINDOW_ANNOTATION
 
 #: Artifact kinds that come and go (line noise and drift last the whole recording).
 TRANSIENT_KINDS = ("blink", "saccade", "emg", "pop")
@@ -89,6 +94,24 @@ def artifact_mask(truth: dict, sfreq: float, n_times: int, kinds: tuple[str, ...
                 start = max(0, int((onset - margin_s) * sfreq))
                 mask[start:max(start, int(np.ceil((onset + duration + margin_s) * sfreq)))] = True
     return mask
+
+
+def rejected_mask(raw: mne.io.BaseRaw) -> np.ndarray:
+    """Samples that ASR's burst or window rejection annotated: left out of ICA and of the epochs."""
+    mask = np.zeros(raw.n_times, dtype=bool)
+    for annotation in raw.annotations:
+        if annotation["description"] in (BURST_ANNOTATION, WINDOW_ANNOTATION):
+            start = max(0, round((annotation["onset"] - raw.first_time) * raw.info["sfreq"]))
+            mask[start:start + max(1, round(annotation["duration"] * raw.info["sfreq"]))] = True
+    return mask
+
+
+def blinks_rejected_share(truth: dict, rejected: np.ndarray, sfreq: float) -> float | None:
+    """Share of the planted blinks whose midpoint lies in a stretch ASR's rejection removed (None: no blinks)."""
+    middles = [onset + duration / 2 for artifact in truth["artifacts"] if artifact["kind"] == "blink"
+               for onset, duration in zip(artifact["onsets_s"], artifact["durations_s"])]
+    inside = [rejected[min(int(t * sfreq), rejected.size - 1)] for t in middles]
+    return float(np.mean(inside)) if inside else None
 
 
 def response_mask(course: np.ndarray | None, n_times: int, sfreq: float, margin_s: float) -> np.ndarray:
@@ -167,10 +190,12 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
         resampled = to_rate(course, truth["sfreq"], sfreq, n_times)
         return mne.filter.filter_data(resampled, sfreq, band["l_freq"], band["h_freq"], verbose="error")
 
+    rejected = rejected_mask(raw_after_asr)
     blink = planted("blink")
     scores["blink"] = None if blink is None else _component_match(activations, blink, components)
     if scores["blink"] is not None:
         scores["blink"]["eye_label"] = any(label in EYE_LABELS for label in scores["blink"]["labels"])
+        scores["blink"]["rejected_by_asr_share"] = blinks_rejected_share(truth, rejected, sfreq)
     conflict = planted("conflict")
     scores["conflict"] = None
     if conflict is not None:
@@ -186,8 +211,8 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
     before, after = raw_before_asr.get_data(picks=picks), raw_after_asr.get_data(picks=picks)
     artifact_free = ~artifact_mask(truth, sfreq, n_times, TRANSIENT_KINDS, ARTIFACT_MARGIN_S)
     artifact_free &= ~edge_mask(n_times, sfreq, band["filter_length"], ARTIFACT_MARGIN_S)
-    responses = response_mask(conflict, n_times, sfreq, RESPONSE_MARGIN_S) & artifact_free
-    clean = artifact_free & ~responses
+    responses = response_mask(conflict, n_times, sfreq, RESPONSE_MARGIN_S) & artifact_free & ~rejected
+    clean = artifact_free & ~responses & ~rejected
     correlations = _channel_correlations(before, after, clean)
     response_correlations = _channel_correlations(before, after, responses)
     names = [raw_after_asr.ch_names[i] for i in picks]
@@ -202,6 +227,7 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
             rms_after = np.sqrt(np.mean(after[np.ix_(rows, inside)] ** 2))
             emg_ratios.append(float(rms_after / rms_before))
     scores["asr"] = {"clean_share": float(clean.mean()),
+                     "clean_rejected_share": float((artifact_free & rejected).sum() / max(artifact_free.sum(), 1)),
                      "clean_correlation_min": min(correlations) if correlations else None,
                      "clean_correlation_median": float(np.median(correlations)) if correlations else None,
                      "response_share": float(responses.mean()),
