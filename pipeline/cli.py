@@ -123,6 +123,64 @@ def _plot_trial(args: argparse.Namespace) -> int:
     return 0
 
 
+def _online_arguments(parser: argparse.ArgumentParser) -> None:
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--simulate", action="store_true",
+                        help="run the simulated robot (125 Hz) and EEG (1000 Hz) as live LSL sources")
+    source.add_argument("--replay", metavar="RECORDING", help="replay a recording (any readable format) at its own rate")
+    parser.add_argument("--out", required=True, help="the session's folder (must not exist or be empty)")
+    parser.add_argument("--trials", type=int, default=100, help="closed-loop trials with --simulate (default: %(default)s)")
+    parser.add_argument("--conflict-net", metavar="PT",
+                        help="the trained DeepConvNet (.pt with its .json); with --simulate, trained on the quick "
+                             "preset's earlier study and cached there when missing (default: beside --out)")
+    parser.add_argument("--seed", type=int, default=42, help="random seed of the simulated session (default: %(default)s)")
+    parser.add_argument("--participant", default="01", help="BIDS label of the simulated participant (default: %(default)s)")
+    parser.add_argument("--short-trials", action="store_true",
+                        help="reaches of about 3 s instead of the study's 9 s (for tests and quick looks)")
+    parser.add_argument("--act-before-learning", action="store_true",
+                        help="send the next sigma_1 before the agent learns from the trial (a policy one trial "
+                             "behind, the gradient steps out of the latency path)")
+    parser.add_argument("--markers", nargs="+", metavar="LABEL",
+                        help="marker labels that arm an epoch (default: the four sigma-threshold markers)")
+
+
+@command("online", "run the closed loop live over Lab Streaming Layer (loopback only) and measure its latency",
+         _online_arguments)
+def _online(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from pipeline.online.loop import LoopParams
+    from pipeline.online.session import SHORT_TRIALS, run_replay, run_simulated
+    from pipeline.simulate.operator import OperatorParams
+
+    loop = replace(LoopParams(), act_before_learning=args.act_before_learning)
+    if args.markers is not None:
+        loop = replace(loop, epoch_labels=tuple(args.markers))
+    level = logging.getLogger("pipeline").getEffectiveLevel()
+    if args.simulate:
+        if args.trials < 1:
+            raise InputError(None, f"--trials must be at least 1, not {args.trials}")
+        from pathlib import Path
+
+        from pipeline.simulate.presets import PRESETS, conflict_net_path
+
+        net = Path(args.conflict_net or conflict_net_path(args.out, "quick", args.seed))
+        if not net.exists():  # the session's loop loads it; training needs torch here
+            from pipeline.simulate.dataset import train_or_load_conflict_net
+
+            train_or_load_conflict_net(net, PRESETS["quick"], args.seed)
+        record = run_simulated(args.out, n_trials=args.trials, conflict_net=net, seed=args.seed,
+                               participant=args.participant, operator=SHORT_TRIALS if args.short_trials else OperatorParams(),
+                               loop=loop, log_level=level)
+    else:
+        record = run_replay(args.replay, args.out, conflict_net=args.conflict_net, loop=loop, log_level=level)
+    for row in record["latency_summary"]:
+        print(f"{row['delay']:>20}  n={row['n']:<4} median {row['median']:8.2f}  p95 {row['p95']:8.2f}  "
+              f"p99 {row['p99']:8.2f}  max {row['max']:8.2f} ms")
+    print(args.out)
+    return 130 if record["interrupted"] else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand."""
     parser = argparse.ArgumentParser(

@@ -337,8 +337,37 @@ class CCDDPGPolicy:
         """
         if reward is None:
             raise ValueError("the CC-DDPG policy needs a reward: run it with the closed loop's trial hook")
+        return self.learn(outcome.setting.approach_sigma_1, outcome.observation, reward)
+
+    def learn(self, sigma_1: float, observation: TrialObservation, reward: float,
+              chosen_from: TrialObservation | None = None) -> dict[str, float]:
+        """Learn from a trial run with ``sigma_1`` that ended in ``observation`` with ``reward``.
+
+        :meth:`update` without the :class:`TrialOutcome`: what a live loop
+        knows of a trial (the σ̄1 the robot ran it with, its state, the reward).
+
+        Parameters
+        ----------
+        sigma_1 : float
+            The σ̄1 the trial ran with.
+        observation : TrialObservation
+            The state the trial ended in.
+        reward : float
+            Eq. 5's r, in the study's units.
+        chosen_from : TrialObservation | None
+            The state the trial's σ̄1 was chosen from; default: the one the
+            last :meth:`select` saw (then :meth:`select` must come next). Given,
+            the next trial's :meth:`select` may already have happened.
+
+        Raises
+        ------
+        ValueError
+            When no trial was selected first.
+        """
+        if chosen_from is not None:
+            return self.agent.learn(self.state(chosen_from), sigma_1, reward, self.state(observation))
         if self._pending is None:
             raise ValueError("update called before select")
-        losses = self.agent.learn(self._pending, outcome.setting.approach_sigma_1, reward, self.state(outcome.observation))
+        losses = self.agent.learn(self._pending, sigma_1, reward, self.state(observation))
         self._pending = None
         return losses

@@ -220,10 +220,17 @@ class ConflictClassifier:
         self.model.eval()
         self.channel_scale = np.asarray(self.channel_scale, dtype=np.float32)
 
+    def prepare(self, epochs: np.ndarray) -> np.ndarray:
+        """Raw epochs (one or many) as the network reads them: band-passed, decimated, scaled."""
+        return prepare_epochs(epochs, self.params) / self.channel_scale[:, np.newaxis]
+
+    def classify(self, prepared: np.ndarray) -> np.ndarray:
+        """Class probabilities, shape (n_epochs, 3), of epochs from :meth:`prepare`."""
+        return torch.softmax(_logits(self.model, prepared), dim=1).numpy()
+
     def predict_proba(self, epochs: np.ndarray) -> np.ndarray:
         """Class probabilities, shape (n_epochs, 3), of raw epochs (one or many)."""
-        x = prepare_epochs(epochs, self.params) / self.channel_scale[:, np.newaxis]
-        return torch.softmax(_logits(self.model, x), dim=1).numpy()
+        return self.classify(self.prepare(epochs))
 
     def predict(self, epoch: np.ndarray) -> int:
         """The conflict class of one raw epoch (n_channels, n_samples): 0 none, 1 slow, 2 sudden."""

@@ -109,60 +109,35 @@ def simulate_condition(policy: Policy, traits: OperatorTraits, *, n_trials: int 
     """
     if (n_trials is None) == (duration_s is None):
         raise ValueError("give exactly one of n_trials and duration_s")
-    controller = AdmittanceController(admittance)
-    person = Operator(traits, operator, rate_hz=admittance.rate_hz, arm=controller.arm)
+    stepper = ConditionStepper(traits, rng=rng, t0=t0, admittance=admittance, operator=operator)
     dt = admittance.dt
-    q = tuple(operator.home_pose)
-    point = controller.arm.evaluate(*q)
-    v = (0.0, 0.0, 0.0)
-    observation = TrialObservation(trial=0, position=math.hypot(*point[:3]), velocity=0.0, force=0.0,
-                                   sigma=point[3])
     blocks, settings, marker_rows, event_rows, trial_rows, rl_rows = [], [], [], [], [], []
-    n_done = 0
     while n_trials is None or len(trial_rows) < n_trials:
-        plan = person.plan_reach(rng, np.array(point[:3]))
-        if duration_s is not None and (n_done + plan.n_samples) * dt > duration_s + 1e-9:
+        plan = stepper.plan()
+        if duration_s is not None and (stepper.n_done + plan.n_samples) * dt > duration_s + 1e-9:
             break
-        trial = len(trial_rows)
-        chosen_from = observation
+        chosen_from = stepper.observation
         setting = policy.select(chosen_from)
-        belief = person.belief
-        rows, q, point, v = _run_trial(controller, person, plan, setting, q, point, v)
-        t_start = t0 + n_done * dt
-        times = t_start + np.arange(plan.n_samples) * dt
-        n_done += plan.n_samples
-        blocks.append(rows)
+        stepped = stepper.run(plan, setting)
+        outcome = stepped.outcome
+        blocks.append(stepped.rows)
         settings.append(np.repeat([[setting.approach_sigma_0, setting.approach_sigma_1, setting.away_sigma_0,
                                     setting.away_sigma_1]], plan.n_samples, axis=0))
-        size, abruptness, conflict = person.score_approach(rows[:plan.n_approach, _COL["prediction_error"]])
-        person.learn(setting, size)
-        crossings = threshold_crossings(rows[:, _COL["sigma"]], rows[:, _COL["approaching"]] > 0.5,
-                                        setting.approach_sigma_0, setting.approach_sigma_1)
-        window = int(round(EVENT_WINDOW_S / dt))
-        events = tuple((float(times[i]), label) for i, label in crossings)
-        for i, label in crossings:
-            event_rows.append((float(times[i]), label, trial, conflict,
-                               float(rows[i:i + window, _COL["prediction_error"]].max())))
-        marker_rows += [(float(times[0]), TRIAL_START), *events, (float(times[-1]), TRIAL_END)]
-        summary = _trial_summary(rows, dt)
-        observation = TrialObservation(trial=trial + 1, position=summary["mean_position"],
-                                       velocity=summary["mean_velocity"], force=summary["mean_force"],
-                                       sigma=summary["min_sigma"], previous=setting)
-        outcome = TrialOutcome(trial=trial, setting=setting, t_start=float(times[0]), t_end=float(times[-1]),
-                               conflict=conflict, prediction_error=size, abruptness=abruptness,
-                               peak_jerk=summary["peak_jerk"], peak_force=summary["peak_force"],
-                               events=events, observation=observation)
+        event_rows += stepped.event_rows
+        marker_rows += stepped.marker_rows
         hooked = _reward(trial_hook(outcome)) if trial_hook is not None else {}
         losses = policy.update(outcome, hooked.get("reward"))
-        trial_rows.append({"trial": trial, "t_start": outcome.t_start, "t_end": outcome.t_end,
+        trial_rows.append({"trial": outcome.trial, "t_start": outcome.t_start, "t_end": outcome.t_end,
                            "sigma_0": setting.approach_sigma_0, "sigma_1": setting.approach_sigma_1,
                            "away_sigma_0": setting.away_sigma_0, "away_sigma_1": setting.away_sigma_1,
-                           "conflict": conflict, "prediction_error": size, "abruptness": abruptness, **summary,
-                           "belief_sigma_0": belief[0], "belief_sigma_1": belief[1],
+                           "conflict": outcome.conflict, "prediction_error": outcome.prediction_error,
+                           "abruptness": outcome.abruptness, **stepped.summary,
+                           "belief_sigma_0": stepped.belief[0], "belief_sigma_1": stepped.belief[1],
                            "stiffness": plan.stiffness_n_per_m, "reward": hooked.get("reward", np.nan),
                            **{k: v for k, v in hooked.items() if k != "reward"}, **losses})
         if trial_hook is not None:
             rl_rows.append(_rl_row(chosen_from, outcome, losses, hooked))
+    n_done = stepper.n_done
     logger.info("simulated %d trials (%.0f s), %d threshold events", len(trial_rows), n_done * dt, len(event_rows))
     state, signals = _state_table(blocks, settings, t0=t0, params=admittance)
     log = RobotLog(state=state, markers=pd.DataFrame(marker_rows, columns=["t", "label"]),
@@ -171,6 +146,130 @@ def simulate_condition(policy: Policy, traits: OperatorTraits, *, n_trials: int 
                              "software": f"neuroadapt {__version__}"})
     events = pd.DataFrame(event_rows, columns=["t", "label", "trial", "conflict", "prediction_error"])
     return ConditionResult(log=log, events=events, trials=pd.DataFrame(trial_rows), signals=signals, traits=traits)
+
+
+@dataclass(frozen=True)
+class SteppedTrial:
+    """One trial run by :class:`ConditionStepper`.
+
+    Attributes
+    ----------
+    rows : ndarray
+        Per sample (the trial's own table, one column per name in ``_TRIAL_COLUMNS``).
+    times : ndarray
+        Each sample's time on the shared clock (s).
+    crossings : list of (int, str)
+        Sample index and label of each σ-threshold marker.
+    event_rows : list of tuple
+        ``(t, label, trial, conflict, prediction_error)`` per σ-threshold marker
+        (the rows of :attr:`ConditionResult.events`).
+    marker_rows : list of tuple
+        ``(t, label)``: trial start, the σ-threshold markers, trial end.
+    summary : dict
+        :func:`trial_summary` of the whole trial.
+    belief : tuple of float
+        The operator's belief (σ̄0, σ̄1) when the trial started.
+    outcome : TrialOutcome
+        What the policy learns from.
+    """
+
+    rows: np.ndarray
+    times: np.ndarray
+    crossings: list[tuple[int, str]]
+    event_rows: list[tuple]
+    marker_rows: list[tuple[float, str]]
+    summary: dict[str, float]
+    belief: tuple[float, float]
+    outcome: TrialOutcome
+
+
+class ConditionStepper:
+    """The operator pushing the robot, one trial at a time (the loop of :func:`simulate_condition`).
+
+    :meth:`plan` draws the next reach, :meth:`run` runs it under a damping
+    setting; between the two a caller chooses the setting (a policy, or a
+    live agent whose σ̄1 arrives over the network).
+
+    Parameters
+    ----------
+    traits : OperatorTraits
+        The participant.
+    rng : numpy.random.Generator
+        The operator's variability.
+    t0 : float
+        Time of the first sample on the shared clock (s).
+    admittance, operator : dataclass
+        Constants of the controller and of the operator model.
+    """
+
+    def __init__(self, traits: OperatorTraits, *, rng: np.random.Generator, t0: float = 0.0,
+                 admittance: AdmittanceParams = AdmittanceParams(),
+                 operator: OperatorParams = OperatorParams()) -> None:
+        self.rng, self.t0, self.admittance = rng, t0, admittance
+        self.controller = AdmittanceController(admittance)
+        self.person = Operator(traits, operator, rate_hz=admittance.rate_hz, arm=self.controller.arm)
+        self.q = tuple(operator.home_pose)
+        self.point = self.controller.arm.evaluate(*self.q)
+        self.v = (0.0, 0.0, 0.0)
+        self.observation = TrialObservation(trial=0, position=math.hypot(*self.point[:3]), velocity=0.0, force=0.0,
+                                            sigma=self.point[3])
+        self.n_done = 0
+        self.n_trials = 0
+
+    def plan(self) -> ReachPlan:
+        """The next reach, from where the arm is."""
+        return self.person.plan_reach(self.rng, np.array(self.point[:3]))
+
+    def run(self, plan: ReachPlan, setting: DampingSetting, t_start: float | None = None) -> SteppedTrial:
+        """Run ``plan`` under ``setting``; the operator scores and learns from it.
+
+        Parameters
+        ----------
+        plan : ReachPlan
+            From :meth:`plan`.
+        setting : DampingSetting
+            The trial's damping.
+        t_start : float | None
+            Time of the trial's first sample; default: right after the last
+            trial (``t0`` plus the samples run so far).
+        """
+        dt = self.admittance.dt
+        trial = self.n_trials
+        belief = self.person.belief
+        rows, self.q, self.point, self.v = _run_trial(self.controller, self.person, plan, setting, self.q,
+                                                      self.point, self.v)
+        if t_start is None:
+            t_start = self.t0 + self.n_done * dt
+        times = t_start + np.arange(plan.n_samples) * dt
+        self.n_done += plan.n_samples
+        self.n_trials += 1
+        size, abruptness, conflict = self.person.score_approach(rows[:plan.n_approach, _COL["prediction_error"]])
+        self.person.learn(setting, size)
+        crossings = threshold_crossings(rows[:, _COL["sigma"]], rows[:, _COL["approaching"]] > 0.5,
+                                        setting.approach_sigma_0, setting.approach_sigma_1)
+        window = int(round(EVENT_WINDOW_S / dt))
+        events = tuple((float(times[i]), label) for i, label in crossings)
+        event_rows = [(float(times[i]), label, trial, conflict,
+                       float(rows[i:i + window, _COL["prediction_error"]].max())) for i, label in crossings]
+        marker_rows = [(float(times[0]), TRIAL_START), *events, (float(times[-1]), TRIAL_END)]
+        summary = _trial_summary(rows, dt)
+        self.observation = TrialObservation(trial=trial + 1, position=summary["mean_position"],
+                                            velocity=summary["mean_velocity"], force=summary["mean_force"],
+                                            sigma=summary["min_sigma"], previous=setting)
+        outcome = TrialOutcome(trial=trial, setting=setting, t_start=float(times[0]), t_end=float(times[-1]),
+                               conflict=conflict, prediction_error=size, abruptness=abruptness,
+                               peak_jerk=summary["peak_jerk"], peak_force=summary["peak_force"],
+                               events=events, observation=self.observation)
+        return SteppedTrial(rows=rows, times=times, crossings=crossings, event_rows=event_rows,
+                            marker_rows=marker_rows, summary=summary, belief=belief, outcome=outcome)
+
+    def state_table(self, stepped: SteppedTrial) -> pd.DataFrame:
+        """The ``/robot/state`` rows of one trial (acceleration from the trial's own samples)."""
+        setting = stepped.outcome.setting
+        pairs = np.repeat([[setting.approach_sigma_0, setting.approach_sigma_1, setting.away_sigma_0,
+                            setting.away_sigma_1]], len(stepped.rows), axis=0)
+        state, _ = _state_table([stepped.rows], [pairs], t0=float(stepped.times[0]), params=self.admittance)
+        return state
 
 
 def _run_trial(controller: AdmittanceController, person: Operator, plan: ReachPlan, setting: DampingSetting,
@@ -208,10 +307,31 @@ def _run_trial(controller: AdmittanceController, person: Operator, plan: ReachPl
 
 
 def _trial_summary(rows: np.ndarray, dt: float) -> dict[str, float]:
-    """Magnitudes over one trial (the agent's state) and its peak acceleration, jerk and force."""
-    position = np.linalg.norm(rows[:, [_COL["x"], _COL["y"], _COL["z"]]], axis=1)
-    velocity = rows[:, [_COL["vx"], _COL["vy"], _COL["vz"]]]
-    force = np.linalg.norm(rows[:, [_COL["fx"], _COL["fy"], _COL["fz"]]], axis=1)
+    """:func:`trial_summary` of a trial's rows (``_TRIAL_COLUMNS``)."""
+    return trial_summary(rows[:, [_COL["x"], _COL["y"], _COL["z"]]], rows[:, [_COL["vx"], _COL["vy"], _COL["vz"]]],
+                         rows[:, [_COL["fx"], _COL["fy"], _COL["fz"]]], rows[:, _COL["sigma"]], dt)
+
+
+def trial_summary(position: np.ndarray, velocity: np.ndarray, force: np.ndarray, sigma: np.ndarray,
+                  dt: float) -> dict[str, float]:
+    """Magnitudes over one trial (the agent's state) and its peak acceleration, jerk and force.
+
+    Parameters
+    ----------
+    position, velocity, force : ndarray, shape (n, 3)
+        Wrist centre (m), its velocity (m/s) and the hand force (N) per sample.
+    sigma : ndarray, shape (n,)
+        σ per sample.
+    dt : float
+        Sample interval (s).
+
+    Returns
+    -------
+    dict
+        ``peak_jerk, peak_acceleration, mean_position, mean_velocity, mean_force, peak_force, min_sigma``.
+    """
+    position = np.linalg.norm(position, axis=1)
+    force = np.linalg.norm(force, axis=1)
     acceleration = np.diff(velocity, axis=0) / dt
     jerk = np.diff(acceleration, axis=0) / dt
     return {"peak_jerk": float(np.linalg.norm(jerk, axis=1).max(initial=0.0)),
@@ -219,7 +339,7 @@ def _trial_summary(rows: np.ndarray, dt: float) -> dict[str, float]:
             "mean_position": float(position.mean()),
             "mean_velocity": float(np.linalg.norm(velocity, axis=1).mean()),
             "mean_force": float(force.mean()), "peak_force": float(force.max()),
-            "min_sigma": float(rows[:, _COL["sigma"]].min())}
+            "min_sigma": float(np.min(sigma))}
 
 
 def _reward(value: float | Mapping[str, float]) -> dict[str, float]:

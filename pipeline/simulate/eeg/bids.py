@@ -79,6 +79,37 @@ def write_recording(raw: mne.io.BaseRaw, truth: dict, sources: dict[str, np.ndar
     paths : dict of str to Path
         ``eeg`` (the ``.vhdr``), ``truth`` and ``sources``.
     """
+    eeg_path = write_bids_eeg(raw, bids_root, subject, task, acquisition)
+    truth_path, sources_path = truth_paths(bids_root, subject, task, acquisition)
+    save_sources(sources_path, sources)
+    write_json(truth_path, {**truth, "subject": subject, "task": task, "acquisition": acquisition,
+                            "sources_file": sources_path.name})
+    return {"eeg": eeg_path, "truth": truth_path, "sources": sources_path}
+
+
+def write_bids_eeg(raw: mne.io.BaseRaw, bids_root: str | PathLike, subject: str, task: str,
+                   acquisition: str) -> Path:
+    """Write a recording into a BIDS dataset as BrainVision, its markers coded by :data:`EVENT_ID`.
+
+    Parameters
+    ----------
+    raw : mne.io.BaseRaw
+        The recording (V), markers as annotations.
+    bids_root : path-like
+        Root of the BIDS dataset.
+    subject, task, acquisition : str
+        BIDS entities.
+
+    Returns
+    -------
+    Path
+        The ``.vhdr``.
+
+    Raises
+    ------
+    ValueError
+        If a marker's label has no code in :data:`EVENT_ID`.
+    """
     bids_path = BIDSPath(subject=subject, task=task, acquisition=acquisition, datatype="eeg", suffix="eeg",
                          extension=".vhdr", root=bids_root)
     present = set(raw.annotations.description)
@@ -88,9 +119,5 @@ def write_recording(raw: mne.io.BaseRaw, truth: dict, sources: dict[str, np.ndar
         raise ValueError(f"markers without a code: {sorted(unknown)}")
     write_raw_bids(raw, bids_path, format="BrainVision", allow_preload=True, overwrite=True, event_id=event_id,
                    verbose=False)
-    truth_path, sources_path = truth_paths(bids_root, subject, task, acquisition)
-    save_sources(sources_path, sources)
-    write_json(truth_path, {**truth, "subject": subject, "task": task, "acquisition": acquisition,
-                            "sources_file": sources_path.name})
     logger.info("wrote %s", bids_path.fpath)
-    return {"eeg": bids_path.fpath, "truth": truth_path, "sources": sources_path}
+    return Path(bids_path.fpath)
