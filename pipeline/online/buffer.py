@@ -29,13 +29,15 @@ class RingBuffer:
         Channels of the stream.
     capacity : int
         Samples kept (older ones are overwritten).
+    dtype : numpy dtype
+        How samples are kept (the stream's own type: float32 EEG, float64 robot state).
     """
 
-    def __init__(self, n_channels: int, capacity: int) -> None:
+    def __init__(self, n_channels: int, capacity: int, dtype: type = np.float32) -> None:
         if capacity < 1:
             raise ValueError(f"capacity must be positive, not {capacity}")
         self.capacity, self.n_channels = capacity, n_channels
-        self._data = np.zeros((capacity, n_channels), dtype=np.float32)
+        self._data = np.zeros((capacity, n_channels), dtype=dtype)
         self._times = np.zeros(capacity)
         self.n_total = 0
         """Samples pushed since the start (the absolute index of the next sample)."""
@@ -52,7 +54,7 @@ class RingBuffer:
 
     def push(self, data: np.ndarray, timestamps: np.ndarray) -> None:
         """Append samples, shape (n, n_channels), with their timestamps, shape (n,)."""
-        data = np.asarray(data, dtype=np.float32)
+        data = np.asarray(data, dtype=self._data.dtype)
         timestamps = np.asarray(timestamps, dtype=float)
         if data.ndim != 2 or data.shape[1] != self.n_channels or len(data) != len(timestamps):
             raise ValueError(f"expected ({len(timestamps)}, {self.n_channels}) samples, got {data.shape}")

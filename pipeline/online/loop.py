@@ -58,7 +58,8 @@ STAGES = ("marker", "marker_arrival", "epoch_end", "epoch_complete", "filtered",
           "sigma_sent", "sigma_received")
 """The stage timestamps of a trial, in order: the marker's own timestamp, its arrival at the loop, the
 timestamp of the epoch's last sample, when that sample arrived, the filter's, the classifier's and the
-reward's end, when σ̄1 left the loop (after the agent learnt and acted) and when the robot received it."""
+reward's end, when σ̄1 was handed to its outlet (after the agent learnt and acted) and when the robot
+received it."""
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,7 @@ class _Agent:
         self.act_before_learning = act_before_learning
         self.policy = CCDDPGPolicy(np.random.default_rng(seed), params)
         self.rate = float(inlet.sfreq)
-        self.state = RingBuffer(len(STATE_COLUMNS), int(buffer_s * self.rate))
+        self.state = RingBuffer(len(STATE_COLUMNS), int(buffer_s * self.rate), dtype=np.float64)
         self.chosen_from: TrialObservation | None = None
 
     def pull(self) -> bool:
@@ -108,7 +109,7 @@ class _Agent:
         return bool(len(stamps))
 
     def observe(self, start: int, stop: int, trial: int) -> tuple[TrialObservation, dict[str, float]]:
-        rows = self.state.data(start, stop).astype(float)
+        rows = self.state.data(start, stop)
         xyz = [_COL[c] for c in ("x", "y", "z")]
         summary = trial_summary(rows[xyz].T, rows[[_COL[c] for c in ("vx", "vy", "vz")]].T,
                                 rows[[_COL[c] for c in ("fx", "fy", "fz")]].T, rows[_COL["sigma"]], 1.0 / self.rate)
@@ -125,7 +126,7 @@ class _Agent:
                 return False
             if not self.pull():
                 time.sleep(0.005)
-        rest = self.state.data(0, 1)[:, 0].astype(float)
+        rest = self.state.data(0, 1)[:, 0]
         self.chosen_from = TrialObservation(0, float(np.linalg.norm(rest[[_COL["x"], _COL["y"], _COL["z"]]])), 0.0,
                                             0.0, float(rest[_COL["sigma"]]))
         self._send(0, self.policy.select(self.chosen_from))
@@ -138,8 +139,8 @@ class _Agent:
     def step(self, epoch: CutEpoch, decided: int, clock) -> dict:
         """Reward the trial of ``epoch``, learn, send σ̄1 for the next trial; the record's agent fields."""
         trial, trial_start = epoch.info["trial"], epoch.info["trial_start"]
-        start = self.state.nearest(trial_start) if trial_start is not None else self.state.oldest
-        start = max(start if start is not None else self.state.oldest, self.state.oldest)
+        start = self.state.oldest if trial_start is None else max(self.state.nearest(trial_start) or 0,
+                                                                  self.state.oldest)
         stop = self.state.nearest(float(epoch.times[-1]))
         stop = self.state.n_total if stop is None else stop + 1
         at_marker = self.state.nearest(epoch.marker_time)
@@ -149,14 +150,14 @@ class _Agent:
         t_reward = clock()
         if self.act_before_learning:
             setting = self.policy.select(observation)
-            self._send(trial + 1, setting)
             t_sent = clock()
+            self._send(trial + 1, setting)
             losses = self.policy.learn(sigma_1, observation, reward, chosen_from=self.chosen_from)
         else:
             losses = self.policy.learn(sigma_1, observation, reward)
             setting = self.policy.select(observation)
-            self._send(trial + 1, setting)
             t_sent = clock()
+            self._send(trial + 1, setting)
         record = {"t_reward": t_reward, "t_sigma_sent": t_sent, "sigma_1": sigma_1,
                   "next_sigma_1": setting.approach_sigma_1, "r_prime": prime, "r_cnn": cnn, "reward": reward,
                   **losses, "state": self.chosen_from.as_array().tolist(), "n_robot_samples": stop - start}

@@ -54,11 +54,11 @@ class Control:
         while not self.go.wait(0.05):
             if self.should_stop() or time.monotonic() > deadline:
                 return False
-        self.started = (_cpu_time(), time.monotonic())
+        self.started = (cpu_time(), time.monotonic())
         return True
 
     def report(self, **values: Any) -> None:
-        """Send the session a result (anything picklable)."""
+        """Send the session this process's exit report (picklable values)."""
         self.reports.put({"process": self.name, **values})
 
 
@@ -80,14 +80,14 @@ def _child_main(target: Callable[..., None], control: Control, kwargs: dict[str,
         logger.exception("%s failed", control.name)
         error = f"{type(exc).__name__}: {exc}"
     finally:
-        cpu, now = _cpu_time(), time.monotonic()
+        cpu, now = cpu_time(), time.monotonic()
         session_cpu, session_wall = ((cpu - control.started[0], now - control.started[1]) if control.started
                                      else (None, None))
-        control.report(kind="exit", cpu_s=cpu, wall_s=now - wall, session_cpu_s=session_cpu,
+        control.report(cpu_s=cpu, wall_s=now - wall, session_cpu_s=session_cpu,
                        session_wall_s=session_wall, error=error)
 
 
-def _cpu_time() -> float:
+def cpu_time() -> float:
     """This process's CPU time so far, user and system (s)."""
     times = os.times()
     return times.user + times.system
@@ -110,7 +110,10 @@ class ProcessGroup:
         self.processes: dict[str, multiprocessing.process.BaseProcess] = {}
         self.ready_flags: dict[str, Any] = {}
         self.exits: dict[str, dict[str, Any]] = {}
-        self.results: list[dict[str, Any]] = []
+        """Each ended process's report: CPU and wall time, its error."""
+        self.started: tuple[float, float] | None = None
+        self.ended: tuple[float, float] | None = None
+        """The parent's CPU and wall time when the session started and ended (set by the session)."""
 
     def start(self, name: str, target: Callable[..., None], **kwargs: Any) -> None:
         """Start ``target(control, **kwargs)`` in a new process called ``name``."""
@@ -126,16 +129,13 @@ class ProcessGroup:
         return all(flag.is_set() for flag in self.ready_flags.values())
 
     def collect(self) -> None:
-        """Take the reports the processes sent so far."""
+        """Take the exit reports the processes sent so far."""
         while True:
             try:
                 message = self.reports.get_nowait()
             except Exception:  # queue.Empty
                 return
-            if message.get("kind") == "exit":
-                self.exits[message["process"]] = message
-            else:
-                self.results.append(message)
+            self.exits[message["process"]] = message
 
     def failure(self) -> str | None:
         """The first process that failed or died, with its error; None while all are well."""

@@ -22,7 +22,7 @@ import os
 import shutil
 import tempfile
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, replace
 from datetime import timedelta
 from pathlib import Path
 from typing import Any
@@ -36,7 +36,7 @@ from pipeline.io.atomic import current_umask, write_json
 from pipeline.io.robot import STATE_COLUMNS, RobotLog, empty_rl_trials, write_robot_log
 from pipeline.online import latency, lsl
 from pipeline.online.loop import LoopParams, run_loop
-from pipeline.online.processes import ProcessGroup
+from pipeline.online.processes import ProcessGroup, cpu_time
 from pipeline.online.sources import eeg_source, replay_source, robot_source
 from pipeline.simulate.dataset import _prepare_output, recording_paths
 from pipeline.simulate.eeg.bids import write_bids_eeg
@@ -51,23 +51,25 @@ SHORT_TRIALS = OperatorParams(reach_s=(1.2, 1.5), hold_s=(0.4, 0.6), return_s=(0
 """Reaches of ≈3 s instead of the study's ≈9 s (``--short-trials``, for tests): the same path, faster,
 with at least a second between an epoch's end and the next trial, so σ̄1 still arrives in time."""
 
+CONNECT_TIMEOUT_S = 120.0
+"""How long the session waits for its processes to connect (s): each imports torch and MNE first."""
+AFTER_ROBOT_S = 5.0
+"""How long the session waits, once the robot has ended, for trials still in the loop (s); a trial
+whose approach crossed no σ threshold has no epoch and never comes."""
+
 EPOCHS_FILE = "online_epochs.npz"
 LATENCY_FILE = "latency.tsv"
 FIGURE_FILE = "latency.png"
 RECORD_FILE = "online_session.json"
 
 
-@dataclass
 class _Recorder:
     """The session's recorder: an inlet per stream, everything pulled into memory."""
 
-    inlets: dict[str, Any]
-    chunks: dict[str, list] = None
-    stamps: dict[str, list] = None
-
-    def __post_init__(self) -> None:
-        self.chunks = {name: [] for name in self.inlets}
-        self.stamps = {name: [] for name in self.inlets}
+    def __init__(self, inlets: dict[str, Any]) -> None:
+        self.inlets = inlets
+        self.chunks: dict[str, list] = {name: [] for name in inlets}
+        self.stamps: dict[str, list] = {name: [] for name in inlets}
 
     def pull(self) -> None:
         for name, inlet in self.inlets.items():
@@ -103,18 +105,19 @@ def _run(group: ProcessGroup, streams: list[str], finished, *, timeout_s: float)
     try:
         inlets = {}
         for name in streams:
-            inlet = lsl.open_inlet(name, timeout=lsl_timeout(), should_stop=lambda: group.failure() is not None,
+            inlet = lsl.open_inlet(name, timeout=CONNECT_TIMEOUT_S, should_stop=lambda: group.failure() is not None,
                                    max_buffered=360)
             if inlet is None:
                 raise RuntimeError(f"the stream {name} did not appear: {group.failure() or 'no process failed'}")
             inlets[name] = inlet
         recorder = _Recorder(inlets)
-        deadline = time.monotonic() + lsl_timeout()
+        deadline = time.monotonic() + CONNECT_TIMEOUT_S
         while not group.all_ready():
             if (failure := group.failure()) or time.monotonic() > deadline:
                 raise RuntimeError(f"the session's processes did not connect: {failure or 'timed out'}")
             time.sleep(0.02)
         group.go.set()
+        group.started = (cpu_time(), time.monotonic())
         logger.info("session started")
         deadline = time.monotonic() + timeout_s
         while not finished(recorder):
@@ -128,24 +131,21 @@ def _run(group: ProcessGroup, streams: list[str], finished, *, timeout_s: float)
         logger.warning("interrupted: stopping the session and writing what was recorded")
         interrupted = True
     finally:
+        group.ended = (cpu_time(), time.monotonic())
         group.shutdown()
         if recorder is not None:
             recorder.pull()
     return recorder, interrupted
 
 
-def lsl_timeout() -> float:
-    """How long the session waits for its processes to connect (s): they import torch and MNE first."""
-    return 120.0
-
-
-def _process_record(group: ProcessGroup, wall_s: float) -> dict[str, Any]:
-    times = os.times()
-    processes = {name: {"cpu_s": message["cpu_s"], "wall_s": message["wall_s"],
-                        "cpu_share": message["cpu_s"] / message["wall_s"] if message["wall_s"] else None}
+def _process_record(group: ProcessGroup, wall_s: float, ended: tuple[float, float]) -> dict[str, Any]:
+    """Each process's CPU and wall time (s), whole and from the session's start; the recorder's up to its end."""
+    processes = {name: {key: message[key] for key in ("cpu_s", "wall_s", "session_cpu_s", "session_wall_s")}
                  for name, message in group.exits.items()}
-    processes["recorder"] = {"cpu_s": times.user + times.system, "wall_s": wall_s,
-                             "cpu_share": (times.user + times.system) / wall_s}
+    started = group.started
+    processes["recorder"] = {"cpu_s": ended[0], "wall_s": wall_s,
+                             "session_cpu_s": ended[0] - started[0] if started else None,
+                             "session_wall_s": ended[1] - started[1] if started else None}
     return processes
 
 
@@ -248,9 +248,16 @@ def run_simulated(out: str | os.PathLike, *, n_trials: int, conflict_net: str | 
                         n_trials=n_trials, agent_seed=int(agent_seq.generate_state(1)[0]), params=loop)
             streams = [lsl.EEG_STREAM, lsl.MARKER_STREAM, lsl.ROBOT_STREAM, lsl.TRIAL_STREAM, lsl.ACK_STREAM]
 
+            robot_ended: list[float] = []
+
             def finished(recorder: _Recorder) -> bool:
-                return (group.finished("robot") and recorder.count(lsl.TRIAL_STREAM) >= n_trials
-                        and recorder.count(lsl.ACK_STREAM) >= n_trials + 1)
+                if not group.finished("robot"):
+                    return False
+                if not robot_ended:
+                    robot_ended.append(time.monotonic())
+                complete = (recorder.count(lsl.TRIAL_STREAM) >= n_trials
+                            and recorder.count(lsl.ACK_STREAM) >= n_trials + 1)
+                return complete or time.monotonic() - robot_ended[0] > AFTER_ROBOT_S
 
             recorder, interrupted = _run(group, streams, finished, timeout_s=120.0 + 30.0 * n_trials)
         if recorder is None or recorder.count(lsl.ROBOT_STREAM) == 0 or recorder.count(lsl.EEG_STREAM) == 0:
@@ -268,7 +275,7 @@ def run_simulated(out: str | os.PathLike, *, n_trials: int, conflict_net: str | 
         record = {"mode": "simulate", "n_trials": n_trials, "n_trials_done": len(records), "interrupted": interrupted,
                   "seed": seed, "lsl_session_id": session_id, "lsl_config": lsl.config_text(session_id),
                   "conflict_net": conflict_net, "eeg": str(eeg_path.relative_to(work)), "robot": paths["robot"],
-                  "processes": _process_record(group, wall), "latency_summary": summary.to_dict(orient="records"),
+                  "processes": _process_record(group, wall, group.ended), "latency_summary": summary.to_dict(orient="records"),
                   "software": {"neuroadapt": __version__, "mne": mne.__version__}}
         write_json(work / RECORD_FILE, record)
         _finish(work, out)
@@ -326,12 +333,12 @@ def run_replay(recording: str | os.PathLike, out: str | os.PathLike, *, conflict
                 return bool(ended) and time.monotonic() - ended[0] > 1.0
 
             recorder, interrupted = _run(group, [lsl.EEG_STREAM, lsl.MARKER_STREAM, lsl.TRIAL_STREAM], finished,
-                                         timeout_s=lsl_timeout() + _duration(recording))
+                                         timeout_s=CONNECT_TIMEOUT_S + _duration(recording))
         summary = _write_latency(work, recorder)
         record = {"mode": "replay", "recording": str(recording), "interrupted": interrupted,
                   "n_epochs": recorder.count(lsl.TRIAL_STREAM), "lsl_session_id": session_id,
                   "lsl_config": lsl.config_text(session_id), "conflict_net": str(conflict_net) if conflict_net else None,
-                  "processes": _process_record(group, time.monotonic() - started),
+                  "processes": _process_record(group, time.monotonic() - started, group.ended),
                   "latency_summary": summary.to_dict(orient="records"),
                   "software": {"neuroadapt": __version__, "mne": mne.__version__}}
         write_json(work / RECORD_FILE, record)
