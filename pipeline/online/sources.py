@@ -29,7 +29,6 @@ from pipeline.io.robot import STATE_COLUMNS
 from pipeline.online import lsl
 from pipeline.online.processes import Control
 from pipeline.simulate.admittance import AdmittanceParams, DampingSetting
-from pipeline.simulate.eeg.conflict import THRESHOLD_LABELS
 from pipeline.simulate.eeg.head import SFREQ, head_model
 from pipeline.simulate.eeg.traits import EEGTraits
 from pipeline.simulate.operator import OperatorParams, OperatorTraits
@@ -146,7 +145,7 @@ def robot_source(control: Control, *, n_trials: int, traits: OperatorTraits, see
         stepped = stepper.run(plan, setting, t_start=t_start)
         state = stepper.state_table(stepped).to_numpy(dtype=float)
         if stepped.crossings:
-            index, label = stepped.crossings[0]
+            index = stepped.crossings[0][0]
             brain.push_sample([json.dumps({"t": float(stepped.times[index]), "trial": trial,
                                            "conflict": stepped.outcome.conflict,
                                            "prediction_error": stepped.event_rows[0][4]})])
