@@ -186,3 +186,44 @@ def test_replay_of_another_labs_recording(real_data, tmp_path):
     expected = prepare_epochs(epochs.get_data().astype(np.float32),
                               ConflictNetParams(sfreq=200.0, n_samples=240, decimate=1))
     np.testing.assert_array_equal(saved["prepared"], expected)
+
+
+def test_ctrl_c_ends_every_process_and_writes_whole_files(net, tmp_path):
+    """Ctrl-C (SIGINT to the terminal's process group) mid-session: all processes end, finished trials are written."""
+    import signal
+    import threading
+
+    out = tmp_path / "interrupted"
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+    process = subprocess.Popen([sys.executable, "-m", "pipeline.cli", "-v", "online", "--simulate", "--trials", "50",
+                                "--short-trials", "--conflict-net", str(net), "--out", str(out)],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    started = threading.Event()
+    lines: list[str] = []
+
+    def watch() -> None:
+        for line in process.stderr:
+            lines.append(line)
+            if "session started" in line:
+                started.set()
+
+    threading.Thread(target=watch, daemon=True).start()
+    try:
+        assert started.wait(300), "".join(lines[-20:])
+        time.sleep(8.0)  # two or three short trials
+        os.killpg(process.pid, signal.SIGINT)
+        assert process.wait(60) == 130, "".join(lines[-20:])
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    time.sleep(1.0)
+    with pytest.raises(ProcessLookupError):  # nothing of the session is left
+        os.killpg(process.pid, 0)
+    table = pd.read_csv(out / "latency.tsv", sep="\t")
+    assert 1 <= len(table) < 50 and json.loads((out / "online_session.json").read_text())["interrupted"]
+    raw = read_raw(out / "sub-01" / "eeg" / "sub-01_task-singularity_acq-closedloop_eeg.vhdr")
+    assert raw.n_times > 5000 and "sigma_q" in set(raw.annotations.description)
+    log = read_robot_log(out / "sub-01" / "beh" / "sub-01_task-singularity_acq-closedloop_robot.mcap")
+    assert len(log.rl_trials) == len(table) and not log.state.empty
+    assert not list(tmp_path.glob(".interrupted.partial-*"))
