@@ -217,9 +217,16 @@ def test_ctrl_c_ends_every_process_and_writes_whole_files(net, tmp_path):
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
-    time.sleep(1.0)
-    with pytest.raises(ProcessLookupError):  # nothing of the session is left
-        os.killpg(process.pid, 0)
+    deadline = time.monotonic() + 15.0  # nothing of the session is left (multiprocessing's tracker ends last)
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(process.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.2)
+    else:
+        left = subprocess.run(["ps", "-o", "pid,cmd", "-g", str(process.pid)], capture_output=True, text=True).stdout
+        pytest.fail(f"processes of the session are still running:\n{left}")
     table = pd.read_csv(out / "latency.tsv", sep="\t")
     assert 1 <= len(table) < 50 and json.loads((out / "online_session.json").read_text())["interrupted"]
     raw = read_raw(out / "sub-01" / "eeg" / "sub-01_task-singularity_acq-closedloop_eeg.vhdr")
