@@ -56,9 +56,11 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 # parameters:
 #   resample: {sfreq: 250.0, min_sfreq: 100.0, method: polyphase}
 #   bandpass: {l_freq: 2.0, h_freq: 50.0, fir_design: firwin}
-#   bad_channels: {flatline_s: 5.0, flat_jitter: 4.440892098500626e-15, flat_amplitude_ratio: 0.05, highpass_hz: 0.5,
+#   bad_channels: {flatline_s: 5.0, flat_jitter_uv: 4.440892098500626e-15, flat_amplitude_ratio: null,
+#     highpass_band_hz: [0.25, 0.75], highpass_attenuation_db: 80.0,
 #     correlation: 0.8, correlation_window_s: 5.0, max_bad_time: 0.5, ransac_samples: 50, ransac_fraction: 0.25,
-#     ransac_seed: 435656, line_noise_z: 4.0, noise_split_hz: 50.0, min_channels: 4, max_bad_share: 0.5}
+#     ransac_seed: 5489, line_noise_z: 4.0, noise_band_hz: [45.0, 50.0], noise_fir_order: 100, noise_min_sfreq: 100.0,
+#     noise_statistic: recording, min_channels: 4, max_bad_share: 0.5}
 #   asr: {cutoff: 20.0, calibration_max_z: 5.5, calibration_max_bad_channels: 0.075, calibration_window_s: 1.0,
 #     min_calibration_s: 5.0, min_clean_calibration_s: 15.0, threshold_window_s: 0.5, window_overlap: 0.66,
 #     min_clean_fraction: 0.25, max_dropout_fraction: 0.1, blocksize: 10, line_freq_hz: 50.0, line_notch_width_hz: 2.0,

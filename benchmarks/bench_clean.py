@@ -32,7 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from eeg_sim_events import synthetic_events  # noqa: E402
 from pipeline.parameters import Parameters  # noqa: E402
-from pipeline.preprocess.bad_channels import ransac_projectors  # noqa: E402
+from pipeline.preprocess.bad_channels import ransac_projectors, ransac_subsets  # noqa: E402
+from pipeline.preprocess.recording import unit_sphere_positions  # noqa: E402
 from pipeline.preprocess.chain import run_clean  # noqa: E402
 from pipeline.simulate.eeg import EEGTraits, simulate_recording  # noqa: E402
 
@@ -135,7 +136,7 @@ def main() -> None:
     data = result.raw_before_asr.get_data(picks="eeg", exclude="bads")[:, :1250 * 6]
     pos = np.array([ch["loc"][:3] for ch in result.raw_before_asr.info["chs"]
                     if ch["ch_name"] not in result.raw_before_asr.info["bads"]])
-    projectors = ransac_projectors(pos, Parameters().bad_channels, np.random.default_rng(0))
+    projectors = ransac_projectors(unit_sphere_positions(pos), ransac_subsets(len(pos), Parameters().bad_channels))
     start = time.perf_counter()
     for w in range(6):
         np.median(projectors @ data[:, w * 1250:(w + 1) * 1250], axis=0)

@@ -51,43 +51,64 @@ class BandpassParams:
 
 @dataclass(frozen=True)
 class BadChannelParams:
-    """Automatic bad-channel detection (clean_rawdata criteria)."""
+    """Automatic bad-channel detection: clean_rawdata's ``clean_flatlines`` and ``clean_channels``.
+
+    The defaults are what ``clean_artifacts`` passes them (EEGLAB's defaults);
+    ``docs/departures/bad_channels.md`` lists the options that depart from it.
+    """
 
     flatline_s: float = 5.0
-    """A channel constant for longer than this is flat (clean_rawdata's FlatlineCriterion)."""
-    flat_jitter: float = 20 * 2.220446049250313e-16
-    """Largest sample-to-sample change, in volts, that still counts as constant
-    (clean_rawdata's MaxJitter of 20 machine epsilons)."""
-    flat_amplitude_ratio: float = 0.05
-    """A channel whose robust amplitude (scaled MAD after high-pass) is below this
-    fraction of the median channel's is also flat: a disconnected electrode
-    that only picks up amplifier noise. Not in clean_rawdata, which only sees
-    exactly constant channels."""
-    highpass_hz: float = 0.5
-    """High-pass applied (to a copy) before the correlation and noise criteria;
-    clean_rawdata's 0.25–0.75 Hz transition, centred."""
+    """A channel constant for more than this many seconds (of successive samples) is flat
+    (clean_rawdata's FlatlineCriterion)."""
+    flat_jitter_uv: float = 20 * 2.220446049250313e-16
+    """Largest sample-to-sample change, in µV, that still counts as constant: clean_flatlines'
+    MaxJitter of 20 machine epsilons, applied to EEGLAB's data in µV."""
+    flat_amplitude_ratio: float | None = None
+    """Departure, off by default (None). A channel whose robust amplitude (scaled MAD) is below
+    this fraction of the median channel's is also flat: a disconnected electrode that only picks
+    up amplifier noise, which clean_flatlines (exact constants only) misses."""
+    highpass_band_hz: tuple[float, float] = (0.25, 0.75)
+    """Transition band of the high-pass applied (to a copy) before the noise and correlation
+    criteria: clean_artifacts' Highpass, as clean_drifts filters it."""
+    highpass_attenuation_db: float = 80.0
+    """Stop-band attenuation that sets the length and Kaiser window of that high-pass (clean_drifts)."""
     correlation: float = 0.8
     """Minimum correlation with the robust prediction from the other channels (ChannelCriterion)."""
     correlation_window_s: float = 5.0
-    """Window in which the correlation with the prediction is computed (clean_rawdata's 5 s)."""
+    """Window in which the correlation with the prediction is computed (clean_channels' 5 s)."""
     max_bad_time: float = 0.5
-    """Share of windows a channel may fall below ``correlation`` before it is bad (MaxBadTime)."""
+    """A channel is bad when its windows below ``correlation`` add up to more than this share of
+    the recording (or, 1 and above, this many seconds): ChannelCriterionMaxBadTime."""
     ransac_samples: int = 50
-    """Number of random channel subsets whose spherical-spline predictions are pooled (median)."""
+    """Number of random channel subsets whose spherical-spline predictions are pooled (NumSamples)."""
     ransac_fraction: float = 0.25
-    """Share of channels in each random subset (clean_rawdata's 25 %)."""
-    ransac_seed: int = 435656
-    """Seed of the random subsets, so the same input gives the same bad channels."""
+    """Share of channels in each random subset (clean_channels' 25 %, rounded)."""
+    ransac_seed: int = 5489
+    """Seed of the Mersenne twister the subsets are drawn from, so that the same input gives the
+    same bad channels. 5489 is MATLAB's ``rng('default')``, which clean_channels resets to on
+    every call: with it the subsets are those MATLAB draws."""
     line_noise_z: float = 4.0
     """Robust z-score of high-frequency noise above which a channel is noisy (LineNoiseCriterion)."""
-    noise_split_hz: float = 50.0
-    """Frequency separating signal from high-frequency noise for the noise criterion
-    (clean_rawdata's 50 Hz). Skipped when the recording holds nothing above it."""
+    noise_band_hz: tuple[float, float] = (45.0, 50.0)
+    """Transition of the FIR low-pass that splits signal (below) from noise (above): clean_channels'
+    45–50 Hz, so that 50 Hz mains counts as noise."""
+    noise_fir_order: int = 100
+    """Order of that low-pass (clean_channels' 100)."""
+    noise_min_sfreq: float = 100.0
+    """The noise criterion runs only at rates above this, Hz (clean_channels)."""
+    noise_statistic: str = "recording"
+    """``"recording"``: a channel's noisiness is taken over the whole recording (clean_channels).
+    Departure ``"window_median"``: the median over the ``correlation_window_s`` windows, so that
+    muscle bursts over temporal channels, which come and go (ASR and ICA deal with them), weigh
+    less than a poor contact, which is noisy all the time."""
     min_channels: int = 4
     """Fewer EEG channels than this cannot be judged against one another: the recording is refused."""
     max_bad_share: float = 0.5
     """When more than this share of the channels is bad (e.g. most electrodes flat or
-    disconnected), the recording is unusable and refused."""
+    disconnected), the recording is unusable and refused; a correlation criterion that would
+    condemn more than this share is not applied (the recording has no spatial structure to judge
+    by). clean_rawdata has neither rule: it removes nothing when every channel is flat, and
+    falls back to its location-free criterion when more than 75 % would go."""
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,9 @@ from pipeline.cli import main
 from pipeline.errors import InputError
 from pipeline.parameters import Parameters
 from pipeline.manifest import ComponentOverride, load_manifest
+from pipeline.preprocess.bad_channels import find_bad_channels
 from pipeline.preprocess.chain import clean_file, run_clean, run_clean_stage
+from pipeline.preprocess.resample import resample_raw
 
 REAL_FILES = ["testbva.vhdr", "test.bdf", "test.edf", "xdf-examples/clock_resets.xdf"]
 COMPONENT_KEYS = {"index", "adjust", "adjust_labels", "iclabel", "iclabel_label", "rejected", "rule"}
@@ -92,15 +94,18 @@ def test_real_bdf_on_its_biosemi_cap_gets_the_spatial_steps(real_data):
     assert all(c["adjust"]["SAD"] is not None for c in result.qc["ica"]["components"])
 
 
-def test_upsampled_recording_skips_noise_criterion(real_data):
+def test_noise_criterion_runs_at_the_chain_rate(real_data):
+    """clean_channels judges noise whenever the rate is above 100 Hz, as the chain's 250 Hz always is:
+    also on an upsampled 200 Hz or 100 Hz recording. Only below that is it skipped (and said so)."""
     from pipeline.io.eeg import read_raw
 
     result = run_clean(read_raw(real_data / "testbva.vhdr"), Parameters())
     assert result.qc["stages"]["resample"]["direction"] == "up"
-    assert "skipped" not in result.qc["stages"]["bad_channels"]["noise"]  # 200 Hz input: 50-100 Hz recorded
+    assert set(result.qc["stages"]["bad_channels"]["noise"]["z"]) == set(result.raw_clean.ch_names)
     slow = synthetic_raw(seconds=30.0, sfreq=100.0)
-    slow_result = run_clean(slow, Parameters())
-    assert "skipped" in slow_result.qc["stages"]["bad_channels"]["noise"]
+    upsampled, _ = resample_raw(slow, Parameters().resample)
+    assert "z" in find_bad_channels(upsampled, Parameters().bad_channels).facts["noise"]
+    assert "skipped" in find_bad_channels(slow, Parameters().bad_channels).facts["noise"]
 
 
 @pytest.mark.parametrize(("make", "message"), [
