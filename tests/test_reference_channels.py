@@ -62,6 +62,7 @@ class Comparison:
         self.ref_flat = {n for n, flat in zip(self.names, np.atleast_1d(self.ref["flat_mask"])) if flat}
         self.ref_judged = [n for n in self.names if n not in self.ref_flat]
         self.ref_removed = {n for n, bad in zip(self.ref_judged, np.atleast_1d(self.ref["removed"])) if bad}
+        self.ref_error = str(self.ref["ref_error"]) if np.size(self.ref["ref_error"]) else ""  # '' loads as []
 
 
 _CACHE: dict[tuple[str, str], Comparison] = {}
@@ -88,11 +89,11 @@ def test_same_bad_channels(case, source, tmp_path_factory):
     noisy = {n for n, z in zip(c.ref_judged, np.atleast_1d(c.ref["znoise"])) if z > 4.0}
     assert {n for n, reason in c.ours.reasons.items() if reason == "high-frequency noise"} == noisy
     assert set(c.ours.poorly_predicted) | noisy == c.ref_removed
-    if str(c.ref["ref_error"]):
+    if c.ref_error:
         # clean_channels refuses to remove more than 75 % of the channels (clean_artifacts would
         # fall back to its location-free criterion); ours does not apply a correlation criterion
         # that condemns more than max_bad_share: both keep the channels it flags
-        assert "More than 75%" in str(c.ref["ref_error"])
+        assert "More than 75%" in c.ref_error
         assert len(c.ref_removed) > 0.75 * len(c.ref_judged) and "skipped" in c.ours.facts["correlation"]
         assert set(c.ours.reasons) == c.ref_flat | noisy
     else:
