@@ -9,6 +9,7 @@ reference run live into a temporary folder.
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import shutil
 import sys
@@ -153,7 +154,6 @@ def test_fixture_records_the_reference(case):
     files, digests = str(ref["ref_files"]).split(","), str(ref["ref_sha256"]).split(",")
     if not (MAKER.REF_DIR / "clean_channels.m").is_file():
         pytest.skip(f"no clean_rawdata checkout at {MAKER.REF_DIR} to check the recorded hashes against")
-    import hashlib
     for name, digest in zip(files, digests):
         assert hashlib.sha256((MAKER.REF_DIR / name).read_bytes()).hexdigest() == digest, name
 

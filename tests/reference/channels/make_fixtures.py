@@ -111,7 +111,8 @@ def _edge32() -> tuple[mne.io.BaseRaw, str]:
     data[raw.ch_names.index(EDGE_FLAT)] = 0.0
     edited = _raw(data, raw.info["sfreq"], raw.ch_names, _positions(raw))
     return _resampled(edited), (f"simulated 30 s without bad channels; 1 SD of 50 Hz added to {EDGE_MAINS}, "
-                                f"{EDGE_UNRELATED} phase-randomised (unrelated to its neighbours), {EDGE_FLAT} set to 0")
+                                f"{EDGE_UNRELATED} phase-randomised (unrelated to its neighbours), "
+                                f"{EDGE_FLAT} set to 0")
 
 
 def case_recording(case: str) -> tuple[mne.io.BaseRaw, str]:
@@ -158,7 +159,7 @@ def main() -> None:
     parser.add_argument("--ref", type=Path, default=REF_DIR)
     args = parser.parse_args()
     for case in CASES:
-        logging.info("wrote %s", run_reference(case, args.out, args.ref))
+        logger.info("wrote %s", run_reference(case, args.out, args.ref))
 
 
 if __name__ == "__main__":
