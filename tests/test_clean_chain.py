@@ -14,7 +14,9 @@ from pipeline.cli import main
 from pipeline.errors import InputError
 from pipeline.parameters import Parameters
 from pipeline.manifest import ComponentOverride, load_manifest
+from pipeline.preprocess.bad_channels import find_bad_channels
 from pipeline.preprocess.chain import clean_file, run_clean, run_clean_stage
+from pipeline.preprocess.resample import resample_raw
 
 REAL_FILES = ["testbva.vhdr", "test.bdf", "test.edf", "xdf-examples/clock_resets.xdf"]
 COMPONENT_KEYS = {"index", "adjust", "adjust_labels", "iclabel", "iclabel_label", "rejected", "rule"}
@@ -142,6 +144,20 @@ def test_bad_channels_are_judged_on_the_band_passed_recording(monkeypatch):
     np.testing.assert_allclose(seen[0], expected.get_data(), rtol=0, atol=1e-15)
     assert list(result.qc["stages"])[:4] == ["resample", "bandpass", "bad_channels", "asr"]
     assert result.qc["stages"]["ica"]["fit_data"] == "after_asr"
+
+
+def test_noise_criterion_runs_at_the_chain_rate(real_data):
+    """clean_channels judges noise whenever the rate is above 100 Hz, as the chain's 250 Hz always is:
+    also on an upsampled 200 Hz or 100 Hz recording. Only below that is it skipped (and said so)."""
+    from pipeline.io.eeg import read_raw
+
+    result = run_clean(read_raw(real_data / "testbva.vhdr"), Parameters())
+    assert result.qc["stages"]["resample"]["direction"] == "up"
+    assert set(result.qc["stages"]["bad_channels"]["noise"]["z"]) == set(result.raw_clean.ch_names)
+    slow = synthetic_raw(seconds=30.0, sfreq=100.0)
+    upsampled, _ = resample_raw(slow, Parameters().resample)
+    assert "z" in find_bad_channels(upsampled, Parameters().bad_channels).facts["noise"]
+    assert "skipped" in find_bad_channels(slow, Parameters().bad_channels).facts["noise"]
 
 
 @pytest.mark.parametrize(("make", "message"), [

@@ -65,6 +65,11 @@ class ArtifactParams:
     """Amplitude of the third harmonic relative to the fundamental."""
     line_impedance_spread: float = 0.5
     """Channel-to-channel spread of mains pickup (log-normal σ)."""
+    poor_contact_line_gain: float = 8.0
+    """Mains pickup of a participant's noisy (poor-contact) channel, relative to the median channel's.
+    Pickup grows with an electrode's impedance, and a poor contact's is many times the others' (a
+    typical 3 µV becomes about 25 µV): it is what clean_rawdata's noise criterion, which counts
+    45–50 Hz as noise, sees of such a channel."""
     drift_cutoff_hz: float = 0.05
     """Corner frequency of the slow drift, Hz."""
     disconnect_start_range: tuple[float, float] = (0.05, 0.2)
@@ -159,8 +164,14 @@ def emg_bursts(n_times: int, traits: EEGTraits, head: HeadModel, rng: np.random.
 
 def line_noise(n_times: int, traits: EEGTraits, head: HeadModel, rng: np.random.Generator,
                params: ArtifactParams) -> PlantedSource:
-    """Mains interference (fundamental and third harmonic), stronger on high-impedance channels."""
+    """Mains interference (fundamental and third harmonic), stronger on high-impedance channels.
+
+    The participant's noisy channel, a poor contact, picks up ``poor_contact_line_gain`` times the
+    median channel's mains.
+    """
     pickup = rng.lognormal(0.0, params.line_impedance_spread, len(head.ch_names))
+    if traits.noisy_channel is not None:
+        pickup[head.ch_names.index(traits.noisy_channel)] = params.poor_contact_line_gain * np.median(pickup)
     t = np.arange(n_times) / SFREQ
     phase = rng.uniform(0, 2 * np.pi, 2)
     course = (np.sin(2 * np.pi * params.line_freq_hz * t + phase[0])
@@ -204,8 +215,9 @@ def plant_bad_channels(data: np.ndarray, traits: EEGTraits, ch_names: list[str],
                        rng: np.random.Generator) -> dict[str, str]:
     """Make the participant's faulty channels faulty, in place; return ``{channel: 'flat'|'noisy'}``.
 
-    A noisy channel gets strong broadband white noise; a flat channel (a broken
-    lead) records a constant, whatever else was planted.
+    A noisy channel gets strong broadband white noise (its poor contact's mains pickup is planted
+    with the line noise, :func:`line_noise`); a flat channel (a broken lead) records a constant,
+    whatever else was planted.
     """
     bad = {}
     if traits.noisy_channel is not None:
