@@ -95,3 +95,4 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 #     action_bounds: [0.35, 0.45]
 #     dpi: 150
 #   screen: {window_s: 1.0, max_rms_uv: 100.0, min_rms_uv: 0.1, max_bad_share: 0.5}
+#   robot_log: {derivative_window_s: 0.1, derivative_polyorder: 3}

@@ -17,6 +17,8 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import InputError
+from pipeline.io.robot_source import RobotSource
+from pipeline.markers import MarkerMapping
 from pipeline.io.atomic import write_tsv
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
@@ -68,7 +70,8 @@ def behaviour_by_segment(samples: pd.DataFrame) -> pd.DataFrame:
 
 
 def run_behaviour(robot_mcap: str | PathLike, behaviour_out: str | PathLike, samples_out: str | PathLike,
-                  params: Parameters, *, participant: str | None = None, condition: str | None = None) -> dict[str, Path]:
+                  params: Parameters, *, participant: str | None = None, condition: str | None = None,
+                  markers: MarkerMapping | None = None, robot_source: RobotSource | None = None) -> dict[str, Path]:
     """The behaviour stage: a robot log → per-third means and per-sample values (TSV).
 
     Parameters
@@ -81,6 +84,10 @@ def run_behaviour(robot_mcap: str | PathLike, behaviour_out: str | PathLike, sam
         The manifest's parameters.
     participant, condition : str | None
         Default: read from ``robot_mcap``'s name.
+    markers : MarkerMapping | None
+        The lab's marker labels (``Recording.markers``): the trial bounds of the session span.
+    robot_source : RobotSource | None
+        How a lab's robot log is read (``Manifest.robot``).
 
     Returns
     -------
@@ -92,7 +99,7 @@ def run_behaviour(robot_mcap: str | PathLike, behaviour_out: str | PathLike, sam
     if participant is None or condition is None:
         parsed = names_from_path(robot_mcap)
         participant, condition = participant or parsed[0], condition or parsed[1]
-    log = read_robot_log(robot_mcap)
+    log = read_robot_log(robot_mcap, source=robot_source, markers=markers, params=params.robot_log)
     if log.state.empty:
         raise InputError(robot_mcap, "the robot log holds no state samples")
     try:

@@ -59,7 +59,7 @@ def _check_manifest_arguments(parser: argparse.ArgumentParser) -> None:
 
 @command("check-manifest", "validate a data manifest and say what it will process", _check_manifest_arguments)
 def _check_manifest(args: argparse.Namespace) -> int:
-    from pipeline.config.deep import deep_problems
+    from pipeline.config.deep import deep_problems, format_marker_counts, marker_counts
     from pipeline.manifest import ManifestError, describe_manifest, load_manifest
 
     manifest = load_manifest(args.manifest, derivatives=args.derivatives)
@@ -68,6 +68,8 @@ def _check_manifest(args: argparse.Namespace) -> int:
         if problems:
             raise ManifestError(manifest.path, problems)
     print(describe_manifest(manifest))
+    if args.deep:
+        print(format_marker_counts(marker_counts(manifest)))
     return 0
 
 

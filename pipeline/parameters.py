@@ -385,6 +385,25 @@ class ScreenParams:
 
 
 @dataclass(frozen=True)
+class RobotLogParams:
+    """Reading a lab's robot log (ROS 2 bag, CSV) that lacks what the simulator's logs hold.
+
+    Velocities and accelerations of the wrist centre not in the log are Savitzky–Golay
+    derivatives of its position (computed from the joint angles): a local cubic fitted over
+    a short window and differentiated, which smooths the encoder quantisation that plain
+    finite differences turn into acceleration noise. The study's logs came from the robot's
+    own controller; these two values are ours."""
+
+    derivative_window_s: Annotated[float, Gt(0)] = 0.1
+    """Length of the Savitzky–Golay window, s (rounded to an odd number of samples at the
+    log's median rate). 0.1 s passes the hand's motion (below ≈ 5 Hz) and averages out
+    the encoders' jitter."""
+    derivative_polyorder: Annotated[int, Ge(2)] = 3
+    """Degree of the local polynomial: a cubic keeps the acceleration (2nd derivative) unbiased
+    at the window's scale."""
+
+
+@dataclass(frozen=True)
 class Parameters:
     """All parameters, by stage. ``Parameters()`` holds the study's values."""
 
@@ -404,6 +423,7 @@ class Parameters:
     dipoles: DipoleParams = field(default_factory=DipoleParams)
     figures: FigureParams = field(default_factory=FigureParams)
     screen: ScreenParams = field(default_factory=ScreenParams)
+    robot_log: RobotLogParams = field(default_factory=RobotLogParams)
 
     def to_dict(self) -> dict[str, Any]:
         """A plain, JSON-ready copy (for the records stages write)."""

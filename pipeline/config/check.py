@@ -28,15 +28,18 @@ from pipeline.config.model import (
 from pipeline.config.semantics import parameter_problems
 from pipeline.config.yaml_lines import LineMapping, LineSequence, read_yaml
 from pipeline.errors import InputError
+from pipeline.io.robot_source import ROBOT_KEYS, CSV_COLUMNS, RobotSource
+from pipeline.markers import ROLES as MARKER_ROLES
+from pipeline.markers import MarkerMapping, MarkerRule, mapping_problems
 from pipeline.parameters import Parameters, field_names, parameters_from_mapping, section_names
 
 #: Participant ids are BIDS labels: letters and digits only.
 _ID_PATTERN = re.compile(r"[A-Za-z0-9]+")
 
-_TOP_KEYS = ("dataset", "simulate", "participants", "questionnaire", "parameters")
+_TOP_KEYS = ("dataset", "simulate", "participants", "questionnaire", "parameters", "markers", "robot")
 _DATASET_KEYS = ("root", "derivatives")
 _SIMULATE_KEYS = ("preset", "seed")
-_PARTICIPANT_KEYS = ("id", "recordings", "exclude", "ica_override")
+_PARTICIPANT_KEYS = ("id", "recordings", "exclude", "ica_override", "markers")
 _RECORDING_KEYS = ("eeg", "robot")
 _OVERRIDE_KEYS = ("reject", "keep")
 
@@ -56,6 +59,7 @@ class _Checker:
         self.derivatives = derivatives
         self.problems: list[str] = []
         self.file_lines: dict[str, int] = {}
+        self.dataset_markers: MarkerMapping | None = None
 
     def problem(self, keypath: str, message: str, line: int | None = None) -> None:
         where = f"{keypath} (line {line})" if line else keypath
@@ -107,6 +111,9 @@ class _Checker:
         # A simulate block, even a faulty one, means the data files may not exist yet.
         simulated = "simulate" in top
         simulate = self.simulate(top["simulate"], top.key_lines["simulate"]) if simulated else None
+        self.dataset_markers = (self.markers(top["markers"], "markers", top.key_lines["markers"])
+                                if top.get("markers") is not None else None)
+        robot = self.robot(top["robot"], top.key_lines["robot"]) if top.get("robot") is not None else RobotSource()
         root, derivatives = self.dataset(top.get("dataset"), top.key_lines.get("dataset"), simulated)
         participants = self.participants(top.get("participants"), top.key_lines.get("participants"), root,
                                          simulated)
@@ -128,7 +135,7 @@ class _Checker:
                    if (keypath := f"participants[{index}].recordings.{role}.{kind}") in self.file_lines}
         return Manifest(path=self.path.resolve(), root=root, derivatives=derivatives,
                         participants=tuple(participants), simulate=simulate, parameters=parameters,
-                        questionnaire=questionnaire, sources=sources)
+                        questionnaire=questionnaire, robot=robot, sources=sources)
 
     def simulate(self, value: Any, line: int) -> Simulation | None:
         block = self.mapping(value, "simulate", _SIMULATE_KEYS, line, required=("preset",))
@@ -227,6 +234,13 @@ class _Checker:
                 entries = self.ica_override(ica_override, override_path, override_line, recordings)
                 recordings = {role: replace(recording, ica_override=entries.get(role))
                               for role, recording in recordings.items()}
+        mapping = self.dataset_markers
+        if block.get("markers") is not None:
+            own = self.markers(block["markers"], f"{keypath}.markers", block.key_lines["markers"],
+                               base=self.dataset_markers)
+            mapping = None if own is None else (self.dataset_markers or MarkerMapping()).merged(own)
+        if recordings is not None and mapping is not None:
+            recordings = {role: replace(recording, markers=mapping) for role, recording in recordings.items()}
         if ident is None or recordings is None:
             return None
         return Participant(id=ident, recordings=recordings, exclude=exclude, ica_override=ica_override)
@@ -347,13 +361,96 @@ class _Checker:
             recordings[role] = Recording(role=role, eeg=paths["eeg"], robot=paths["robot"])
         return recordings
 
+    def markers(self, value: Any, keypath: str, line: int,
+                base: MarkerMapping | None = None) -> MarkerMapping | None:
+        """Check a ``markers:`` block (role → label, number, ``{regex: …}`` or a list of them).
+
+        ``base`` is the dataset's mapping a participant's block overrides role by role: the
+        merged mapping is checked for a label given to two roles.
+        """
+        block = self.mapping(value, keypath, MARKER_ROLES, line)
+        if block is None:
+            return None
+        known = len(self.problems)
+        entries: dict[str, list[tuple[str, str]]] = {}
+        for role in (role for role in MARKER_ROLES if role in block):
+            role_path, role_line = f"{keypath}.{role}", block.key_lines[role]
+            items = block[role] if isinstance(block[role], list) else [block[role]]
+            lines = block[role].item_lines if isinstance(block[role], list) else [role_line]
+            if not items:
+                self.problem(role_path, "gives no label", role_line)
+            entries[role] = []
+            for i, (item, item_line) in enumerate(zip(items, lines)):
+                where = role_path if not isinstance(block[role], list) else f"{role_path}[{i}]"
+                if isinstance(item, str) and item:
+                    entries[role].append(("label", item))
+                elif isinstance(item, int) and not isinstance(item, bool):
+                    entries[role].append(("label", str(item)))  # a trigger code, as the EDF/BDF reader labels it
+                elif isinstance(item, dict) and set(item) == {"regex"} and isinstance(item["regex"], str):
+                    try:
+                        re.compile(item["regex"])
+                    except re.error as err:
+                        self.problem(where, f"invalid regular expression {item['regex']!r}: {err}", item_line)
+                        continue
+                    entries[role].append(("regex", item["regex"]))
+                else:
+                    self.problem(where, "must be a marker label (text), a trigger code (a whole number) or "
+                                 f"{{regex: \"…\"}}, not {_type_name(item)} ({item!r})", item_line)
+        if len(self.problems) > known:
+            return None
+        mapping = MarkerMapping(tuple(MarkerRule(role, tuple(t for k, t in pairs if k == "label"),
+                                                 tuple(t for k, t in pairs if k == "regex"))
+                                      for role, pairs in entries.items()))
+        merged = (base or MarkerMapping()).merged(mapping)
+        for message in mapping_problems({rule.role: [*(("label", t) for t in rule.labels),
+                                                     *(("regex", t) for t in rule.patterns)]
+                                         for rule in merged.rules}):
+            self.problem(keypath, message, line)
+        return mapping if len(self.problems) == known else None
+
+    def robot(self, value: Any, line: int) -> RobotSource:
+        """Check the ``robot:`` block: the arm, the ROS 2 topics, the joint names, a CSV column map."""
+        from pipeline.arm import ARMS
+
+        block = self.mapping(value, "robot", ROBOT_KEYS, line)
+        defaults = RobotSource()
+        if block is None:
+            return defaults
+        fields: dict[str, Any] = {}
+        if "arm" in block:
+            if block["arm"] in ARMS:
+                fields["arm"] = block["arm"]
+            else:
+                self.problem("robot.arm", f"unknown arm {block['arm']!r}: choose one of {', '.join(ARMS)}",
+                             block.key_lines["arm"])
+        for key in ("joint_states", "wrench", "markers"):
+            if key in block and self.text(block[key], f"robot.{key}", block.key_lines[key]) is not None:
+                fields[key] = block[key]
+        if "joints" in block:
+            joints = block["joints"]
+            if (isinstance(joints, list) and len(joints) == len(defaults.joints)
+                    and all(isinstance(name, str) and name for name in joints) and len(set(joints)) == len(joints)):
+                fields["joints"] = tuple(joints)
+            else:
+                self.problem("robot.joints", f"must be a list of {len(defaults.joints)} different joint names "
+                             f"(q1…q6), not {joints!r}", block.key_lines["joints"])
+        if "columns" in block:
+            columns = self.mapping(block["columns"], "robot.columns", CSV_COLUMNS, block.key_lines["columns"])
+            if columns is not None:
+                good = {key: self.text(header, f"robot.columns.{key}", columns.key_lines[key])
+                        for key, header in columns.items() if key in CSV_COLUMNS}
+                fields["columns"] = tuple((key, header) for key, header in good.items() if header is not None)
+        return replace(defaults, **fields)
+
     def file_kind(self, path: Path, kind: str, keypath: str, line: int) -> None:
-        """Report an EEG entry that names no readable EEG format, or a robot entry that is not MCAP."""
+        """Report an EEG entry that names no readable EEG format, or a robot entry that is no robot log."""
         from pipeline.io.eeg import recording_format
+        from pipeline.io.robot import TABLE_SUFFIXES
 
         if kind == "robot":
-            if not path.name.lower().endswith(".mcap"):
-                self.problem(keypath, f"a robot log is an .mcap file, not {path.name}", line)
+            if not path.name.lower().endswith((".mcap", *TABLE_SUFFIXES)):
+                self.problem(keypath, f"a robot log is an .mcap file (ours or a ROS 2 bag) or a "
+                             f"{'/'.join(TABLE_SUFFIXES)} table, not {path.name}", line)
             return
         try:
             recording_format(path)

@@ -16,12 +16,14 @@ from pathlib import Path
 
 from pipeline.config.model import TASK_ROLES, Manifest, Recording
 from pipeline.errors import InputError
+from pipeline.markers import ROLES as MARKER_ROLES
+from pipeline.markers import SIGMA_ROLES, MarkerMapping, role_counts
 from pipeline.parameters import Parameters
 
 logger = logging.getLogger(__name__)
 
 
-def _eeg_problems(path: Path, role: str, params: Parameters) -> Iterator[str]:
+def _eeg_problems(path: Path, role: str, params: Parameters, mapping: MarkerMapping | None) -> Iterator[str]:
     import mne
 
     from pipeline.io.eeg import read_raw
@@ -46,17 +48,22 @@ def _eeg_problems(path: Path, role: str, params: Parameters) -> Iterator[str]:
     if duration < needed:
         yield (f"{path}: {duration:.1f} s long, shorter than the {needed:g} s the cleaning chain needs "
                "(one bad-channel correlation window, two ADJUST epochs)")
-    if role in TASK_ROLES and not set(raw.annotations.description) & set(SIGMA_MARKERS):
+    try:
+        counts = role_counts(raw.annotations, mapping)
+    except ValueError as err:
+        yield f"{path}: {err} (markers:)"
+        return
+    if role in TASK_ROLES and not any(counts[role] for role in SIGMA_ROLES):
         seen = sorted(set(raw.annotations.description))
         yield (f"{path}: no σ-threshold markers {list(SIGMA_MARKERS)}, which the epochs are cut after "
-               f"(found {seen[:8]}{' …' if len(seen) > 8 else ''})")
+               f"(found {seen[:8]}{' …' if len(seen) > 8 else ''}; a lab's labels are mapped in markers:)")
 
 
-def _robot_problems(path: Path) -> Iterator[str]:
+def _robot_problems(path: Path, manifest: Manifest, mapping: MarkerMapping | None) -> Iterator[str]:
     from pipeline.io.robot import MARKERS_TOPIC, STATE_TOPIC, read_robot_log
 
     try:
-        log = read_robot_log(path)
+        log = read_robot_log(path, source=manifest.robot, markers=mapping, params=manifest.parameters.robot_log)
     except InputError as err:
         yield str(err)
         return
@@ -65,12 +72,13 @@ def _robot_problems(path: Path) -> Iterator[str]:
             yield f"{path}: no messages on the topic {topic}, which the behaviour and epochs stages read"
 
 
-def _recording_problems(recording: Recording, params: Parameters) -> Iterator[tuple[str, str]]:
+def _recording_problems(recording: Recording, manifest: Manifest) -> Iterator[tuple[str, str]]:
     """``(file kind, message)`` for each problem of one recording's files."""
     if recording.eeg is not None:
-        yield from (("eeg", message) for message in _eeg_problems(recording.eeg, recording.role, params))
+        yield from (("eeg", message) for message in _eeg_problems(recording.eeg, recording.role, manifest.parameters,
+                                                                  recording.markers))
     if recording.robot is not None:
-        yield from (("robot", message) for message in _robot_problems(recording.robot))
+        yield from (("robot", message) for message in _robot_problems(recording.robot, manifest, recording.markers))
     elif recording.role in TASK_ROLES and recording.eeg is not None:
         yield "eeg", (f"{recording.eeg}: a task recording without a robot log: its markers cannot be aligned "
                       "and the epochs stage will fail (give robot: …)")
@@ -96,9 +104,47 @@ def deep_problems(manifest: Manifest) -> list[str]:
     for participant, recording in manifest.recordings():
         if {recording.eeg, recording.robot} & to_generate:  # the simulator will write them
             continue
-        for kind, message in _recording_problems(recording, manifest.parameters):
+        for kind, message in _recording_problems(recording, manifest):
             keypath, line = manifest.sources.get((participant.id, recording.role, kind),
                                                  (f"sub-{participant.id} {recording.role}.{kind}", None))
             problems.append(f"{keypath} (line {line}): {message}" if line else f"{keypath}: {message}")
         logger.info("checked sub-%s %s", participant.id, recording.role)
     return problems
+
+
+def marker_counts(manifest: Manifest) -> list[dict]:
+    """How many markers of each role every included recording's files hold, under its ``markers:`` mapping.
+
+    Returns
+    -------
+    list of dict
+        ``{participant, role, file ("eeg" or "robot"), path, counts: {marker role: n}}`` in manifest
+        order; a file that cannot be read, or is still to be generated, is left out (the deep
+        check reports the former).
+    """
+    from pipeline.io.eeg import read_raw
+    from pipeline.io.robot import read_robot_log
+
+    rows = []
+    for participant, recording in manifest.recordings():
+        for kind, path in (("eeg", recording.eeg), ("robot", recording.robot)):
+            if path is None or not path.exists():
+                continue
+            try:
+                labels = (read_raw(path, preload=False).annotations if kind == "eeg" else
+                          read_robot_log(path, source=manifest.robot,
+                                         params=manifest.parameters.robot_log).markers["label"])
+                counts = role_counts(labels, recording.markers)
+            except (InputError, ValueError):
+                continue
+            rows.append({"participant": participant.id, "role": recording.role, "file": kind, "path": str(path),
+                         "counts": counts})
+    return rows
+
+
+def format_marker_counts(rows: list[dict]) -> str:
+    """The counts as lines ``sub-01 closedloop eeg: sigma_q 12, sigma_half 12, …``."""
+    lines = ["Markers per role (after the manifest's markers: mapping):"]
+    lines += [f"  sub-{row['participant']} {row['role']} {row['file']}: "
+              + ", ".join(f"{role} {row['counts'][role]}" for role in MARKER_ROLES) for row in rows]
+    return "\n".join(lines)

@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from pipeline.errors import InputError
+from pipeline.io.robot_source import RobotSource
+from pipeline.markers import MarkerMapping
 from pipeline.parameters import Parameters
 from pipeline.simulate.presets import PRESETS
 
@@ -86,12 +88,16 @@ class Recording:
         Absolute paths of the EEG recording and the MCAP robot log.
     ica_override : ComponentOverride | None
         This recording's entry of the participant's ICA override file, if it has one.
+    markers : MarkerMapping | None
+        The lab's marker labels for the six roles (the manifest's ``markers:``, with the
+        participant's override); None when the recordings carry the roles' own names.
     """
 
     role: str
     eeg: Path | None
     robot: Path | None
     ica_override: ComponentOverride | None = None
+    markers: MarkerMapping | None = None
 
 
 @dataclass(frozen=True)
@@ -147,6 +153,8 @@ class Manifest:
         The study's values with the manifest's overrides.
     questionnaire : Path | None
         The questionnaire table.
+    robot : RobotSource
+        How the robot logs are read (the ``robot:`` block: ROS 2 topics, the arm, a CSV column map).
     sources : mapping of (str, str, str) to (str, int)
         Where each file of a recording is named in the manifest, by ``(participant id, role,
         "eeg" or "robot")``: its key path and line (for the messages of the deep check).
@@ -159,6 +167,7 @@ class Manifest:
     simulate: Simulation | None
     parameters: Parameters
     questionnaire: Path | None
+    robot: RobotSource = field(default_factory=RobotSource)
     sources: Mapping[tuple[str, str, str], tuple[str, int]] = field(default_factory=dict, compare=False,
                                                                      repr=False)
 

@@ -37,11 +37,17 @@ def _summary(fmt: str, ch_names: list[str], sfreq: float, n_samples: int, marker
 
 def _inspect_robot_log(path: Path) -> dict[str, Any]:
     from pipeline.io.robot import read_robot_log
+    from pipeline.io.ros2 import is_ros2_mcap, ros2_topics
 
+    ros2 = path.name.lower().endswith(".mcap") and is_ros2_mcap(path)
     log = read_robot_log(path)
     times = log.state["t"].to_numpy(float)
     sfreq = 1.0 / float(np.median(np.diff(times))) if len(times) > 1 else 0.0
-    return _summary("MCAP robot log", list(log.state.columns), sfreq, len(times), log.markers["label"].tolist())
+    fmt = "ROS 2 bag (MCAP)" if ros2 else "MCAP robot log" if path.name.lower().endswith(".mcap") else "robot log table"
+    summary = _summary(fmt, list(log.state.columns), sfreq, len(times), log.markers["label"].tolist())
+    if ros2:
+        summary["topics"] = ros2_topics(path)
+    return summary
 
 
 def inspect_file(path: str | os.PathLike) -> dict[str, Any]:
@@ -50,14 +56,17 @@ def inspect_file(path: str | os.PathLike) -> dict[str, Any]:
     Parameters
     ----------
     path : path-like
-        An EEG file of a format :func:`pipeline.io.eeg.read_raw` reads, or a ``.mcap`` robot log.
+        An EEG file of a format :func:`pipeline.io.eeg.read_raw` reads, or a robot log
+        (``.mcap``: ours or a ROS 2 bag; ``.csv``/``.tsv``).
 
     Returns
     -------
     dict
         The keys :data:`SUMMARY_KEYS`: ``format``, ``n_channels``,
         ``ch_names``, ``sfreq`` (Hz), ``n_samples``, ``duration_s``,
-        ``n_markers`` and ``marker_labels`` (sorted, unique).
+        ``n_markers`` and ``marker_labels`` (sorted, unique); for a ROS 2 bag also
+        ``topics``, one ``{topic, type, encoding, n_messages, rate_hz}`` per topic
+        (:func:`pipeline.io.ros2.ros2_topics`).
 
     Raises
     ------
@@ -67,7 +76,9 @@ def inspect_file(path: str | os.PathLike) -> dict[str, Any]:
     from pipeline.io.eeg import read_raw, recording_format
 
     path = Path(path)
-    if path.name.lower().endswith(".mcap"):
+    from pipeline.io.robot import TABLE_SUFFIXES
+
+    if path.name.lower().endswith((".mcap", *TABLE_SUFFIXES)):
         return _inspect_robot_log(path)
     fmt = recording_format(path)
     raw = read_raw(path, preload=False)
@@ -88,6 +99,8 @@ def format_summary(summary: dict[str, Any]) -> str:
                     + (f": {', '.join(repr(label) for label in summary['marker_labels'])}"
                        if summary["marker_labels"] else "")),
     ]
+    rows += [("topic", f"{topic['topic']}: {topic['type']}, {topic['n_messages']} messages, "
+                       f"{topic['rate_hz']:.4g} Hz") for topic in summary.get("topics", [])]
     width = max(len(name) for name, _ in rows)
     lines = []
     for name, value in rows:

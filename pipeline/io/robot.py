@@ -39,6 +39,9 @@ import pandas as pd
 from pipeline import __version__
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path
+from pipeline.io.robot_source import RobotSource
+from pipeline.markers import MarkerMapping
+from pipeline.parameters import RobotLogParams
 
 logger = logging.getLogger(__name__)
 
@@ -351,16 +354,38 @@ def _decode_rl(messages: list[dict]) -> pd.DataFrame:
     return pd.DataFrame(columns)
 
 
-def read_robot_log(path: str | os.PathLike, topics: Sequence[str] | None = None) -> RobotLog:
-    """Read a robot log written by :func:`write_robot_log` (or any MCAP with its topics).
+#: The first bytes of every MCAP file.
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: File endings of a plain-table robot log.
+TABLE_SUFFIXES = (".csv", ".tsv", ".csv.gz", ".tsv.gz")
+
+
+def read_robot_log(path: str | os.PathLike, topics: Sequence[str] | None = None, *,
+                   source: RobotSource | None = None, markers: MarkerMapping | None = None,
+                   params: RobotLogParams | None = None) -> RobotLog:
+    """Read a robot log: ours (JSON-schema MCAP), a lab's ROS 2 bag, or a CSV/TSV table.
+
+    The reader is chosen by the content: an MCAP file whose header names the ``ros2``
+    profile (CDR messages, ``ros2msg`` schemas) is a ROS 2 bag
+    (:func:`pipeline.io.ros2.read_ros2_log`); any other MCAP file is read as written by
+    :func:`write_robot_log`; a file that is not MCAP and ends ``.csv``/``.tsv`` is a table
+    (:func:`pipeline.io.robot_source.read_table_log`).
 
     Parameters
     ----------
     path : path-like
-        The ``.mcap`` file; opened read-only.
+        The log; opened read-only.
     topics : sequence of str | None
-        Read only these topics (e.g. ``[RL_TOPIC]``: the 125-Hz state is most of a
-        file); the others come back as empty tables. Default: all.
+        Read only these topics of our MCAP (e.g. ``[RL_TOPIC]``: the 125-Hz state is most
+        of a file); the others come back as empty tables. Default: all.
+    source : RobotSource | None
+        Where a lab's log keeps what we read (the manifest's ``robot:`` block); default
+        :class:`RobotSource()`.
+    markers : MarkerMapping | None
+        The lab's marker labels: the log's markers are relabelled with their roles
+        (:func:`pipeline.markers.map_markers`).
+    params : RobotLogParams | None
+        The derivative filter of a lab's log (``parameters.robot_log``); default the study's.
 
     Returns
     -------
@@ -373,13 +398,38 @@ def read_robot_log(path: str | os.PathLike, topics: Sequence[str] | None = None)
         If the file is missing, is not MCAP, is cut short or corrupt, or its
         messages do not follow the robot-log schema.
     """
-    import zstandard  # mcap's chunk decompressor: damaged chunks raise its ZstdError
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    from pipeline.io.ros2 import is_ros2_mcap, read_ros2_log
+    from pipeline.io.robot_source import read_table_log
+    from pipeline.markers import map_markers
 
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "no such file")
+    source = RobotSource() if source is None else source
+    params = RobotLogParams() if params is None else params
+    with open(path, "rb") as stream:
+        is_mcap = stream.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+    if is_mcap and is_ros2_mcap(path):
+        log = read_ros2_log(path, source, params)
+    elif not is_mcap and path.name.lower().endswith(TABLE_SUFFIXES):
+        log = read_table_log(path, source, params)
+    else:
+        log = _read_json_mcap(path, topics)
+    if markers is not None and len(log.markers):
+        try:
+            log.markers = log.markers.assign(label=pd.Series(map_markers(log.markers["label"], markers),
+                                                             dtype="str", index=log.markers.index))
+        except ValueError as err:
+            raise InputError(path, str(err)) from None
+    return log
+
+
+def _read_json_mcap(path: Path, topics: Sequence[str] | None) -> RobotLog:
+    """Read an MCAP written by :func:`write_robot_log` (see :func:`read_robot_log`)."""
+    import zstandard  # mcap's chunk decompressor: damaged chunks raise its ZstdError
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
     by_topic: dict[str, list[dict]] = {STATE_TOPIC: [], MARKERS_TOPIC: [], RL_TOPIC: []}
     wanted = list(by_topic) if topics is None else list(topics)
     unknown = sorted(set(wanted) - set(by_topic))

@@ -24,16 +24,19 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import InputError
+from pipeline.io.robot_source import RobotSource
 from pipeline.io.atomic import atomic_path, write_json
+from pipeline.markers import ROLES as MARKER_ROLES
+from pipeline.markers import SIGMA_ROLES, MarkerMapping, map_markers
 from pipeline.parameters import Parameters
-from pipeline.preprocess.segments import TRIAL_END, TRIAL_START, assign_segments, segment_edges, segment_names
+from pipeline.preprocess.segments import TRIAL_START, assign_segments, segment_edges, segment_names
 
 logger = logging.getLogger(__name__)
 
 #: The σ-threshold crossings that open an epoch (docs/contracts.md).
-SIGMA_MARKERS: tuple[str, ...] = ("sigma_q", "sigma_half", "sigma_quarter", "sigma_eighth")
+SIGMA_MARKERS: tuple[str, ...] = SIGMA_ROLES
 #: Every marker label shared by the EEG and the robot log.
-MARKER_LABELS: tuple[str, ...] = (*SIGMA_MARKERS, TRIAL_START, TRIAL_END)
+MARKER_LABELS: tuple[str, ...] = MARKER_ROLES
 
 _MAD_TO_SD = 1.4826
 
@@ -52,23 +55,38 @@ class Alignment:
     max_abs_residual_s: float
 
 
-def markers_from_raw(raw: mne.io.BaseRaw) -> pd.DataFrame:
+def markers_from_raw(raw: mne.io.BaseRaw, mapping: MarkerMapping | None = None) -> pd.DataFrame:
     """The shared markers in a recording's annotations.
+
+    Parameters
+    ----------
+    raw : mne.io.Raw
+        The recording.
+    mapping : MarkerMapping | None
+        The lab's labels for the roles (the manifest's ``markers:``,
+        :attr:`pipeline.config.model.Recording.markers`); None: the annotations carry the
+        roles' own names.
 
     Returns
     -------
     markers : DataFrame
         Columns ``t`` (s from the first sample), ``sample`` (index from the first
-        sample) and ``label``, in time order; other annotations (``BAD_…``) are left out.
+        sample) and ``label`` (the role), in time order; other annotations (``BAD_…``) are left out.
+
+    Raises
+    ------
+    ValueError
+        If a label is matched by the rules of two roles.
     """
     annotations = raw.annotations
-    keep = np.isin(annotations.description, MARKER_LABELS)
+    labels = np.array(map_markers(annotations, mapping), dtype=object)
+    keep = np.isin(labels, MARKER_LABELS)
     onsets = annotations.onset[keep]
     # onsets count from meas_date (or from the first sample when there is none);
     # either way, first_time is where the first sample lies on that axis
     samples = np.round((onsets - raw.first_time) * raw.info["sfreq"]).astype(int)
     markers = pd.DataFrame({"t": samples / raw.info["sfreq"], "sample": samples,
-                            "label": [str(d) for d in annotations.description[keep]]})
+                            "label": [str(d) for d in labels[keep]]})
     return markers.sort_values("sample", kind="stable").reset_index(drop=True)
 
 
@@ -124,7 +142,7 @@ def align_markers(eeg_markers: pd.DataFrame, robot_markers: pd.DataFrame, tolera
 
 
 def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parameters,
-                path: str | PathLike | None = None) -> tuple[mne.Epochs, dict]:
+                path: str | PathLike | None = None, markers: MarkerMapping | None = None) -> tuple[mne.Epochs, dict]:
     """Epochs after every σ-threshold marker, each labelled with its third.
 
     Parameters
@@ -137,6 +155,8 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
         ``params.epochs`` gives the window, the number of segments and the span.
     path : path-like | None
         The recording, named in errors.
+    markers : MarkerMapping | None
+        The lab's labels for the roles (:func:`markers_from_raw`).
 
     Returns
     -------
@@ -147,7 +167,10 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
     """
     p = params.epochs
     sfreq = raw.info["sfreq"]
-    markers = markers_from_raw(raw)
+    try:  # from here on ``markers`` is the table of the roles found
+        markers = markers_from_raw(raw, mapping=markers)
+    except ValueError as err:
+        raise InputError(path, str(err)) from None
     sigma = markers[markers["label"].isin(SIGMA_MARKERS)].reset_index(drop=True)
     if sigma.empty:
         seen = sorted(set(raw.annotations.description))
@@ -211,7 +234,8 @@ def read_clean_raw(path: str | PathLike) -> mne.io.Raw:
 
 
 def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: str | PathLike,
-               record_out: str | PathLike, params: Parameters) -> dict[str, Path]:
+               record_out: str | PathLike, params: Parameters, *, markers: MarkerMapping | None = None,
+               robot_source: RobotSource | None = None) -> dict[str, Path]:
     """The epochs stage: clean recording + robot log → ``…_epo.fif`` and ``…_epochs.json``.
 
     Parameters
@@ -224,6 +248,11 @@ def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: s
         Where the epochs (FIF, ending ``_epo.fif``) and the record (JSON) go.
     params : Parameters
         The manifest's parameters.
+    markers : MarkerMapping | None
+        The lab's marker labels (``Recording.markers``), applied to the EEG's annotations
+        and to the robot log's markers.
+    robot_source : RobotSource | None
+        How a lab's robot log is read (``Manifest.robot``).
 
     Returns
     -------
@@ -234,8 +263,8 @@ def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: s
 
     clean_fif = Path(clean_fif)
     raw = read_clean_raw(clean_fif)
-    robot = read_robot_log(robot_mcap)
-    epochs, record = make_epochs(raw, robot.markers, params, path=clean_fif)
+    robot = read_robot_log(robot_mcap, source=robot_source, markers=markers, params=params.robot_log)
+    epochs, record = make_epochs(raw, robot.markers, params, path=clean_fif, markers=markers)
     record = {"input": {"eeg": str(clean_fif), "robot": str(robot_mcap)}, **record,
               "parameters": params.to_dict()["epochs"]}
     with atomic_path(epo_out) as tmp:

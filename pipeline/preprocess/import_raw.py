@@ -18,9 +18,11 @@ from typing import Any
 import mne
 
 from pipeline import __version__
+from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json
 from pipeline.io.eeg import read_raw, recording_format
 from pipeline.io.xdf import BOUNDARY_LABELS
+from pipeline.markers import MarkerMapping, map_annotations, role_counts
 
 logger = logging.getLogger(__name__)
 
@@ -59,7 +61,8 @@ def describe_raw(raw: mne.io.BaseRaw) -> dict[str, Any]:
     }
 
 
-def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str | PathLike) -> dict[str, Any]:
+def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str | PathLike, *,
+               markers: MarkerMapping | None = None) -> dict[str, Any]:
     """Read ``source`` and write it as FIF, with a JSON record beside it.
 
     Parameters
@@ -72,7 +75,11 @@ def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str 
     record_out : path-like
         The JSON record to write (``…_desc-import_record.json``): the source path and the
         SHA-256 of it and of any data file it refers to, channels, sampling rate, number of
-        samples, the markers (count and labels) and the software versions.
+        samples, the markers (count and labels, after the mapping), the count of each marker role
+        (``marker_roles``), the mapping (``marker_mapping``) and the software versions.
+    markers : MarkerMapping | None
+        The lab's marker labels (``Recording.markers``): the FIF's annotations carry the roles
+        instead (:func:`pipeline.markers.map_annotations`), so every later stage reads them.
 
     Returns
     -------
@@ -86,12 +93,20 @@ def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str 
     """
     source = Path(source).resolve()
     raw = read_raw(source)
+    try:
+        n_mapped = map_annotations(raw, markers)
+    except ValueError as err:
+        raise InputError(source, f"{err} (markers:)") from None
+    if n_mapped:
+        logger.info("%s: %d markers relabelled with their roles", source, n_mapped)
     data_files = [Path(name).resolve() for name in raw.filenames if name is not None]
     record = {
         "source": {"path": str(source), "format": recording_format(source), "sha256": sha256_file(source)},
         # A header format (BrainVision) keeps its samples in other files: checksum those too.
         "data_files": [{"path": str(path), "sha256": sha256_file(path)} for path in data_files if path != source],
         **describe_raw(raw),
+        "marker_roles": role_counts(raw.annotations, None),
+        "marker_mapping": None if markers is None else markers.as_dict(),
         "output": str(Path(fif_out).resolve()),
         "software": {"neuroadapt": __version__, "mne": mne.__version__},
     }

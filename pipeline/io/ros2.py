@@ -1,0 +1,193 @@
+"""ROS 2 rosbag2 MCAP robot logs (CDR messages, ``ros2msg`` schemas), read with ``mcap-ros2-support``.
+
+A lab's bag holds, on the topics its ``robot:`` block names
+(:class:`pipeline.io.robot_source.RobotSource`):
+
+``sensor_msgs/msg/JointState``
+    joint angles, matched to q1…q6 by name (any order, extra joints ignored); each
+    message's ``header.stamp`` is its time;
+``geometry_msgs/msg/WrenchStamped``
+    the hand force ``wrench.force`` (N, in the sensor's frame as logged), interpolated
+    linearly onto the joint-state times (NaN outside the wrench's span);
+``std_msgs/msg/String``
+    the markers (``data``), at their log time (a String has no header).
+
+All times count from the earliest of them, so the log's clock starts at 0; the EEG
+is aligned to it by the markers (:func:`pipeline.preprocess.epochs.align_markers`).
+σ, the wrist centre and its velocity and acceleration come from the joint angles
+(:func:`pipeline.io.robot_source.complete_state`). :func:`ros2_topics` lists a
+bag's topics for ``neuroadapt inspect``.
+"""
+
+from __future__ import annotations
+
+import logging
+import struct
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pipeline.errors import InputError
+from pipeline.io.robot_source import RobotSource, complete_state
+from pipeline.parameters import RobotLogParams
+
+logger = logging.getLogger(__name__)
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+WRENCH_STAMPED = "geometry_msgs/msg/WrenchStamped"
+STRING = "std_msgs/msg/String"
+#: The MCAP header profile rosbag2 (and ``mcap_ros2.writer.Writer``) writes.
+ROS2_PROFILE = "ros2"
+
+
+def _read_errors() -> tuple[type[BaseException], ...]:
+    import zstandard
+    from mcap.exceptions import McapError
+
+    return (McapError, OSError, EOFError, struct.error, UnicodeDecodeError, zstandard.ZstdError, ValueError,
+            IndexError, KeyError, AttributeError, TypeError)
+
+
+def is_ros2_mcap(path: Path) -> bool:
+    """Whether an MCAP file's header names the ``ros2`` profile (a rosbag2 or ``mcap_ros2`` bag)."""
+    from mcap.reader import make_reader
+
+    try:
+        with open(path, "rb") as stream:
+            return make_reader(stream).get_header().profile == ROS2_PROFILE
+    except _read_errors():
+        return False
+
+
+def _stamp(header: Any) -> int:
+    """A header's stamp in integer nanoseconds (a float of seconds since 1970 keeps only ~0.2 µs)."""
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def _check_type(path: Path, topic: str, schema_name: str, expected: str) -> None:
+    if schema_name not in (expected, expected.replace("/msg/", "/")):
+        raise InputError(path, f"topic {topic} carries {schema_name}, not {expected}")
+
+
+def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams):
+    """Read a ROS 2 bag into a :class:`pipeline.io.robot.RobotLog`.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.mcap`` bag; opened read-only.
+    source : RobotSource
+        The topics, the joint names and the arm.
+    params : RobotLogParams
+        The derivative filter for velocities and accelerations.
+
+    Returns
+    -------
+    RobotLog
+        ``state`` with :data:`pipeline.io.robot.STATE_COLUMNS`, ``markers``, no RL trials;
+        ``metadata`` says where it came from.
+
+    Raises
+    ------
+    InputError
+        Naming the file: cut short or corrupt, no joint states, a topic of another type, a
+        joint missing from the JointState names, too few samples for the derivative window.
+    """
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from pipeline.io.robot import RobotLog, empty_markers
+
+    path = Path(path)
+    topics = [source.joint_states, source.wrench, source.markers]
+    joints: list[tuple[int, list[float]]] = []
+    wrench: list[tuple[int, float, float, float]] = []
+    markers: list[tuple[int, str]] = []
+    try:
+        with open(path, "rb") as stream:
+            reader = make_reader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
+            for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics,
+                                                                                   log_time_order=False):
+                name = schema.name if schema is not None else "(no schema)"
+                if channel.topic == source.joint_states:
+                    _check_type(path, channel.topic, name, JOINT_STATE)
+                    by_name = dict(zip(decoded.name, decoded.position))
+                    absent = [joint for joint in source.joints if joint not in by_name]
+                    if absent:
+                        raise InputError(path, f"{channel.topic}: no joint {', '.join(absent)} among "
+                                               f"{list(decoded.name)} (robot.joints)")
+                    joints.append((_stamp(decoded.header), [by_name[joint] for joint in source.joints]))
+                elif channel.topic == source.wrench:
+                    _check_type(path, channel.topic, name, WRENCH_STAMPED)
+                    force = decoded.wrench.force
+                    wrench.append((_stamp(decoded.header), force.x, force.y, force.z))
+                else:
+                    _check_type(path, channel.topic, name, STRING)
+                    markers.append((message.log_time, str(decoded.data)))
+    except InputError:
+        raise
+    except _read_errors() as err:
+        raise InputError(path, f"not a readable ROS 2 bag (cut short or corrupt): "
+                               f"{str(err) or type(err).__name__}") from err
+    if not joints:
+        raise InputError(path, f"no {JOINT_STATE} messages on {source.joint_states} (robot.joint_states)")
+    joints.sort(key=lambda row: row[0])
+    wrench.sort(key=lambda row: row[0])
+    joint_ns = np.array([row[0] for row in joints], dtype=np.int64)
+    marker_ns = np.array([t_ns for t_ns, _ in markers], dtype=np.int64)
+    origin = min([int(joint_ns[0]), *([wrench[0][0]] if wrench else []), *marker_ns.tolist()])
+    t_joint = (joint_ns - origin) * 1e-9
+    logged = pd.DataFrame(np.array([row[1] for row in joints]), columns=["q1", "q2", "q3", "q4", "q5", "q6"])
+    logged.insert(0, "t", t_joint)
+    w = np.array([[(row[0] - origin) * 1e-9, *row[1:]] for row in wrench], dtype=float).reshape(-1, 4)
+    for i, axis in enumerate(("fx", "fy", "fz"), start=1):
+        logged[axis] = (np.interp(t_joint, w[:, 0], w[:, i], left=np.nan, right=np.nan) if len(w)
+                        else np.nan)
+    try:
+        state = complete_state(logged, source, params)
+    except ValueError as err:
+        raise InputError(path, f"{source.joint_states}: {err}") from None
+    table = empty_markers()
+    if markers:
+        table = pd.DataFrame({"t": (marker_ns - origin) * 1e-9,
+                              "label": pd.Series([label for _, label in markers], dtype="str")})
+        table = table.sort_values("t", kind="stable").reset_index(drop=True)
+    metadata = {"format": "ROS 2 bag", "arm": source.arm, "joint_states": source.joint_states,
+                "wrench": source.wrench if len(w) else None, "markers": source.markers, "time_origin_ns": origin}
+    logger.info("read ROS 2 bag %s: %d joint states, %d wrenches, %d markers", path, len(joints), len(w),
+                len(table))
+    return RobotLog(state=state, markers=table, metadata=metadata)
+
+
+def ros2_topics(path: str | Path) -> list[dict[str, Any]]:
+    """Every topic of a bag: ``{topic, type, encoding, n_messages, rate_hz}`` (rate from the log times).
+
+    Raises
+    ------
+    InputError
+        If the bag is cut short or corrupt.
+    """
+    from mcap.reader import make_reader
+
+    path = Path(path)
+    times: dict[int, list[int]] = {}
+    channels: dict[int, tuple[str, str, str]] = {}
+    try:
+        with open(path, "rb") as stream:
+            for schema, channel, message in make_reader(stream, validate_crcs=True).iter_messages(
+                    log_time_order=False):
+                channels[channel.id] = (channel.topic, schema.name if schema is not None else "",
+                                        channel.message_encoding)
+                times.setdefault(channel.id, []).append(message.log_time)
+    except _read_errors() as err:
+        raise InputError(path, f"not a readable ROS 2 bag (cut short or corrupt): "
+                               f"{str(err) or type(err).__name__}") from err
+    topics = []
+    for channel_id, (topic, kind, encoding) in sorted(channels.items(), key=lambda item: item[1][0]):
+        stamps = np.sort(np.array(times[channel_id], dtype=np.int64))
+        span = (stamps[-1] - stamps[0]) * 1e-9
+        topics.append({"topic": topic, "type": kind, "encoding": encoding, "n_messages": len(stamps),
+                       "rate_hz": float((len(stamps) - 1) / span) if span > 0 else 0.0})
+    return topics
