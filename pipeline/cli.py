@@ -32,7 +32,8 @@ def command(name: str, help_text: str, arguments: Callable[[argparse.ArgumentPar
 
 
 def _inspect_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", help="an EEG recording (BrainVision, EDF, BDF, EEGLAB, FIF, XDF) or a robot log (.mcap)")
+    parser.add_argument("file", help="an EEG recording (BrainVision, EDF, BDF, EEGLAB, FIF, XDF) or a robot log "
+                                     "(.mcap: ours or a ROS 2 bag; .csv/.tsv)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
 
 

@@ -22,16 +22,15 @@ BASE_TO_FLANGE = ("shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "w
                   "wrist_3_joint")
 
 
-def _stamp(t: float) -> dict:
-    ns = int(round(t * 1e9))
+def _stamp(ns: int) -> dict:
     return {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": "base"}
 
 
 def write_ros2_bag(path: Path, t: np.ndarray, q: np.ndarray, force: np.ndarray | None,
-                   markers: list[tuple[float, str]], *, t0: float = 1_700_000_000.0,
+                   markers: list[tuple[float, str]], *, t0_ns: int = 1_700_000_000_123_456_789,
                    joint_topic: str = "/joint_states", wrench_topic: str = "/force_torque_sensor_broadcaster/wrench",
                    marker_topic: str = "/markers", wrench_t: np.ndarray | None = None) -> Path:
-    """A bag of JointState (driver order), WrenchStamped and String messages; times are ``t0 + t``."""
+    """A bag of JointState (driver order), WrenchStamped and String messages; times are ``t0_ns`` + ``t`` (s)."""
     from mcap_ros2.writer import Writer
 
     with open(path, "wb") as stream:
@@ -41,22 +40,22 @@ def write_ros2_bag(path: Path, t: np.ndarray, q: np.ndarray, force: np.ndarray |
         string_schema = writer.register_msgdef("std_msgs/msg/String", STRING_DEF)
         order = [BASE_TO_FLANGE.index(name) for name in DRIVER_ORDER]
         for i, (ti, qi) in enumerate(zip(t, q)):
-            ns = int(round((t0 + ti) * 1e9))
+            ns = t0_ns + int(round(ti * 1e9))
             writer.write_message(joint_topic, joint_schema,
-                                 {"header": _stamp(t0 + ti), "name": list(DRIVER_ORDER),
+                                 {"header": _stamp(ns), "name": list(DRIVER_ORDER),
                                   "position": [float(qi[j]) for j in order], "velocity": [], "effort": []},
                                  log_time=ns + 2_000_000, publish_time=ns, sequence=i)
         if force is not None:
             times = t if wrench_t is None else wrench_t
             for i, (ti, fi) in enumerate(zip(times, force)):
-                ns = int(round((t0 + ti) * 1e9))
+                ns = t0_ns + int(round(ti * 1e9))
                 writer.write_message(wrench_topic, wrench_schema,
-                                     {"header": _stamp(t0 + ti),
+                                     {"header": _stamp(ns),
                                       "wrench": {"force": dict(zip("xyz", map(float, fi))),
                                                  "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}},
                                      log_time=ns, publish_time=ns, sequence=i)
         for i, (ti, label) in enumerate(markers):
-            ns = int(round((t0 + ti) * 1e9))
+            ns = t0_ns + int(round(ti * 1e9))
             writer.write_message(marker_topic, string_schema, {"data": label}, log_time=ns, publish_time=ns,
                                  sequence=i)
         writer.finish()
@@ -64,12 +63,17 @@ def write_ros2_bag(path: Path, t: np.ndarray, q: np.ndarray, force: np.ndarray |
 
 
 def reach_trajectory(duration_s: float = 4.0, rate_hz: float = 500.0) -> tuple[np.ndarray, np.ndarray]:
-    """Joint angles of an elbow straightening towards the singularity and back (σ falls and rises)."""
+    """Times and joint angles (:func:`reach_angles`) sampled at ``rate_hz``."""
     t = np.arange(int(duration_s * rate_hz)) / rate_hz
+    return t, reach_angles(t, duration_s)
+
+
+def reach_angles(t: np.ndarray, duration_s: float = 4.0) -> np.ndarray:
+    """Joint angles of an elbow straightening towards the singularity and back (σ falls and rises)."""
     q = np.zeros((len(t), 6))
     q[:, 0] = 0.3 * np.sin(2 * np.pi * t / duration_s)
     q[:, 1] = -np.pi / 2 + 0.4 * np.sin(np.pi * t / duration_s)
     q[:, 2] = np.pi / 2 - 1.3 * np.sin(np.pi * t / duration_s)
     q[:, 3] = -np.pi / 2
     q[:, 4] = np.pi / 2
-    return t, q
+    return q
