@@ -396,8 +396,6 @@ class _Checker:
                 else:
                     self.problem(where, "must be a marker label (text), a trigger code (a whole number) or "
                                  f"{{regex: \"…\"}}, not {_type_name(item)} ({item!r})", item_line)
-        if len(self.problems) > known:
-            return None
         mapping = MarkerMapping(tuple(MarkerRule(role, tuple(t for k, t in pairs if k == "label"),
                                                  tuple(t for k, t in pairs if k == "regex"))
                                       for role, pairs in entries.items()))

@@ -6,6 +6,7 @@ from dataclasses import fields, is_dataclass
 from pathlib import Path
 
 from pipeline.config.model import Manifest
+from pipeline.io.robot_source import RobotSource
 from pipeline.parameters import Parameters
 
 
@@ -34,6 +35,13 @@ def describe_manifest(manifest: Manifest) -> str:
     n_robot = sum(rec.robot is not None for _, rec in pairs)
     lines.append(f"Recordings:    {n_eeg} EEG, {n_robot} robot logs (of included participants)")
     lines.append(f"Questionnaire: {manifest.questionnaire or 'none'}")
+    mappings = {rec.markers for _, rec in pairs if rec.markers is not None}
+    if mappings:
+        roles = sorted({role for mapping in mappings for role in mapping.roles})
+        lines.append(f"Markers:       the lab's labels for {', '.join(roles)}"
+                     + (f" ({len(mappings)} mappings: participants override some roles)" if len(mappings) > 1 else ""))
+    if manifest.robot != RobotSource():
+        lines.append(f"Robot logs:    {manifest.robot}")
     overrides = _parameter_overrides(manifest.parameters)
     lines.append("Parameters:    the study's defaults" if not overrides else
                  "Parameters:    the study's defaults, except " + "; ".join(overrides))
