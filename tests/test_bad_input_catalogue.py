@@ -619,7 +619,8 @@ def manifest_system_file_given_as_eeg(tmp):
 def manifest_robot_log_not_mcap(tmp):
     base = BASE_MANIFEST.replace("robot: openloop.mcap", "robot: test.edf")
     return manifest_case(tmp, "", [("participants[0].recordings.openloop.robot", "robot: test.edf",
-                                    ("an .mcap file, not test.edf",))], base=base)
+                                    ("an .mcap file (ours or a ROS 2 bag) or a .csv/.tsv/.csv.gz/.tsv.gz table, "
+                                     "not test.edf",))], base=base)
 
 
 @case

@@ -13,8 +13,14 @@ A manifest is a YAML file::
           openloop:   {eeg: sub-01/eeg/..._eeg.vhdr, robot: sub-01/beh/..._robot.mcap}
         exclude: "corrupted recording"      # optional: left out, with this reason
         ica_override: sub-01/ica_override.yaml   # optional, relative to dataset.root
+        markers: {sigma_q: Marker}          # optional: this participant's labels for some roles
     questionnaire: phenotype/questionnaire.tsv   # optional, relative to dataset.root
     parameters: {bandpass: {l_freq: 1.0}}        # optional overrides of the study's values
+    markers:                                     # optional: a lab's labels for the six marker roles
+      sigma_q: "Stimulus/S 11"                   #   exact label, trigger code (12), or
+      trial_start: {regex: "^Stimulus/S 1[0-9]0$"}   #   a regular expression (pipeline.markers)
+    robot: {arm: ur10, joint_states: /joint_states}  # optional: a lab's ROS 2 topics, arm, CSV column map
+                                                 #   (pipeline.io.robot_source)
 
 An ICA override file (YAML or JSON) names, per recording, the independent
 components to reject or to keep whatever ADJUST decides. It is keyed by role,

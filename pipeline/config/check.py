@@ -639,7 +639,11 @@ def load_manifest(path: str | PathLike, *, derivatives: str | PathLike | None = 
         when a ``simulate:`` block will generate them), a derivatives folder refused as above,
         and in an ICA override file: a flat (not role-keyed) form, unknown roles, roles the
         participant has no recording for, indices that are not whole numbers ≥ 0, a
-        component both rejected and kept (each naming the file and the place in it).
+        component both rejected and kept (each naming the file and the place in it); in a
+        ``markers:`` block (the dataset's or a participant's): an unknown role, an invalid
+        regular expression, a value that is no label, code or ``{regex: …}``, a label given to
+        two roles; in the ``robot:`` block: an unknown arm, joint names that are not six
+        different ones, an unknown column of the column map, empty topic names.
     """
     path = Path(path)
     checker = _Checker(path, None if derivatives is None else Path(derivatives).expanduser().resolve())
