@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import mne
@@ -153,3 +154,45 @@ def test_import_relabels_the_annotations(real_data, tmp_path):
     ambiguous = MarkerMapping((MarkerRule("trial_start", patterns=("25",)), MarkerRule("trial_end", ("255",))))
     with pytest.raises(InputError, match="'255' is matched by the rules of trial_start and trial_end"):
         run_import(real_data / "test.bdf", tmp_path / "y_eeg.fif", tmp_path / "y.json", markers=ambiguous)
+
+
+def test_a_lab_recording_and_its_ros2_bag_through_import_epochs_and_behaviour(real_data, tmp_path):
+    """BrainVision ``S nn`` codes in the EEG, the same codes as String markers in a ROS 2 bag: one regex per role
+    maps both (MNE prefixes the EEG's with ``Stimulus/``)."""
+    from pipeline.behaviour import run_behaviour
+    from pipeline.io.robot_source import RobotSource
+    from pipeline.preprocess.epochs import run_epochs
+    from pipeline.preprocess.import_raw import run_import
+    from tests.ros2_bags import reach_trajectory, write_ros2_bag
+
+    vhdr = lab_brainvision(real_data, tmp_path / "lab", {1: 11, 2: 12, 3: 13, 4: 14})
+    eeg_markers = read_raw(vhdr, preload=False).annotations
+    offset = 5.125  # the robot's clock runs ahead of the EEG's
+    robot_markers = [(float(onset) + offset, label.split("/")[1]) for onset, label
+                     in zip(eeg_markers.onset, eeg_markers.description) if label.startswith("Stimulus/")]
+    t, q = reach_trajectory(duration_s=20.0, rate_hz=125.0)
+    bag = write_ros2_bag(tmp_path / "sub-07_task-singularity_acq-openloop_robot.mcap", t, q,
+                         np.column_stack([np.full(len(t), 3.0), np.zeros(len(t)), np.full(len(t), 4.0)]),
+                         robot_markers, joint_topic="/ur/joint_states")
+    mapping = MarkerMapping((MarkerRule("sigma_q", patterns=("S 14$",)), MarkerRule("sigma_half", patterns=("S 12$",)),
+                             MarkerRule("sigma_quarter", patterns=("S 13$",)),
+                             MarkerRule("trial_start", patterns=("S 11$",))))
+    record = run_import(vhdr, tmp_path / "lab_eeg.fif", tmp_path / "lab_import.json", markers=mapping)
+    assert record["marker_roles"] == {"sigma_q": 12, "sigma_half": 1, "sigma_quarter": 1, "sigma_eighth": 0,
+                                      "trial_start": 2, "trial_end": 0}
+    source = RobotSource(joint_states="/ur/joint_states")
+    params = Parameters(epochs=replace(Parameters().epochs, segment_span="recording"))  # the lab logs no trial_end
+    run_epochs(tmp_path / "lab_eeg.fif", bag, tmp_path / "lab_epo.fif", tmp_path / "lab_epochs.json", params,
+               markers=mapping, robot_source=source)
+    epochs = mne.read_epochs(tmp_path / "lab_epo.fif", verbose="error")
+    import json
+
+    epochs_record = json.loads((tmp_path / "lab_epochs.json").read_text())
+    assert epochs_record["alignment"]["offset_s"] == pytest.approx(offset, abs=1e-6)
+    assert epochs_record["alignment"]["n_matched"] == 16
+    assert epochs.metadata["label"].value_counts().to_dict() == {"sigma_q": 12, "sigma_half": 1, "sigma_quarter": 1}
+    np.testing.assert_allclose(epochs.metadata["t_robot"] - epochs.metadata["t_eeg"], offset, atol=1e-6)
+    out = run_behaviour(bag, tmp_path / "b.tsv", tmp_path / "s.tsv", params, markers=mapping, robot_source=source)
+    samples = pd.read_csv(out["samples"], sep="\t", dtype={"participant": str})
+    np.testing.assert_allclose(samples["force"], 5.0)
+    assert len(samples) == len(t) and set(samples["participant"]) == {"07"}
