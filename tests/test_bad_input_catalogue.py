@@ -399,6 +399,30 @@ def mcap_empty(tmp):
     return Case(["inspect", str(path)], path, ("not a readable MCAP file",))
 
 
+def ros2_bag(path: Path) -> Path:
+    """A lab's ROS 2 bag (JointState, WrenchStamped, String) written with mcap_ros2's writer."""
+    from tests.ros2_bags import reach_trajectory, write_ros2_bag
+
+    t, q = reach_trajectory(duration_s=10.0, rate_hz=500.0)
+    return write_ros2_bag(path, t, q, np.ones((len(t), 3)), [(1.0, "trial_start"), (9.0, "trial_end")])
+
+
+@case
+def ros2_bag_truncated(tmp):
+    path = edit_bytes(ros2_bag(tmp / "bag.mcap"), lambda b: b[:len(b) // 2])
+    return Case(["inspect", str(path)], path, ("not a readable ROS 2 bag", "cut short or corrupt"))
+
+
+@case
+def ros2_bag_chunk_damaged(tmp):
+    def damage(data: bytes) -> bytes:
+        middle = len(data) // 3
+        return data[:middle] + bytes(b ^ 0x5A for b in data[middle:middle + 40]) + data[middle + 40:]
+
+    path = edit_bytes(ros2_bag(tmp / "bag.mcap"), damage)
+    return Case(["inspect", str(path)], path, ("not a readable ROS 2 bag",))
+
+
 # --- `clean`: wrong inputs and outputs, refused before any work ---------------------------------
 
 
