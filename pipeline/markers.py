@@ -28,11 +28,14 @@ import re
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import mne
 import numpy as np
 
 from pipeline.preprocess.segments import TRIAL_END, TRIAL_START
+
+if TYPE_CHECKING:  # the manifest's model imports this module: keep MNE out of its import
+    import mne
 
 #: The σ-threshold crossings that open an epoch.
 SIGMA_ROLES: tuple[str, ...] = ("sigma_q", "sigma_half", "sigma_quarter", "sigma_eighth")
@@ -99,7 +102,7 @@ def role_of(label: str, mapping: MarkerMapping | None) -> str | None:
     return label if label in ROLES and label not in mapping.roles else None
 
 
-def map_markers(labels: mne.Annotations | Iterable[str], mapping: MarkerMapping | None) -> list[str]:
+def map_markers(labels: "mne.Annotations | Iterable[str]", mapping: MarkerMapping | None) -> list[str]:
     """Each label replaced by its role; labels of no role are kept as they are.
 
     Parameters
@@ -119,14 +122,14 @@ def map_markers(labels: mne.Annotations | Iterable[str], mapping: MarkerMapping 
     ValueError
         If a label is matched by the rules of two roles.
     """
-    texts = [str(label) for label in (labels.description if isinstance(labels, mne.Annotations) else labels)]
+    texts = [str(label) for label in getattr(labels, "description", labels)]
     if mapping is None:
         return texts
     roles = {label: role_of(label, mapping) for label in set(texts)}
     return [roles[label] or label for label in texts]
 
 
-def map_annotations(raw: mne.io.BaseRaw, mapping: MarkerMapping | None) -> int:
+def map_annotations(raw: "mne.io.BaseRaw", mapping: MarkerMapping | None) -> int:
     """Relabel ``raw``'s annotations with their roles, in place; return how many were relabelled.
 
     Raises
@@ -134,6 +137,8 @@ def map_annotations(raw: mne.io.BaseRaw, mapping: MarkerMapping | None) -> int:
     ValueError
         If a label is matched by the rules of two roles.
     """
+    import mne
+
     annotations = raw.annotations
     mapped = map_markers(annotations, mapping)
     changed = int(np.sum(np.array(mapped, dtype=object) != annotations.description.astype(object)))
@@ -143,7 +148,7 @@ def map_annotations(raw: mne.io.BaseRaw, mapping: MarkerMapping | None) -> int:
     return changed
 
 
-def role_counts(labels: mne.Annotations | Iterable[str], mapping: MarkerMapping | None) -> dict[str, int]:
+def role_counts(labels: "mne.Annotations | Iterable[str]", mapping: MarkerMapping | None) -> dict[str, int]:
     """How many markers of each role (all of :data:`ROLES`, zeros included) the labels hold."""
     counts = Counter(map_markers(labels, mapping))
     return {role: counts.get(role, 0) for role in ROLES}

@@ -5,7 +5,9 @@ A lab's bag holds, on the topics its ``robot:`` block names
 
 ``sensor_msgs/msg/JointState``
     joint angles, matched to q1…q6 by name (any order, extra joints ignored); each
-    message's ``header.stamp`` is its time;
+    message's ``header.stamp`` is its time. Its joint ``velocity``/``effort`` are not
+    read: the Cartesian velocity and acceleration the behaviour needs are derived from
+    the positions;
 ``geometry_msgs/msg/WrenchStamped``
     the hand force ``wrench.force`` (N, in the sensor's frame as logged), interpolated
     linearly onto the joint-state times (NaN outside the wrench's span);
