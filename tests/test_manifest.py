@@ -740,3 +740,22 @@ def test_deep_check_counts_markers_per_role(tmp_path, real_data, capsys):
     assert main(["check-manifest", "--deep", str(path)]) == 2
     err = capsys.readouterr().err
     assert "test.bdf: no σ-threshold markers" in err and "found ['254', '255']" in err and "markers:" in err
+
+
+def test_readme_markers_and_robot_blocks_are_valid(tmp_path):
+    """The README's markers: and robot: examples, added to its manifest, load as they read."""
+    from pipeline.io.robot_source import RobotSource
+
+    section = (PROJECT_ROOT / "README.md").read_text().split("## Your own recordings", 1)[1]
+    blocks = [block.split("```", 1)[0] for block in section.split("```yaml\n")[1:]]
+    example, markers, robot = blocks[0], *(b for b in blocks if b.startswith(("markers:", "robot:")))
+    example = example.replace("/data/my-study", str(tmp_path / "my-study"))
+    touch(tmp_path / "my-study", *re.findall(r"(?:eeg|robot): ([^,}]+)", example), "phenotype/questionnaire.tsv")
+    manifest = load_manifest(write_manifest(tmp_path, example + markers + robot))
+    mapping = manifest.participants[0].recordings["openloop"].markers
+    assert mapping.roles == ("sigma_q", "sigma_half", "trial_start", "trial_end")
+    from pipeline.markers import map_markers
+
+    assert map_markers(["Stimulus/S 11", "12", "Stimulus/S 120", "end of trial", "Stimulus/S 13"], mapping) == [
+        "sigma_q", "sigma_half", "trial_start", "trial_end", "Stimulus/S 13"]
+    assert manifest.robot == RobotSource(columns=(("t", "time"), ("q1", "base"), ("fx", "Fx"), ("label", "event")))
