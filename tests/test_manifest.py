@@ -759,3 +759,28 @@ def test_readme_markers_and_robot_blocks_are_valid(tmp_path):
     assert map_markers(["Stimulus/S 11", "12", "Stimulus/S 120", "end of trial", "Stimulus/S 13"], mapping) == [
         "sigma_q", "sigma_half", "trial_start", "trial_end", "Stimulus/S 13"]
     assert manifest.robot == RobotSource(columns=(("t", "time"), ("q1", "base"), ("fx", "Fx"), ("label", "event")))
+
+
+def test_deep_check_names_a_ros2_bags_own_topics(tmp_path, real_data):
+    import shutil
+
+    import numpy as np
+
+    from pipeline.config.deep import deep_problems
+    from tests.ros2_bags import reach_trajectory, write_ros2_bag
+
+    shutil.copyfile(real_data / "test.bdf", tmp_path / "test.bdf")
+    t, q = reach_trajectory(duration_s=1.0, rate_hz=125.0)
+    write_ros2_bag(tmp_path / "ol.mcap", t, q, np.ones((len(t), 3)), [], marker_topic="/events")
+    path = write_manifest(tmp_path, """
+        dataset: {root: .}
+        markers: {sigma_q: 254}
+        robot: {markers: /lab/events}
+        participants:
+          - id: "01"
+            recordings:
+              openloop: {eeg: test.bdf, robot: ol.mcap}
+    """)
+    problems = deep_problems(load_manifest(path))
+    assert problems == [f"participants[0].recordings.openloop.robot (line 8): {tmp_path / 'ol.mcap'}: no markers on "
+                        "the topic /lab/events, which the epochs stage aligns the EEG by"]

@@ -67,9 +67,17 @@ def _robot_problems(path: Path, manifest: Manifest, mapping: MarkerMapping | Non
     except InputError as err:
         yield str(err)
         return
-    for topic, table in ((STATE_TOPIC, log.state), (MARKERS_TOPIC, log.markers)):
-        if table.empty:
-            yield f"{path}: no messages on the topic {topic}, which the behaviour and epochs stages read"
+    fmt = log.metadata.get("format")
+    if fmt == "ROS 2 bag":
+        state_topic, markers_topic = manifest.robot.joint_states, manifest.robot.markers
+    else:
+        state_topic, markers_topic = STATE_TOPIC, MARKERS_TOPIC
+    if log.state.empty:
+        yield f"{path}: no messages on the topic {state_topic}, which the behaviour and epochs stages read"
+    if log.markers.empty:
+        where = (f"in the column {manifest.robot.column('label')!r}" if fmt == "table"
+                 else f"on the topic {markers_topic}")
+        yield f"{path}: no markers {where}, which the epochs stage aligns the EEG by"
 
 
 def _recording_problems(recording: Recording, manifest: Manifest) -> Iterator[tuple[str, str]]:

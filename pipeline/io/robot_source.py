@@ -23,10 +23,13 @@ log) NaN.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from pipeline.errors import InputError
 from pipeline.parameters import RobotLogParams
 
 #: The joint names of Universal Robots' ROS 2 driver, base to flange.
@@ -131,7 +134,7 @@ def complete_state(logged: pd.DataFrame, source: RobotSource, params: RobotLogPa
     return state[list(STATE_COLUMNS)]
 
 
-def read_table_log(path, source: RobotSource, params: RobotLogParams):
+def read_table_log(path: str | PathLike, source: RobotSource, params: RobotLogParams):
     """Read a plain CSV/TSV robot log (one row per sample) into a :class:`pipeline.io.robot.RobotLog`.
 
     The column map (``robot.columns``) names the file's headers of ``t``, ``q1..q6`` and
@@ -146,9 +149,6 @@ def read_table_log(path, source: RobotSource, params: RobotLogParams):
         Naming the file: unreadable, a required column absent, a value not a number,
         times that do not increase.
     """
-    from pathlib import Path
-
-    from pipeline.errors import InputError
     from pipeline.io.robot import RobotLog, empty_markers
 
     path = Path(path)
@@ -156,7 +156,8 @@ def read_table_log(path, source: RobotSource, params: RobotLogParams):
     try:
         table = pd.read_csv(path, sep=sep, dtype=str, keep_default_na=False)
     except (OSError, ValueError, UnicodeDecodeError) as err:
-        raise InputError(path, f"not a readable {'TSV' if sep == chr(9) else 'CSV'} table: {err}") from None
+        kind = "TSV" if sep == "\t" else "CSV"
+        raise InputError(path, f"not a readable {kind} table: {err}") from None
     required = ("t", "q1", "q2", "q3", "q4", "q5", "q6", "fx", "fy", "fz")
     absent = [f"{name} ({source.column(name)!r})" for name in required if source.column(name) not in table]
     if absent:
