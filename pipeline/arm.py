@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+
 @dataclass(frozen=True)
 class DHParameters:
     """Standard Denavit–Hartenberg parameters of a 6-joint arm (metres, radians)."""

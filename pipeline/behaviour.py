@@ -17,9 +17,9 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import InputError
+from pipeline.io.atomic import write_tsv
 from pipeline.io.robot_source import RobotSource
 from pipeline.markers import MarkerMapping
-from pipeline.io.atomic import write_tsv
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
 from pipeline.preprocess.segments import assign_segments, segment_edges, segment_names

@@ -28,7 +28,7 @@ from pipeline.config.model import (
 from pipeline.config.semantics import parameter_problems
 from pipeline.config.yaml_lines import LineMapping, LineSequence, read_yaml
 from pipeline.errors import InputError
-from pipeline.io.robot_source import ROBOT_KEYS, CSV_COLUMNS, RobotSource
+from pipeline.io.robot_source import CSV_COLUMNS, ROBOT_KEYS, RobotSource
 from pipeline.markers import ROLES as MARKER_ROLES
 from pipeline.markers import MarkerMapping, MarkerRule, mapping_problems
 from pipeline.parameters import Parameters, field_names, parameters_from_mapping, section_names

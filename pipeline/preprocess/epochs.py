@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import InputError
-from pipeline.io.robot_source import RobotSource
 from pipeline.io.atomic import atomic_path, write_json
+from pipeline.io.robot_source import RobotSource
 from pipeline.markers import ROLES as MARKER_ROLES
 from pipeline.markers import SIGMA_ROLES, MarkerMapping, map_markers
 from pipeline.parameters import Parameters
