@@ -147,13 +147,33 @@ UR10E = DHParameters(
 ARMS: dict[str, DHParameters] = {"ur10": UR10, "ur10e": UR10E, "ur5e": UR5E}
 
 
+def _batched_frames(q: np.ndarray, dh: DHParameters, n_frames: int) -> np.ndarray:
+    """Frames 0…``n_frames`` of the DH chain for every row of ``q``: shape (n, n_frames + 1, 4, 4)."""
+    n = len(q)
+    frames = np.empty((n, n_frames + 1, 4, 4))
+    frames[:, 0] = np.eye(4)
+    for i in range(n_frames):
+        ct, st = np.cos(q[:, i]), np.sin(q[:, i])
+        ca, sa = math.cos(dh.alpha[i]), math.sin(dh.alpha[i])
+        link = np.zeros((n, 4, 4))
+        link[:, 0, 0], link[:, 0, 1], link[:, 0, 2], link[:, 0, 3] = ct, -st * ca, st * sa, dh.a[i] * ct
+        link[:, 1, 0], link[:, 1, 1], link[:, 1, 2], link[:, 1, 3] = st, ct * ca, -ct * sa, dh.a[i] * st
+        link[:, 2, 1], link[:, 2, 2], link[:, 2, 3] = sa, ca, dh.d[i]
+        link[:, 3, 3] = 1.0
+        frames[:, i + 1] = frames[:, i] @ link
+    return frames
+
+
 def sigma_and_wrist(q: np.ndarray, dh: DHParameters = UR10) -> tuple[np.ndarray, np.ndarray]:
-    """σ and the wrist-centre position of every row of joint angles.
+    """σ and the wrist-centre position of every row of joint angles (vectorised over the rows).
+
+    The same chain as :func:`forward_kinematics` and :func:`arm_jacobian`, evaluated for all
+    poses at once (a 30-minute log at 500 Hz is 900 000 poses).
 
     Parameters
     ----------
     q : ndarray, shape (n, 6)
-        Joint angles in radians, one pose per row (NaN rows give NaN).
+        Joint angles in radians, one pose per row (a row with NaN gives NaN).
     dh : DHParameters
         The arm.
 
@@ -169,8 +189,12 @@ def sigma_and_wrist(q: np.ndarray, dh: DHParameters = UR10) -> tuple[np.ndarray,
         raise ValueError(f"q must have shape (n, {len(dh.d)}), got {q.shape}")
     sigma = np.full(len(q), np.nan)
     wrist = np.full((len(q), 3), np.nan)
-    scale = reference_sigma(dh)
-    for i in np.flatnonzero(np.isfinite(q).all(axis=1)):
-        wrist[i] = forward_kinematics(q[i], dh)[WRIST_FRAME][:3, 3]
-        sigma[i] = singular_values(arm_jacobian(q[i], dh))[-1] / scale
+    finite = np.isfinite(q).all(axis=1)
+    if finite.any():
+        frames = _batched_frames(q[finite], dh, WRIST_FRAME)
+        point = frames[:, WRIST_FRAME, :3, 3]
+        axes, origins = frames[:, :3, :3, 2], frames[:, :3, :3, 3]
+        jacobian = np.cross(axes, point[:, None, :] - origins).transpose(0, 2, 1)  # columns: joints 1-3
+        sigma[finite] = np.linalg.svd(jacobian, compute_uv=False)[:, -1] / reference_sigma(dh)
+        wrist[finite] = point
     return sigma, wrist

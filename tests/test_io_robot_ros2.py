@@ -192,3 +192,19 @@ def test_a_table_log_with_a_bad_value_names_the_row(tmp_path):
     frame.to_csv(tmp_path / "log.csv", index=False)
     with pytest.raises(InputError, match=r"log.csv.*column 'fy', row 9: 'oops' is not a number"):
         read_robot_log(tmp_path / "log.csv")
+
+
+@pytest.mark.parametrize("arm", ["ur10", "ur10e", "ur5e"])
+def test_vectorised_kinematics_equal_the_dh_chain(arm):
+    from pipeline.arm import ARMS, sigma_and_wrist
+
+    q = np.random.default_rng(4).uniform(-np.pi, np.pi, (200, 6))
+    q[7, 3] = np.nan
+    sigma, wrist = sigma_and_wrist(q, ARMS[arm])
+    finite = np.isfinite(q).all(axis=1)
+    np.testing.assert_allclose(sigma[finite], [singularity_measure(row, ARMS[arm]) for row in q[finite]], rtol=1e-12)
+    np.testing.assert_allclose(wrist[finite], [forward_kinematics(row, ARMS[arm])[4][:3, 3] for row in q[finite]],
+                               atol=1e-15)
+    assert np.isnan(sigma[7]) and np.isnan(wrist[7]).all()
+    with pytest.raises(ValueError, match=r"shape \(n, 6\)"):
+        sigma_and_wrist(q[:, :3])
