@@ -5,10 +5,22 @@ Run it with ``neuroadapt run`` (which validates the manifest first) or directly:
     snakemake --cores 2 --keep-going [--config manifest=my_manifest.yaml]
 
 The manifest (default ``data_manifest.yaml`` in the working directory) says
-what to process; every rule is per recording, so one that fails stops only
-the jobs downstream of it (with ``--keep-going``, which ``neuroadapt run``
-passes). The stages' code lives in the ``pipeline`` package; each rule is a
-thin call of its ``run_<stage>`` function.
+what to process. The stages' code lives in the ``pipeline`` package; each rule
+is a thin call of its ``run_<stage>`` function, with two kinds of provenance:
+
+- its parameters are ``params.stage``, the slice of the manifest's parameters
+  its stage reads (``Parameters.for_stage``); Snakemake reruns a job when the
+  repr of its params changes, so editing a value reruns exactly the stages that
+  read it and what follows them. The stage code reads nothing else: a section
+  the rule did not declare raises ``UndeclaredParameterError``.
+- every file a recording consists of is an input of the stage that reads it.
+
+Per-recording rules declare one output, the stage's JSON record, and run
+through ``pipeline.workflow.run_recording_stage``: a stage that fails writes a
+``failed`` record (and no data), what depends on it a ``skipped`` one, so one
+bad recording costs only itself and the DAG never depends on the data. The
+group rules read every record and take what is ``ok``; ``group/exclusions.tsv``
+and the report list the rest with their stage and reason.
 """
 
 import json
@@ -22,7 +34,8 @@ from threadpoolctl import threadpool_limits
 
 from pipeline.io.atomic import write_tsv
 from pipeline.manifest import ROLES, load_manifest
-from pipeline.workflow import group_output, recording_output, simulation_truth
+from pipeline.workflow import (failures, group_output, is_ok, read_record, recording_files, recording_output,
+                               run_recording_stage, simulation_truth)
 
 # Jobs with a `run:` block share this process; one BLAS/OpenMP thread each keeps two of
 # them on two cores from oversubscribing the machine.
@@ -46,6 +59,12 @@ ROBOT_INPUTS = {(participant.id, recording.role): str(recording.robot)
 TASK_UNITS = [key for key in ROBOT_INPUTS if key in EEG_INPUTS]
 #: Participants the manifest excludes, with the reason.
 EXCLUDED = {participant.id: participant.exclude for participant in MANIFEST.participants if participant.exclude}
+#: Every file of every EEG recording (the inputs of its import), by (participant, role).
+#: (A recording still to be simulated has an events.tsv when it has markers: the task recordings.)
+EEG_FILES = {key: recording_files(path, with_events=key in ROBOT_INPUTS) for key, path in EEG_INPUTS.items()}
+#: Recordings that are cleaned: the task recordings and their participants' eyes-open baselines.
+CLEAN_UNITS = [key for key in EEG_INPUTS
+               if key in TASK_UNITS or (key[1] == "eyesopen" and any(p == key[0] for p, _ in TASK_UNITS))]
 #: The ICA override entry of every recording that has one, by (participant, role).
 OVERRIDES = {(participant.id, recording.role): recording.ica_override
              for participant, recording in MANIFEST.recordings() if recording.ica_override is not None}
@@ -55,6 +74,22 @@ def benchmark(rule_name, per_recording=True):
     """Where Snakemake records a job's wall time and peak memory (benchmarks/bench_workflow.py reads them)."""
     name = "sub-{participant}_acq-{role}.tsv" if per_recording else "group.tsv"
     return group_output(MANIFEST, f"benchmarks/{rule_name}/{name}")
+
+
+def stage_params(*sections):
+    """The slice of the manifest's parameters a rule's stage reads (its ``params.stage``)."""
+    return PARAMS.for_stage(*sections)
+
+
+def records(what, units, datatype="eeg"):
+    """The records of one per-recording stage for the given (participant, role) pairs."""
+    return [recording_output(MANIFEST, what, p, role, datatype) for p, role in units]
+
+
+def usable(what, units, record, datatype="eeg"):
+    """``what`` of each unit whose ``record`` says ``ok`` (read in a ``run:`` block, once records exist)."""
+    return [recording_output(MANIFEST, what, p, role, datatype) for p, role in units
+            if is_ok(recording_output(MANIFEST, record, p, role, datatype))]
 
 
 def ica_override(participant, role):
@@ -91,5 +126,10 @@ onsuccess:
     outputs = MANIFEST.derivatives / "neuroadapt"
     print("\nneuroadapt: done. Outputs:")
     for what in ("report.html", "group/stats/summary.md", "group/bandpower.tsv", "group/behaviour.tsv",
-                 "group/dipoles.tsv", "figures/"):
+                 "group/dipoles.tsv", "group/exclusions.tsv", "figures/"):
         print(f"  {outputs / what}")
+    failed = failures(MANIFEST)
+    if failed:
+        print(f"\nneuroadapt: {len(failed)} recording(s) failed (left out, listed in the report):")
+        for line in failed:
+            print(f"  {line}")

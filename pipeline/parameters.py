@@ -322,6 +322,86 @@ class Parameters:
         """A plain, JSON-ready copy (for the records stages write)."""
         return asdict(self)
 
+    def for_stage(self, *sections: str) -> ParameterSlice:
+        """The sections one stage reads, and only those (the workflow's per-rule ``params:``).
+
+        Parameters
+        ----------
+        *sections : str
+            Top-level names (:func:`section_names`), e.g. ``"bandpass"``, ``"bands"``.
+
+        Returns
+        -------
+        ParameterSlice
+            Reads like this object for the named sections; reading any other raises
+            :class:`UndeclaredParameterError`. Its repr spells every value, so Snakemake,
+            which compares a job's params by repr, reruns the job exactly when one changes.
+
+        Raises
+        ------
+        ValueError
+            When a name is not a section.
+        """
+        unknown = [name for name in sections if name not in section_names()]
+        if unknown:
+            raise ValueError(f"not parameter sections: {', '.join(unknown)}")
+        return ParameterSlice({name: getattr(self, name) for name in section_names() if name in sections})
+
+
+class UndeclaredParameterError(LookupError):
+    """A stage read a parameter section its rule did not declare (it would not rerun when that changes).
+
+    Not an ``AttributeError``, so ``getattr(params, name, default)`` cannot turn it into a default."""
+
+
+class ParameterSlice(dict):
+    """Some sections of :class:`Parameters` (see :meth:`Parameters.for_stage`); immutable.
+
+    Read like :class:`Parameters` (``params.bandpass.l_freq``). A ``dict`` (of
+    section name to value) only because Snakemake records a job's params, to
+    rerun it when they change, only when they are of a built-in type; it records
+    their ``repr``, which here spells every value.
+
+    Parameters
+    ----------
+    sections : mapping
+        ``{section name: value}``, in :class:`Parameters` field order.
+    """
+
+    __slots__ = ()
+
+    def __getattr__(self, name: str) -> Any:
+        if name in self:
+            return self[name]
+        if name in section_names():
+            raise UndeclaredParameterError(
+                f"parameters.{name} is not among this stage's declared sections ({', '.join(self) or 'none'}): "
+                "add it to the rule's params so that editing it reruns the stage")
+        raise AttributeError(name)
+
+    def _immutable(self, *args: Any, **kwargs: Any) -> None:
+        raise TypeError("parameter slices are immutable")
+
+    __setattr__ = __setitem__ = __delitem__ = __ior__ = _immutable
+    update = pop = popitem = clear = setdefault = _immutable
+
+    def __reduce__(self):
+        return (ParameterSlice, (dict(self),))
+
+    def __repr__(self) -> str:
+        return f"ParameterSlice({', '.join(f'{name}={value!r}' for name, value in self.items())})"
+
+    @property
+    def sections(self) -> tuple[str, ...]:
+        """The declared section names."""
+        return tuple(self)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A plain, JSON-ready copy of the declared sections (for the records stages write)."""
+        return {name: asdict(value) if is_dataclass(value) else
+                {key: list(edges) for key, edges in value.items()} if isinstance(value, dict) else value
+                for name, value in self.items()}
+
 
 def section_names() -> list[str]:
     """The top-level keys a ``parameters:`` block may hold."""

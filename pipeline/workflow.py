@@ -3,19 +3,43 @@
 ``neuroadapt run`` is a thin shell around :func:`run_workflow`; the Snakefile
 builds its targets with :func:`recording_output`, so the derivative names of
 ``docs/contracts.md`` are spelled in one place.
+
+Every per-recording rule runs its stage through :func:`run_recording_stage`,
+whose one declared output is the stage's JSON record: ``status`` ``ok``, or
+``failed`` (the stage raised :class:`~pipeline.errors.InputError`), ``unusable``
+(screening judged the recording worthless) or ``skipped`` (something it needs
+is not ``ok``), with the ``problem``, and always the ``provenance`` (the
+parameters, software versions and inputs' SHA-256). A recording that fails
+thus ends its own chain with records that say why, and the group stages,
+which read every record, take what is ``ok``: no job waits on another
+recording, and the DAG does not depend on the data.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import json
 import logging
+import os
+import signal
 import subprocess
 import sys
-from collections.abc import Sequence
+import tempfile
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from os import PathLike
 from pathlib import Path
+from typing import Any
 
+import mne
+
+from pipeline import __version__
 from pipeline.errors import InputError
+from pipeline.io.atomic import write_json
+from pipeline.io.eeg import bids_events_path
 from pipeline.manifest import Manifest, load_manifest
+from pipeline.parameters import ParameterSlice
+from pipeline.preprocess.import_raw import sha256_file
 
 logger = logging.getLogger(__name__)
 
@@ -76,13 +100,301 @@ def simulation_truth(manifest: Manifest, participant: str, role: str) -> str | N
     return str(manifest.root / "derivatives" / "simulation" / f"sub-{participant}" / name)
 
 
+def recording_files(eeg: str | PathLike, with_events: bool = False) -> list[str]:
+    """Every file an EEG recording consists of: the inputs of its import.
+
+    A BrainVision header names its data and marker files; a BIDS recording
+    may have an ``events.tsv`` beside it (which the reader takes the marker
+    labels from). A header that does not exist yet (a simulated dataset still
+    to be generated) is given the names the simulator writes (mne-bids:
+    ``.eeg`` and ``.vmrk`` beside it, and ``…_events.tsv`` when
+    ``with_events``), so the import's inputs are the same before and after
+    the simulation.
+
+    Parameters
+    ----------
+    eeg : path-like
+        The recording's file as the manifest lists it.
+    with_events : bool
+        Whether a recording yet to be simulated will have an ``events.tsv``
+        (mne-bids writes one when the recording has markers).
+
+    Returns
+    -------
+    list of str
+        ``eeg`` first, then its companion files.
+    """
+    from pipeline.io.eeg import _read_brainvision_header
+
+    eeg = Path(eeg)
+    files = [eeg]
+    if eeg.suffix.lower() == ".vhdr":
+        if eeg.is_file():
+            try:
+                common = _read_brainvision_header(eeg)["Common Infos"]
+            except (InputError, KeyError):  # the import will say what is wrong with the header
+                common = {}
+            files += [eeg.parent / common[key] for key in ("datafile", "markerfile") if key in common]
+        else:
+            files += [eeg.with_suffix(".eeg"), eeg.with_suffix(".vmrk")]
+    if eeg.is_file():
+        events = bids_events_path(eeg)
+    else:
+        events = eeg.with_name(f"{eeg.name.rpartition('_')[0]}_events.tsv") if with_events and "_" in eeg.name else None
+    if events is not None:
+        files.append(events)
+    unique = dict.fromkeys(str(path) for path in files)
+    return list(unique)
+
+
+#: The statuses a stage's record may have; only ``ok`` records have outputs.
+STATUSES = ("ok", "failed", "unusable", "skipped")
+
+
+def read_record(path: str | PathLike) -> dict[str, Any]:
+    """A stage's JSON record (see :func:`run_recording_stage`)."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            record = json.load(handle)
+    except (OSError, ValueError) as err:
+        raise InputError(path, f"cannot read the stage record: {err}") from err
+    if record.get("status") not in STATUSES:
+        raise InputError(path, f"not a stage record: status {record.get('status')!r} is not one of {STATUSES}")
+    return record
+
+
+def is_ok(path: str | PathLike) -> bool:
+    """Whether a stage's record says its outputs were made."""
+    return read_record(path)["status"] == "ok"
+
+
+def provenance(params: ParameterSlice | None, inputs: Iterable[str | PathLike]) -> dict[str, Any]:
+    """What a derivative was made from: parameters, software versions and each input's SHA-256."""
+    return {"parameters": params.to_dict() if params is not None else {},
+            "software": {"neuroadapt": __version__, "mne": mne.__version__},
+            "inputs": [{"path": str(path), "sha256": sha256_file(path)} for path in inputs]}
+
+
+def _check_against_records(inputs: Sequence[str | PathLike], records: Iterable[Mapping[str, Any]]) -> None:
+    """Raise if a data file an upstream record lists is missing or not the file that record made."""
+    made = {entry["path"]: (entry["sha256"], source) for source, record in records
+            for entry in record.get("outputs", ())}
+    for path in map(str, inputs):
+        if path not in made:
+            continue
+        sha, source = made[path]
+        if not Path(path).is_file():
+            raise InputError(path, f"missing, though {source} says it was made: delete that record to remake it")
+        if sha256_file(path) != sha:
+            raise InputError(path, f"changed since {source} was written: delete that record to remake it")
+
+
+def run_recording_stage(stage: str, record_out: str | PathLike, call: Callable[[Path], Any], *,
+                        upstream: Sequence[str | PathLike] = (), needs: Mapping[str, str | PathLike] | None = None,
+                        inputs: Sequence[str | PathLike] = (),
+                        outputs: Sequence[str | PathLike] = (), params: ParameterSlice | None = None) -> dict:
+    """Run one per-recording stage and write its record, whatever happens.
+
+    Parameters
+    ----------
+    stage : str
+        The stage's name (``import``, ``screen``, ``clean``, ``epochs``, ``psd``, ``behaviour``).
+    record_out : path-like
+        The stage's record, the rule's one declared output; written once, last.
+    call : callable
+        ``call(stage_record)`` runs the stage: it writes ``outputs`` (atomically) and may
+        write its own JSON record to the temporary path ``stage_record``, whose content
+        the final record takes over.
+    upstream : sequence of path-like
+        The records of the recording's own earlier stages it needs, in chain order.
+        When one is not ``ok``, the stage is ``skipped`` with that record's problem.
+    needs : mapping | None
+        ``{what: record}`` of another recording it needs, e.g. ``{"the eyes-open
+        baseline": …}``; when that is not ``ok``, the stage is ``skipped`` with a
+        problem of its own that names it.
+    inputs : sequence of path-like
+        The files the stage reads (checked against the upstream records' SHA-256 and
+        recorded with their own).
+    outputs : sequence of path-like
+        The data files the stage writes. Removed when the stage does not succeed, so
+        no output outlives a record that does not vouch for it.
+    params : ParameterSlice | None
+        The stage's parameters (recorded).
+
+    Returns
+    -------
+    dict
+        The record written.
+    """
+    record_out = Path(record_out)
+    records = [(str(path), what, read_record(path))
+                for what, path in [*(("", path) for path in upstream), *(needs or {}).items()]]
+    blocked = next(((path, what, record) for path, what, record in records if record["status"] != "ok"), None)
+    if blocked is not None:
+        path, what, record = blocked
+        problem = dict(record["problem"])
+        if what:
+            problem = {"stage": stage, "status": problem["status"],
+                       "reason": f"{what} ({Path(path).name}): {problem['stage']}: {problem['reason']}"}
+        record = {"status": "skipped", "problem": problem, "provenance": provenance(params, [])}
+    else:
+        with tempfile.TemporaryDirectory(dir=_made_folder(record_out), prefix=".tmp-") as scratch:
+            stage_record = Path(scratch) / record_out.name
+            try:
+                _check_against_records(inputs, [(path, record) for path, _, record in records])
+                call(stage_record)
+            except InputError as err:
+                record = {"status": "failed", "problem": {"stage": stage, "status": "failed", "reason": str(err)}}
+            else:
+                made = json.loads(stage_record.read_text(encoding="utf-8")) if stage_record.is_file() else {}
+                record = {"status": "ok", **made,
+                          "outputs": [{"path": str(path), "sha256": sha256_file(path)} for path in outputs]}
+                if made.get("usable") is False:
+                    record["status"] = "unusable"
+                    record["problem"] = {"stage": stage, "status": "unusable", "reason": made.get("reason", "")}
+            record["provenance"] = provenance(params, inputs if record["status"] != "failed" else
+                                              [path for path in inputs if Path(path).is_file()])
+    if record["status"] != "ok":
+        for path in outputs:
+            Path(path).unlink(missing_ok=True)
+        logger.warning("%s %s: %s", stage, record["status"], record["problem"]["reason"])
+    write_json(record_out, record)
+    return record
+
+
+def _made_folder(path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path.parent
+
+
+#: Snakemake options that plan or describe without running a job: no lock, no failure check.
+_NO_RUN_OPTIONS = frozenset({"-n", "--dry-run", "--dryrun", "--summary", "--detailed-summary", "--list-rules",
+                             "--lint", "--dag", "--rulegraph", "--filegraph", "--unlock", "--list-changes",
+                             "--lc", "--list-params-changes", "--list-code-changes", "--list-input-changes"})
+
+#: How long Snakemake may take to stop after an interrupt before it is told again, then killed (s).
+STOP_GRACE_S = 600.0
+
+
+def derivatives_lock_path(manifest: Manifest) -> Path:
+    """The file ``neuroadapt run`` locks so that one run at a time works on a derivatives folder.
+
+    It is ``<derivatives>/neuroadapt/.neuroadapt-run.lock``, except when the
+    derivatives are inside a simulated dataset still to be generated (the
+    simulation writes the dataset folder whole, and must find it empty): then
+    it is in the simulation's cache folder beside the dataset, which is as much
+    the dataset's own.
+    """
+    derivatives = manifest.derivatives / "neuroadapt"
+    if manifest.simulate is not None and derivatives.is_relative_to(manifest.root):
+        from pipeline.simulate.presets import conflict_net_path
+
+        return conflict_net_path(manifest.root, manifest.simulate.preset, manifest.simulate.seed).parent / (
+            ".neuroadapt-run.lock")
+    return derivatives / ".neuroadapt-run.lock"
+
+
+@contextlib.contextmanager
+def derivatives_lock(manifest: Manifest) -> Iterator[Path]:
+    """Hold the derivatives folder's lock (:func:`derivatives_lock_path`) for the block.
+
+    Raises
+    ------
+    InputError
+        When another run holds it (whatever folder that run was started from).
+    """
+    path = derivatives_lock_path(manifest)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+", encoding="utf-8") as handle:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.seek(0)
+            holder = handle.read().strip() or "another process"
+            raise InputError(manifest.derivatives, f"another neuroadapt run is working on these derivatives "
+                                                   f"({holder}); wait for it to end") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"pid {os.getpid()}, started from {Path.cwd()}\n")
+        handle.flush()
+        try:
+            yield path
+        finally:
+            handle.seek(0)
+            handle.truncate()
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def failures(manifest: Manifest) -> list[str]:
+    """The recordings' failures that ``group/exclusions.tsv`` lists, one line each (empty: none)."""
+    import pandas as pd
+
+    table_path = Path(group_output(manifest, "group/exclusions.tsv"))
+    if not table_path.is_file() or table_path.stat().st_size == 0:  # not made yet (or a --touch stand-in)
+        return []
+    table = pd.read_csv(table_path, sep="\t", dtype=str, keep_default_na=False)
+    return [f"sub-{row.participant} {row.condition}, {row.stage}: {row.reason}"
+            for row in table.itertuples() if row.status == "failed"]
+
+
+class Interrupted(Exception):
+    """``neuroadapt run`` was stopped by SIGINT or SIGTERM (after Snakemake stopped)."""
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(f"interrupted by {signal.Signals(signum).name}: Snakemake stopped its jobs and released "
+                         "its lock; run again to complete what is missing")
+
+
+def _run_snakemake(command: list[str]) -> int:
+    """Run Snakemake, passing SIGINT and SIGTERM on to it and waiting for it to stop.
+
+    Snakemake runs in its own session, so a Ctrl-C on the terminal reaches only
+    this process, which hands it on once: Snakemake then stops its jobs, marks
+    what is incomplete and releases its lock. Nothing is killed unless Snakemake
+    is still running :data:`STOP_GRACE_S` after a second signal.
+
+    Raises
+    ------
+    Interrupted
+        After Snakemake stopped, when a signal came.
+    """
+    received: list[int] = []
+    process = subprocess.Popen(command, start_new_session=True)
+
+    def forward(signum: int, _frame: Any) -> None:
+        received.append(signum)
+        if process.poll() is None:
+            process.send_signal(signum)
+
+    previous = {signum: signal.signal(signum, forward) for signum in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while True:
+            try:
+                status = process.wait(timeout=STOP_GRACE_S if len(received) > 1 else None)
+                break
+            except subprocess.TimeoutExpired:
+                logger.error("Snakemake did not stop within %g s of the second signal: killing it", STOP_GRACE_S)
+                os.killpg(process.pid, signal.SIGKILL)
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    if received:
+        raise Interrupted(received[0])
+    return status
+
+
 def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] = ()) -> int:
     """Run the Snakefile on a manifest in a Snakemake subprocess.
 
     The working directory stays the caller's (Snakemake keeps its ``.snakemake/``
-    bookkeeping there). Snakemake runs with ``--keep-going``, so a recording that fails
-    stops only the jobs that depend on it, and ``--rerun-incomplete``, so a run that was
-    killed is completed by running again.
+    bookkeeping there). Snakemake runs with ``--keep-going`` and
+    ``--rerun-incomplete``, so a run that was stopped is completed by running
+    again, and with the greedy scheduler (``--scheduler greedy`` unless ``extra``
+    names another): Snakemake's SIGTERM handler takes the scheduler's lock, which
+    the ILP scheduler holds for a whole solver run, so a signal landing then would
+    deadlock it. A run that does more than plan holds the derivatives folder's lock
+    (:func:`derivatives_lock`) throughout.
 
     Parameters
     ----------
@@ -97,20 +409,36 @@ def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] 
     Returns
     -------
     int
-        Snakemake's exit status.
+        Snakemake's exit status; 1 when it succeeded but a recording failed (listed
+        in ``group/exclusions.tsv``, and logged).
 
     Raises
     ------
     InputError
-        When the manifest is invalid, or the Snakefile is not beside the package (an
-        installation that is not a source checkout).
+        When the manifest is invalid, another run holds the derivatives' lock, or the
+        Snakefile is not beside the package (an installation that is not a source checkout).
+    Interrupted
+        When SIGINT or SIGTERM stopped the run (once Snakemake has stopped).
     """
     manifest_path = Path(manifest).resolve()
-    load_manifest(manifest_path)
+    loaded = load_manifest(manifest_path)
     if not SNAKEFILE.is_file():
         raise InputError(SNAKEFILE, "the workflow is missing: install neuroadapt from its source tree "
                                     "(pip install -e .) to run it")
+    scheduler = [] if "--scheduler" in extra else ["--scheduler", "greedy"]
     command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(Path.cwd()),
-               "--config", f"manifest={manifest_path}", "--cores", str(cores), "--keep-going", "--rerun-incomplete", *extra]
+               "--cores", str(cores), "--keep-going", "--rerun-incomplete", *scheduler, *extra,
+               "--config", f"manifest={manifest_path}"]
     logger.info("running %s", " ".join(command))
-    return subprocess.run(command, check=False).returncode
+    if _NO_RUN_OPTIONS & set(extra):
+        return _run_snakemake(command)
+    with derivatives_lock(loaded):
+        status = _run_snakemake(command)
+    failed = failures(loaded) if status == 0 else []
+    for line in failed:
+        logger.error("failed: %s", line)
+    if failed:
+        logger.error("%d recording(s) failed; the report lists them: %s", len(failed),
+                     group_output(loaded, "report.html"))
+        return 1
+    return status

@@ -8,7 +8,6 @@ closed loop's ``/rl/trial`` rows of every participant) and
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Mapping
 from os import PathLike
 
@@ -18,10 +17,15 @@ from pipeline.io.atomic import write_tsv
 from pipeline.io.robot import RL_TOPIC, read_robot_log
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
+from pipeline.workflow import read_record
 from stats.group import collect_bandpower, collect_behaviour, collect_behaviour_samples
 
-EXCLUSION_COLUMNS = ("participant", "condition", "scope", "reason")
-"""``scope`` is ``all`` (excluded in the manifest) or ``eeg`` (a recording that failed screening)."""
+EXCLUSION_COLUMNS = ("participant", "condition", "scope", "stage", "status", "reason")
+"""``scope`` is ``all`` (excluded in the manifest), ``eeg`` (a recording left out of the EEG
+analyses) or ``behaviour`` (a robot log left out of the behaviour); ``stage`` is where it
+happened (``manifest`` for the manifest's exclusions); ``status`` is ``excluded`` (by the
+manifest), ``failed`` (the stage refused an input) or ``unusable`` (screening, or an
+eyes-open baseline that is either)."""
 
 
 def write_group_tables(psd_tsvs: Iterable[str | PathLike], behaviour_tsvs: Iterable[str | PathLike],
@@ -43,30 +47,43 @@ def write_group_tables(psd_tsvs: Iterable[str | PathLike], behaviour_tsvs: Itera
     write_tsv(samples_out, collect_behaviour_samples(sample_tsvs))
 
 
-def exclusions_table(manifest_exclusions: Mapping[str, str], screen_records: Iterable[str | PathLike]) -> pd.DataFrame:
-    """Who is left out: participants the manifest excludes, and recordings that failed screening.
+def exclusions_table(manifest_exclusions: Mapping[str, str], records: Iterable[str | PathLike]) -> pd.DataFrame:
+    """Who is left out of what, and why: the manifest's exclusions, then every recording that is not ``ok``.
 
     Parameters
     ----------
     manifest_exclusions : mapping
         ``{participant: reason}`` from the manifest.
-    screen_records : iterable of path-like
-        The screening stage's ``sub-<id>_acq-<role>_screen.json`` files.
+    records : iterable of path-like
+        The per-recording stages' records (``…_desc-import_record.json``, ``…_screen.json``,
+        ``…_qc.json``, ``…_epochs.json``, ``…_psd.json``, ``…_behaviour.json``), earlier
+        stages first: a recording gets one row, from the first of its records that is not
+        ``ok`` (what follows it is skipped for the same reason), in the ``eeg`` or, for its
+        robot log's behaviour, the ``behaviour`` scope.
 
     Returns
     -------
     DataFrame
         :data:`EXCLUSION_COLUMNS`, one row per exclusion.
+
+    Raises
+    ------
+    InputError
+        When a record is unreadable or not a stage record.
     """
-    rows = [{"participant": p, "condition": "all", "scope": "all", "reason": reason}
-            for p, reason in sorted(manifest_exclusions.items())]
-    for path in screen_records:
-        with open(path) as handle:
-            record = json.load(handle)
-        if not record["usable"]:
-            participant, condition = names_from_path(path)
-            rows.append({"participant": participant, "condition": condition, "scope": "eeg",
-                         "reason": record["reason"]})
+    rows = [{"participant": p, "condition": "all", "scope": "all", "stage": "manifest", "status": "excluded",
+             "reason": reason} for p, reason in sorted(manifest_exclusions.items())]
+    listed: set[tuple[str, str, str]] = set()
+    for path in records:
+        record = read_record(path)
+        participant, condition = names_from_path(path)
+        scope = "behaviour" if str(path).endswith("_behaviour.json") else "eeg"
+        if record["status"] == "ok" or (participant, condition, scope) in listed:
+            continue
+        listed.add((participant, condition, scope))
+        problem = record["problem"]
+        rows.append({"participant": participant, "condition": condition, "scope": scope, "stage": problem["stage"],
+                     "status": problem["status"], "reason": problem["reason"]})
     return pd.DataFrame(rows, columns=list(EXCLUSION_COLUMNS))
 
 

@@ -1,14 +1,17 @@
 # Screening and cleaning, per EEG recording.
 #
-# `screen` is a checkpoint: whether a recording holds usable EEG at all (the
-# study excluded two participants for corrupted data) is known only once it has
-# been read, and the group stages ask it which recordings to take.
+# Screening says whether a recording holds usable EEG at all (the study excluded
+# two participants for corrupted data): its record is `unusable` when not, and
+# the recording's cleaning is then `skipped`, without waiting on anyone else.
 
-checkpoint screen:
+rule screen:
     input:
-        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
+        imported=recording_output(MANIFEST, "desc-import_record.json"),
     output:
         record=recording_output(MANIFEST, "screen.json"),
+    params:
+        stage=stage_params("screen"),
+        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
     resources:
         mem_mb=2000,
         runtime=10,
@@ -17,18 +20,23 @@ checkpoint screen:
     run:
         from pipeline.preprocess.screen import run_screen
 
-        run_screen(input.fif, output.record, PARAMS)
+        run_recording_stage("screen", output.record, lambda record: run_screen(params.fif, record, params.stage),
+                            upstream=[input.imported], inputs=[params.fif], params=params.stage)
 
 
 rule clean:
     input:
-        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
+        imported=recording_output(MANIFEST, "desc-import_record.json"),
+        screened=recording_output(MANIFEST, "screen.json"),
     output:
-        clean=recording_output(MANIFEST, "desc-clean_eeg.fif"),
-        ica=recording_output(MANIFEST, "ica.fif"),
         qc=recording_output(MANIFEST, "qc.json"),
     params:
-        override=lambda wildcards: ica_override(wildcards.participant, wildcards.role),
+        stage=stage_params("resample", "bandpass", "bad_channels", "asr", "ica", "adjust"),
+        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
+        clean=recording_output(MANIFEST, "desc-clean_eeg.fif"),
+        ica=recording_output(MANIFEST, "ica.fif"),
+        # In a tuple: Snakemake records (to compare) only params of built-in types, by their repr.
+        override=lambda wildcards: (ica_override(wildcards.participant, wildcards.role),),
         truth=lambda wildcards: simulation_truth(MANIFEST, wildcards.participant, wildcards.role),
     resources:
         mem_mb=3000,
@@ -38,5 +46,9 @@ rule clean:
     run:
         from pipeline.preprocess.chain import run_clean_stage
 
-        run_clean_stage(input.fif, output.clean, output.ica, output.qc, PARAMS,
-                        ica_override=params.override, truth=params.truth)
+        run_recording_stage(
+            "clean", output.qc,
+            lambda record: run_clean_stage(params.fif, params.clean, params.ica, record, params.stage,
+                                           ica_override=params.override[0], truth=params.truth),
+            upstream=[input.imported, input.screened], inputs=[params.fif],
+            outputs=[params.clean, params.ica], params=params.stage)

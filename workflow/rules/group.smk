@@ -1,32 +1,23 @@
 # Group stages: tables, statistics, dipoles, figures, validation and the report.
 #
-# Which recordings enter is known only after screening (a checkpoint), so the
-# inputs below are functions that ask it.
+# Their inputs are the per-recording records, all of them, known when the DAG is
+# built: each stage reads them and takes the outputs of the recordings that are
+# `ok`. Who is left out of what, and why, is `group/exclusions.tsv`.
 
-
-def screened(participant, role):
-    """The screening record of a recording (runs the checkpoint first)."""
-    with open(checkpoints.screen.get(participant=participant, role=role).output.record) as handle:
-        return json.load(handle)
-
-
-def eeg_units(wildcards=None):
-    """(participant, condition) pairs whose condition and eyes-open EEG both passed screening."""
-    return [(p, role) for p, role in TASK_UNITS
-            if (p, "eyesopen") in EEG_INPUTS and screened(p, "eyesopen")["usable"] and screened(p, role)["usable"]]
-
-
-def eeg_outputs(what):
-    return lambda wildcards: [recording_output(MANIFEST, what, p, role) for p, role in eeg_units()]
-
-
-def behaviour_outputs(what):
-    return [recording_output(MANIFEST, what, p, role, datatype="beh") for p, role in ROBOT_INPUTS]
+#: Every per-recording record, in chain order per recording: what the exclusions table reads.
+ALL_RECORDS = [
+    *records("desc-import_record.json", EEG_INPUTS),
+    *records("screen.json", EEG_INPUTS),
+    *records("qc.json", CLEAN_UNITS),
+    *records("epochs.json", TASK_UNITS),
+    *records("psd.json", TASK_UNITS),
+    *records("behaviour.json", ROBOT_INPUTS, datatype="beh"),
+]
 
 
 rule exclusions:
     input:
-        screens=[recording_output(MANIFEST, "screen.json", p, role) for p, role in EEG_INPUTS],
+        records=ALL_RECORDS,
     output:
         table=group_output(MANIFEST, "group/exclusions.tsv"),
     benchmark:
@@ -34,27 +25,30 @@ rule exclusions:
     run:
         from stats.tables import exclusions_table
 
-        write_tsv(output.table, exclusions_table(EXCLUDED, input.screens))
+        write_tsv(output.table, exclusions_table(EXCLUDED, input.records))
 
 
 rule group_tables:
     input:
-        psd=eeg_outputs("psd.tsv"),
-        behaviour=behaviour_outputs("behaviour.tsv"),
-        samples=behaviour_outputs("behaviour-samples.tsv.gz"),
+        psd=records("psd.json", TASK_UNITS),
+        behaviour=records("behaviour.json", ROBOT_INPUTS, datatype="beh"),
     output:
         bandpower=group_output(MANIFEST, "group/bandpower.tsv"),
         behaviour=group_output(MANIFEST, "group/behaviour.tsv"),
         samples=group_output(MANIFEST, "group/behaviour-samples.tsv.gz"),
     resources:
         mem_mb=4000,
+    params:
+        stage=stage_params("bands"),
     benchmark:
         benchmark("group_tables", per_recording=False)
     run:
         from stats.tables import write_group_tables
 
-        write_group_tables(input.psd, input.behaviour, input.samples, bandpower_out=output.bandpower,
-                           behaviour_out=output.behaviour, samples_out=output.samples, params=PARAMS)
+        behaviour = ("behaviour.json", ROBOT_INPUTS, "beh")
+        write_group_tables(usable("psd.tsv", TASK_UNITS, "psd.json"), usable("behaviour.tsv", *behaviour),
+                           usable("behaviour-samples.tsv.gz", *behaviour), bandpower_out=output.bandpower,
+                           behaviour_out=output.behaviour, samples_out=output.samples, params=params.stage)
 
 
 rule rl_table:
@@ -73,9 +67,11 @@ rule rl_table:
 
 rule dipoles:
     input:
-        ica=eeg_outputs("ica.fif"),
+        cleaned=records("qc.json", TASK_UNITS),
     output:
         table=group_output(MANIFEST, "group/dipoles.tsv"),
+    params:
+        stage=stage_params("dipoles"),
     resources:
         mem_mb=3000,
         runtime=30,
@@ -84,7 +80,7 @@ rule dipoles:
     run:
         from pipeline.dipoles import run_dipoles
 
-        run_dipoles(input.ica, output.table, PARAMS.dipoles)
+        run_dipoles(usable("ica.fif", TASK_UNITS, "qc.json"), output.table, params.stage.dipoles)
 
 
 rule group_stats:
@@ -99,6 +95,8 @@ rule group_stats:
         posthoc=group_output(MANIFEST, "group/stats/posthoc.tsv"),
         descriptives=group_output(MANIFEST, "group/stats/descriptives.tsv"),
         excluded=group_output(MANIFEST, "group/stats/excluded.tsv"),
+    params:
+        stage=stage_params("channel", "bands", "epochs", "stats"),
     resources:
         mem_mb=4000,
     benchmark:
@@ -109,7 +107,7 @@ rule group_stats:
 
         table = pd.read_csv(input.exclusions, sep="\t", dtype=str, keep_default_na=False)
         eeg = {(r.participant, r.condition): r.reason for r in table.itertuples() if r.scope == "eeg"}
-        run_group_stats(input.bandpower, input.behaviour, Path(output.summary).parent, EXCLUDED, PARAMS,
+        run_group_stats(input.bandpower, input.behaviour, Path(output.summary).parent, EXCLUDED, params.stage,
                         behaviour_samples_tsv=input.samples, eeg_exclusions=eeg)
 
 
@@ -123,6 +121,8 @@ rule figures:
         questionnaire=[str(MANIFEST.questionnaire)] if MANIFEST.questionnaire else [],
     output:
         [group_output(MANIFEST, f"figures/{name}.{ext}") for name in FIGURES for ext in ("png", "pdf")],
+    params:
+        stage=stage_params("figures", "bands", "channel", "dipoles"),
     resources:
         mem_mb=3000,
     benchmark:
@@ -132,31 +132,35 @@ rule figures:
 
         run_figures(Path(output[0]).parent, questionnaire=input.questionnaire[0] if input.questionnaire else None,
                     behaviour=input.behaviour, posthoc=input.posthoc, bandpower=input.bandpower,
-                    dipoles=input.dipoles, rl=input.rl, params=PARAMS)
+                    dipoles=input.dipoles, rl=input.rl, params=params.stage)
 
 
 if MANIFEST.simulate is not None:
 
     rule validation:
         input:
-            qc=eeg_outputs("qc.json"),
-            screens=[recording_output(MANIFEST, "screen.json", p, role) for p, role in EEG_INPUTS],
+            qc=records("qc.json", TASK_UNITS),
+            screens=records("screen.json", EEG_INPUTS),
             dipoles=rules.dipoles.output.table,
             posthoc=rules.group_stats.output.posthoc,
             bandpower=rules.group_tables.output.bandpower,
         output:
             record=group_output(MANIFEST, "group/validation.json"),
+        params:
+            stage=stage_params("epochs", "stats", "channel"),
         benchmark:
             benchmark("validation", per_recording=False)
         run:
             from pipeline.validation import run_validation
 
-            run_validation(MANIFEST, input.qc, input.screens, input.dipoles, input.posthoc, output.record, PARAMS)
+            screened = [path for path in input.screens if read_record(path)["status"] in ("ok", "unusable")]
+            run_validation(MANIFEST, usable("qc.json", TASK_UNITS, "qc.json"), screened, input.dipoles,
+                           input.posthoc, output.record, params.stage)
 
 
 rule report:
     input:
-        qc=eeg_outputs("qc.json"),
+        qc=records("qc.json", CLEAN_UNITS),
         stats=rules.group_stats.output.summary,
         figures=rules.figures.output,
         exclusions=rules.exclusions.output.table,
@@ -170,6 +174,6 @@ rule report:
     run:
         from figures.report import build_report
 
-        build_report(output.html, qc_files=input.qc, stats_dir=Path(input.stats).parent,
+        build_report(output.html, qc_files=[path for path in input.qc if is_ok(path)], stats_dir=Path(input.stats).parent,
                      figure_files=[f for f in input.figures if f.endswith(".png")], exclusions=input.exclusions,
                      validation_files=input.validation)

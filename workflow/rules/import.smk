@@ -1,14 +1,19 @@
 # Import: each EEG recording, in its own format, to FIF plus a record of what was read.
+# Every file of the recording (a BrainVision header's data and marker files, a BIDS
+# events.tsv beside it) is an input, so replacing any of them reruns its chain.
 
 rule import_raw:
     input:
-        eeg=lambda wildcards: EEG_INPUTS[(wildcards.participant, wildcards.role)],
+        files=lambda wildcards: EEG_FILES[(wildcards.participant, wildcards.role)],
     output:
-        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
         record=recording_output(MANIFEST, "desc-import_record.json"),
+    params:
+        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
     benchmark:
         benchmark("import_raw")
     run:
         from pipeline.preprocess.import_raw import run_import
 
-        run_import(input.eeg, output.fif, output.record)
+        run_recording_stage("import", output.record,
+                            lambda record: run_import(input.files[0], params.fif, record),
+                            inputs=input.files, outputs=[params.fif])

@@ -1,7 +1,8 @@
 # Generate the bundled simulated dataset when the manifest has a `simulate:` block.
 # The DeepConvNet is trained first on a simulated "earlier study" and cached beside
-# the dataset; the dataset's outputs are every input file the manifest lists (so the
-# workflow simulates exactly when one is missing) and the ground-truth folder's
+# the dataset; the dataset's outputs are every input file the manifest lists, with
+# each recording's companion files (so the workflow simulates exactly when one is
+# missing, and the imports' inputs are the same before and after) and the ground-truth folder's
 # description. Their benchmark records stay outside the dataset, which the
 # simulate rule writes as a whole.
 
@@ -29,7 +30,8 @@ if MANIFEST.simulate is not None:
         input:
             net=CONFLICT_NET,
         output:
-            [str(path) for path in MANIFEST.input_files()],
+            list(dict.fromkeys([*(str(path) for path in MANIFEST.input_files()),
+                                *(path for files in EEG_FILES.values() for path in files)])),
             truth=str(MANIFEST.root / "derivatives" / "simulation" / "dataset_description.json"),
         params:
             preset=MANIFEST.simulate.preset,
