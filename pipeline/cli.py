@@ -67,9 +67,15 @@ def _run_arguments(parser: argparse.ArgumentParser) -> None:
 
 @command("run", "run the whole workflow (the Snakefile) on a manifest", _run_arguments)
 def _run(args: argparse.Namespace) -> int:
-    from pipeline.workflow import run_workflow
+    """Exit status: Snakemake's; 1 when a recording failed (the report lists it); 128 + the signal's
+    number when SIGINT or SIGTERM stopped the run (Snakemake stopped first)."""
+    from pipeline.workflow import Interrupted, run_workflow
 
-    return run_workflow(args.manifest, cores=args.cores, extra=args.snakemake_args)
+    try:
+        return run_workflow(args.manifest, cores=args.cores, extra=args.snakemake_args)
+    except Interrupted as stop:
+        print(f"neuroadapt run: {stop}", file=sys.stderr)
+        return 128 + stop.signum
 
 
 def _clean_arguments(parser: argparse.ArgumentParser) -> None:

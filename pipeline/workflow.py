@@ -350,9 +350,14 @@ def _run_snakemake(command: list[str]) -> int:
     """Run Snakemake, passing SIGINT and SIGTERM on to it and waiting for it to stop.
 
     Snakemake runs in its own session, so a Ctrl-C on the terminal reaches only
-    this process, which hands it on once: Snakemake then stops its jobs, marks
-    what is incomplete and releases its lock. Nothing is killed unless Snakemake
-    is still running :data:`STOP_GRACE_S` after a second signal.
+    this process, which hands it on: Snakemake then starts no further job, lets
+    the running ones end (it cannot stop a ``run:`` job's thread; outputs are
+    written whole or not at all either way), records what is incomplete and
+    releases its lock. Both signals are handed on as SIGINT: Snakemake's SIGTERM
+    handler takes the scheduler's lock, and deadlocks when the signal lands while
+    the scheduler holds it; its SIGINT path (``KeyboardInterrupt``) takes no lock.
+    Nothing is killed unless Snakemake is still running :data:`STOP_GRACE_S` after
+    a second signal.
 
     Raises
     ------
@@ -365,7 +370,7 @@ def _run_snakemake(command: list[str]) -> int:
     def forward(signum: int, _frame: Any) -> None:
         received.append(signum)
         if process.poll() is None:
-            process.send_signal(signum)
+            process.send_signal(signal.SIGINT)
 
     previous = {signum: signal.signal(signum, forward) for signum in (signal.SIGINT, signal.SIGTERM)}
     try:

@@ -12,7 +12,7 @@ import pytest
 from pipeline.cli import main
 from pipeline.errors import InputError
 from pipeline.manifest import load_manifest
-from pipeline.workflow import SNAKEFILE, recording_output, run_workflow
+from pipeline.workflow import SNAKEFILE, derivatives_lock, derivatives_lock_path, recording_output, run_workflow
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,7 +22,7 @@ def test_snakemake_dry_run_plans_at_the_repository_root():
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     manifest = load_manifest(PROJECT_ROOT / "data_manifest.yaml")
-    last_import = recording_output(manifest, "desc-import_eeg.fif", "05", "closedloop")
+    last_import = recording_output(manifest, "desc-import_record.json", "05", "closedloop")
     if manifest.missing_files():  # a fresh checkout: the bundled dataset is generated first
         assert "rule simulate:" in result.stdout
     if not Path(last_import).exists():
@@ -80,6 +80,30 @@ def _check_plan(capfd, tmp_path: Path, work: Path) -> None:
     planned = planned.out + planned.err
     assert "simulate" in planned and "import_raw" in planned
     assert str(tmp_path / "study" / "sim" / "derivatives" / "neuroadapt" / "sub-A1" / "eeg"
-               / "sub-A1_acq-openloop_desc-import_eeg.fif") in planned
+               / "sub-A1_acq-openloop_desc-import_record.json") in planned
     assert (work / ".snakemake").is_dir()
     assert not (tmp_path / "study" / "sim").exists()  # a dry run writes nothing
+
+
+def test_one_run_at_a_time_on_a_derivatives_folder_whoever_starts_it(tmp_path, monkeypatch, capfd):
+    """A run holds a lock in the derivatives folder; another, from another folder, is refused before it starts."""
+    (tmp_path / "rec").mkdir()
+    (tmp_path / "rec" / "eo.vhdr").write_bytes(b"")
+    path = tmp_path / "m.yaml"
+    path.write_text('dataset: {root: rec, derivatives: out}\n'
+                    'participants: [{id: "07", recordings: {eyesopen: {eeg: eo.vhdr}}}]\n')
+    manifest = load_manifest(path)
+    assert derivatives_lock_path(manifest) == tmp_path / "out" / "neuroadapt" / ".neuroadapt-run.lock"
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    with derivatives_lock(manifest):
+        with pytest.raises(InputError, match=r"another neuroadapt run is working on these derivatives \(pid \d+, "
+                                             r"started from .*\)"):
+            run_workflow(path, cores=1, extra=["--quiet", "all"])
+        assert main(["run", "--manifest", str(path)]) == 2
+        assert "another neuroadapt run" in capfd.readouterr().err
+        assert not (elsewhere / ".snakemake").exists()  # refused before Snakemake started
+        assert run_workflow(path, cores=1, extra=["-n"]) == 0  # planning takes no lock
+    simulated = load_manifest(PROJECT_ROOT / "data_manifest.yaml")  # derivatives inside a dataset to simulate
+    assert derivatives_lock_path(simulated).parent == PROJECT_ROOT / "data" / "simulated-quick-conflict-net"

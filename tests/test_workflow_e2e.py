@@ -136,9 +136,9 @@ def test_rerun_does_nothing(quick_run):
 
 
 def test_a_killed_run_is_completed_by_running_again(quick_run):
-    """Lose one recording's chain from cleaning on and every group output, kill the run (SIGTERM, as a
-    scheduler or ``kill`` sends) while it cleans that recording, then run again: what was missing is
-    made, nothing else.
+    """Lose one recording's chain from cleaning on (its records and data) and every group output, kill
+    Snakemake itself (SIGTERM, as a scheduler or ``kill`` sends) while it cleans that recording, then
+    run again: what was missing is made, nothing else.
 
     Snakemake lets a running ``run:`` job finish its stage when killed (it cannot stop a thread), so
     the cleaned files may already be back; what follows them is not, until the second run."""
@@ -146,7 +146,7 @@ def test_a_killed_run_is_completed_by_running_again(quick_run):
     out = outputs(manifest)
     stem = sorted(out.glob("sub-*/eeg/*_acq-closedloop_qc.json"))[0].name.removesuffix("_qc.json")
     lost = [out.glob(f"sub-*/eeg/{stem}_{what}") for what in
-            ("desc-clean_eeg.fif", "ica.fif", "qc.json", "epo.fif", "epochs.json", "psd.tsv")]
+            ("desc-clean_eeg.fif", "ica.fif", "qc.json", "epo.fif", "epochs.json", "psd.tsv", "psd.json")]
     lost = [next(found) for found in lost]
     for file in lost:
         file.unlink()

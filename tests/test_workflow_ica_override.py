@@ -45,7 +45,7 @@ def test_an_override_entry_reruns_only_its_recording(tmp_path):
         '    recordings: {eyesopen: {eeg: sub-01/eyesopen.vhdr}, closedloop: {eeg: sub-01/closedloop.vhdr}}\n')
     manifest = load_manifest(tmp_path / "m.yaml")
     # Stand-ins for the imports and the cleaning outputs, each newer than what it is made from.
-    for age, names in ((20, ("desc-import_eeg.fif", "desc-import_record.json")),
+    for age, names in ((20, ("desc-import_eeg.fif", "desc-import_record.json", "screen.json")),
                        (10, ("desc-clean_eeg.fif", "ica.fif", "qc.json"))):
         for role in ROLES_HERE:
             for name in names:

@@ -1,0 +1,202 @@
+"""`neuroadapt run` on damaged data and under interrupts, on the tiny simulated preset.
+
+One session fixture simulates the dataset once; each test runs the workflow on
+its own copy (the manifest lists only the recordings the test needs, and no
+``simulate:`` block, as a lab's would not):
+
+- one participant's closed-loop ``.eeg`` cut in half and another's eyes-open
+  baseline made worthless: the rest is analysed, the report lists both, and
+  the exit status says that something failed;
+- SIGINT, then SIGTERM, sent to ``neuroadapt run`` while it cleans: it stops
+  Snakemake and waits for it (no process left, no stale lock), and running
+  again completes the outputs, byte for byte those of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import gzip
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+pytestmark = pytest.mark.slow
+
+PRESET, SEED = "tiny", 11
+ALL_ROLES = ("eyesopen", "openloop", "closedloop")
+
+
+def neuroadapt(*args: str, cwd: Path, **popen) -> subprocess.Popen:
+    """``neuroadapt …`` as a user starts it (output and errors on one pipe)."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    return subprocess.Popen([sys.executable, "-m", "pipeline.cli", *args], cwd=cwd, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **popen)
+
+
+def run(folder: Path, timeout: float = 1500) -> tuple[int, str]:
+    """``neuroadapt run`` to the end: exit status and output."""
+    with neuroadapt("run", "--manifest", "m.yaml", "--cores", "2", cwd=folder) as process:
+        try:
+            output, _ = process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            pytest.fail(f"neuroadapt run did not end within {timeout} s")
+    return process.returncode, output
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory) -> Path:
+    """The tiny preset, simulated once."""
+    folder = tmp_path_factory.mktemp("tiny")
+    with neuroadapt("simulate", "--preset", PRESET, "--seed", str(SEED), "--jobs", "2", "--out",
+                    str(folder / "dataset"), cwd=folder) as process:
+        output, _ = process.communicate(timeout=900)
+    assert process.returncode == 0, output
+    return folder / "dataset"
+
+
+def copy_study(dataset: Path, folder: Path, roles: dict[str, tuple[str, ...]]) -> Path:
+    """A copy of the dataset in ``folder`` with a manifest ``m.yaml`` listing ``{participant: roles}``."""
+    shutil.copytree(dataset, folder / "dataset", ignore=shutil.ignore_patterns("derivatives"))
+    simulated = yaml.safe_load((dataset / "data_manifest.yaml").read_text())
+    listed = {entry["id"]: entry["recordings"] for entry in simulated["participants"]}
+    manifest = {"dataset": {"root": "dataset", "derivatives": "dataset/derivatives"},
+                "participants": [{"id": p, "recordings": {role: listed[p][role] for role in wanted}}
+                                 for p, wanted in roles.items()],
+                "questionnaire": simulated["questionnaire"]}
+    (folder / "m.yaml").write_text(yaml.safe_dump(manifest, sort_keys=False))
+    return folder
+
+
+def outputs(folder: Path) -> Path:
+    return folder / "dataset" / "derivatives" / "neuroadapt"
+
+
+def read_tsv(path: Path) -> pd.DataFrame:
+    return pd.read_csv(path, sep="\t", dtype={"participant": str}, keep_default_na=False)
+
+
+def eeg_file(folder: Path, participant: str, role: str, suffix: str) -> Path:
+    return next((folder / "dataset" / f"sub-{participant}" / "eeg").glob(f"*acq-{role}_eeg{suffix}"))
+
+
+def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(tiny_dataset, tmp_path):
+    folder = copy_study(tiny_dataset, tmp_path, {"01": ALL_ROLES, "02": ("eyesopen", "openloop"), "03": ALL_ROLES})
+    cut = eeg_file(folder, "01", "closedloop", ".eeg")
+    cut.write_bytes(cut.read_bytes()[:cut.stat().st_size // 2])
+    baseline = eeg_file(folder, "02", "eyesopen", ".eeg")
+    assert "BinaryFormat=IEEE_FLOAT_32" in eeg_file(folder, "02", "eyesopen", ".vhdr").read_text()
+    (np.fromfile(baseline, dtype="<f4") * 1000).astype("<f4").tofile(baseline)  # a floating input: millivolts
+
+    status, output = run(folder)
+
+    assert status == 1, output[-4000:]
+    assert "Traceback" not in output
+    out = outputs(folder)
+    exclusions = read_tsv(out / "group" / "exclusions.tsv")
+    rows = {(row.participant, row.condition): row for row in exclusions.itertuples()}
+    assert set(rows) == {("01", "closedloop"), ("02", "eyesopen"), ("02", "openloop")}
+    broken, unusable, normalised = rows["01", "closedloop"], rows["02", "eyesopen"], rows["02", "openloop"]
+    assert (broken.scope, broken.stage, broken.status) == ("eeg", "import", "failed")
+    assert str(cut) in broken.reason and "truncated" in broken.reason
+    assert (unusable.stage, unusable.status) == ("screen", "unusable") and "corrupted recording" in unusable.reason
+    assert (normalised.stage, normalised.status) == ("psd", "unusable")
+    assert "eyes-open baseline" in normalised.reason and "corrupted recording" in normalised.reason
+    assert f"failed: sub-01 closedloop, import: {cut}" in output  # and the exit status said so
+
+    # Everyone else is analysed completely; the robot logs of all count for the behaviour.
+    bandpower = read_tsv(out / "group" / "bandpower.tsv")
+    assert set(zip(bandpower["participant"], bandpower["condition"])) == {
+        ("01", "openloop"), ("03", "openloop"), ("03", "closedloop")}
+    assert bandpower.groupby(["participant", "condition"]).size().nunique() == 1  # each as complete as the others
+    behaviour = read_tsv(out / "group" / "behaviour.tsv")
+    assert set(zip(behaviour["participant"], behaviour["condition"])) == {
+        ("01", "openloop"), ("01", "closedloop"), ("02", "openloop"), ("03", "openloop"), ("03", "closedloop")}
+    assert behaviour.groupby(["participant", "condition"]).size().nunique() == 1
+    assert re.search(r"F \(\d+, \d+\) = \d+\.\d{3}", (out / "group" / "stats" / "summary.md").read_text())
+
+    html = (out / "report.html").read_text()
+    for row in (broken, unusable, normalised):
+        assert row.stage in html
+    assert "truncated" in html and "corrupted recording" in html and "eyes-open baseline" in html
+    assert not (out / "sub-01" / "eeg" / "sub-01_acq-closedloop_desc-import_eeg.fif").exists()
+
+
+TWO = {"01": ALL_ROLES, "02": ALL_ROLES}
+
+
+def _children(pid: int) -> list[int]:
+    return [int(child) for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
+
+
+def _session_members(sid: int) -> list[int]:
+    members = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            continue
+        if int(fields[3]) == sid:  # the session id, the 6th field of /proc/<pid>/stat
+            members.append(int(stat.parent.name))
+    return members
+
+
+def interrupt(folder: Path, signum: int) -> None:
+    """Start ``neuroadapt run``, send it ``signum`` once a clean job is under way, and check how it stopped."""
+    with neuroadapt("run", "--manifest", "m.yaml", "--cores", "2", cwd=folder) as process:
+        seen = []
+        for line in process.stdout:
+            seen.append(line)
+            if re.match(r"^(local)?rule clean:", line):
+                break
+        else:
+            pytest.fail("no clean job started:\n" + "".join(seen[-50:]))
+        (snakemake,) = _children(process.pid)
+        time.sleep(2)  # the job is under way
+        process.send_signal(signum)
+        try:
+            rest, _ = process.communicate(timeout=600)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            pytest.fail(f"neuroadapt run did not stop within 600 s of {signal.Signals(signum).name}")
+    assert process.returncode == 128 + signum, rest[-3000:]
+    assert "Traceback" not in rest
+    assert f"neuroadapt run: interrupted by {signal.Signals(signum).name}" in rest
+    assert _session_members(snakemake) == []  # Snakemake and its jobs are gone, none orphaned
+    assert not list((folder / ".snakemake" / "locks").glob("*"))  # no stale lock
+    assert not list(outputs(folder).rglob(".tmp-*"))  # nothing half-written
+
+
+def group_files(folder: Path) -> dict[str, bytes]:
+    """Every group output, by its path under the derivatives (gzip members compared decompressed)."""
+    files = {}
+    for path in sorted((outputs(folder) / "group").rglob("*")):
+        if path.is_file():
+            data = path.read_bytes()
+            files[str(path.relative_to(outputs(folder)))] = gzip.decompress(data) if path.suffix == ".gz" else data
+    return files
+
+
+def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(tiny_dataset, tmp_path):
+    reference = copy_study(tiny_dataset, tmp_path / "reference", TWO)
+    status, output = run(reference)
+    assert status == 0, output[-4000:]
+
+    folder = copy_study(tiny_dataset, tmp_path / "stopped", TWO)
+    interrupt(folder, signal.SIGINT)
+    interrupt(folder, signal.SIGTERM)  # the first stop left nothing in the way (lock, incomplete jobs)
+    status, output = run(folder)
+    assert status == 0, output[-4000:]
+    assert "LockException" not in output and "Traceback" not in output
+    expected, got = group_files(reference), group_files(folder)
+    assert sorted(got) == sorted(expected) and len(got) >= 8
+    assert [name for name in expected if got[name] != expected[name]] == []
