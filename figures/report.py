@@ -9,7 +9,8 @@ or does not exist, is said in the report instead of stopping it. What it reads:
   rejected components are drawn as scalp maps with their labels;
 - the statistics folder (``group/stats``): ``summary.md`` and every ``*.tsv``;
 - the figures (PNG files);
-- a table of exclusions (TSV with at least ``participant`` and ``reason``);
+- a table of exclusions (TSV with at least ``participant`` and ``reason``; with ``status``,
+  ``stage`` and ``condition``, the failed and unusable recordings are also named above it);
 - validation scores: the ``validation`` block of each QC record and any
   validation JSON files given (simulated data only).
 """
@@ -45,6 +46,20 @@ MAPS_PER_ROW = 6
 
 def _note(text: str) -> str:
     return f'<p class="text-muted"><em>{html.escape(text)}</em></p>'
+
+
+def _outcome_note(exclusions: pd.DataFrame) -> str:
+    """One sentence per status of the exclusions table (``failed`` first): who, at which stage."""
+    if not {"status", "stage", "participant", "condition"} <= set(exclusions.columns):
+        return ""
+    labels = {"failed": "Failed (a stage refused its input)", "unusable": "Unusable",
+              "excluded": "Excluded by the manifest"}
+    lines = []
+    for status in sorted(set(exclusions["status"]), key=lambda s: (s != "failed", s)):
+        rows = exclusions[exclusions["status"] == status]
+        who = ", ".join(f"sub-{r.participant} {r.condition} ({r.stage})" for r in rows.itertuples())
+        lines.append(f"{labels.get(status, status)}: {who}.")
+    return "".join(f"<p><strong>{html.escape(line)}</strong></p>" for line in lines)
 
 
 def _table(frame: pd.DataFrame) -> str:
@@ -324,8 +339,8 @@ def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats
             frame = pd.read_csv(exclusions, sep="\t", dtype=str, keep_default_na=False, na_values=["n/a"])
         except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
             raise InputError(exclusions, f"cannot read the exclusions: {err}") from err
-        report.add_html(_table(frame) if len(frame) else _note("Nobody was excluded."), "Exclusions",
-                        section="Exclusions")
+        report.add_html(_outcome_note(frame) + _table(frame) if len(frame) else _note("Nobody was excluded."),
+                        "Exclusions", section="Exclusions")
     else:
         missing.append("exclusions" + (f" ({exclusions})" if exclusions is not None else ""))
         report.add_html(_note("No table of exclusions was given."), "Exclusions", section="Exclusions")

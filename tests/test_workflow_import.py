@@ -19,7 +19,7 @@ from pipeline.io.eeg import read_raw
 from pipeline.io.inspect import inspect_file
 from pipeline.manifest import load_manifest
 from pipeline.preprocess.import_raw import run_import
-from pipeline.workflow import recording_output, run_workflow
+from pipeline.workflow import group_output, recording_output, run_workflow
 
 
 @pytest.fixture
@@ -108,11 +108,13 @@ def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_p
     before = sorted(p.name for p in real.rglob("*"))
     monkeypatch.chdir(tmp_path)
 
-    status = run_workflow(manifest_path, cores=2, extra=["--quiet", "progress"])
-
-    log = capfd.readouterr().err
-    assert status != 0
     manifest = load_manifest(manifest_path)
+    exclusions = group_output(manifest, "group/exclusions.tsv")  # the imports, the screening, the table
+    status = run_workflow(manifest_path, cores=2, extra=[exclusions, "--quiet", "progress"])
+
+    captured = capfd.readouterr()
+    log = captured.err + captured.out
+    assert status == 1  # the jobs ran; a recording failed
     done = {("01", "eyesopen"): "testbva.vhdr", ("01", "openloop"): "test.xdf",
             ("02", "eyesclosed"): "test.edf", ("02", "closedloop"): "test.bdf"}
     for (participant, role), name in done.items():
@@ -122,5 +124,10 @@ def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_p
         assert Path(record["output"]) == Path(recording_output(manifest, "desc-import_eeg.fif", participant, role))
         assert Path(record["output"]).is_file()
     assert not Path(recording_output(manifest, "desc-import_eeg.fif", "03", "eyesopen")).exists()
-    assert str(broken) in log  # the failed job names its input
+    failed = json.loads(Path(recording_output(manifest, "desc-import_record.json", "03", "eyesopen")).read_text())
+    assert failed["status"] == "failed" and failed["problem"]["stage"] == "import"
+    assert failed["problem"]["reason"].startswith(str(broken))
+    assert f"  sub-03 eyesopen, import: {broken}" in log  # the run names the input and says it failed
+    table = Path(exclusions).read_text()
+    assert f"03\teyesopen\teeg\timport\tfailed\t{broken}" in table
     assert sorted(p.name for p in real.rglob("*")) == before  # inputs untouched

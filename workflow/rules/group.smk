@@ -45,9 +45,10 @@ rule group_tables:
     run:
         from stats.tables import write_group_tables
 
-        behaviour = ("behaviour.json", ROBOT_INPUTS, "beh")
-        write_group_tables(usable("psd.tsv", TASK_UNITS, "psd.json"), usable("behaviour.tsv", *behaviour),
-                           usable("behaviour-samples.tsv.gz", *behaviour), bandpower_out=output.bandpower,
+        write_group_tables(usable("psd.tsv", TASK_UNITS, "psd.json"),
+                           usable("behaviour.tsv", ROBOT_INPUTS, "behaviour.json", "beh"),
+                           usable("behaviour-samples.tsv.gz", ROBOT_INPUTS, "behaviour.json", "beh"),
+                           bandpower_out=output.bandpower,
                            behaviour_out=output.behaviour, samples_out=output.samples, params=params.stage)
 
 
