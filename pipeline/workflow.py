@@ -26,6 +26,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from os import PathLike
 from pathlib import Path
@@ -365,22 +366,31 @@ def _run_snakemake(command: list[str]) -> int:
         After Snakemake stopped, when a signal came.
     """
     received: list[int] = []
-    process = subprocess.Popen(command, start_new_session=True)
+    started: list[subprocess.Popen] = []
 
     def forward(signum: int, _frame: Any) -> None:
         received.append(signum)
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
+        if started and started[0].poll() is None:
+            started[0].send_signal(signal.SIGINT)
 
     previous = {signum: signal.signal(signum, forward) for signum in (signal.SIGINT, signal.SIGTERM)}
     try:
+        process = subprocess.Popen(command, start_new_session=True)
+        started.append(process)
+        if received:  # a signal came while it started
+            process.send_signal(signal.SIGINT)
+        deadline = None
         while True:
             try:
-                status = process.wait(timeout=STOP_GRACE_S if len(received) > 1 else None)
+                status = process.wait(timeout=1.0)
                 break
             except subprocess.TimeoutExpired:
-                logger.error("Snakemake did not stop within %g s of the second signal: killing it", STOP_GRACE_S)
-                os.killpg(process.pid, signal.SIGKILL)
+                if len(received) > 1:
+                    deadline = deadline or time.monotonic() + STOP_GRACE_S
+                    if time.monotonic() > deadline:
+                        logger.error("Snakemake did not stop within %g s of a second signal: killing it",
+                                     STOP_GRACE_S)
+                        os.killpg(process.pid, signal.SIGKILL)
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import textwrap
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -12,7 +16,8 @@ import pytest
 from pipeline.cli import main
 from pipeline.errors import InputError
 from pipeline.manifest import load_manifest
-from pipeline.workflow import SNAKEFILE, derivatives_lock, derivatives_lock_path, recording_output, run_workflow
+from pipeline.workflow import (SNAKEFILE, Interrupted, _run_snakemake, derivatives_lock, derivatives_lock_path,
+                               recording_output, run_workflow)
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
@@ -107,3 +112,34 @@ def test_one_run_at_a_time_on_a_derivatives_folder_whoever_starts_it(tmp_path, m
         assert run_workflow(path, cores=1, extra=["-n"]) == 0  # planning takes no lock
     simulated = load_manifest(PROJECT_ROOT / "data_manifest.yaml")  # derivatives inside a dataset to simulate
     assert derivatives_lock_path(simulated).parent == PROJECT_ROOT / "data" / "simulated-quick-conflict-net"
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_is_handed_to_snakemake_as_sigint_and_waited_for(tmp_path, signum):
+    """The stand-in for Snakemake notes the signal it gets, takes a moment to stop, and is waited for."""
+    noted = tmp_path / "noted"
+    child = textwrap.dedent(f"""
+        import signal, sys, time
+        def stop(signum, frame):
+            time.sleep(1.0)  # finishing the running jobs
+            open({str(noted)!r}, "w").write(signal.Signals(signum).name)
+            sys.exit(1)
+        signal.signal(signal.SIGINT, stop)
+        open({str(noted)!r} + ".started", "w").close()
+        time.sleep(60)
+    """)
+    timer = threading.Thread(target=_signal_when_started, args=(Path(f"{noted}.started"), signum))
+    timer.start()
+    with pytest.raises(Interrupted, match=f"interrupted by {signal.Signals(signum).name}") as stopped:
+        _run_snakemake([sys.executable, "-c", child])
+    timer.join()
+    assert stopped.value.signum == signum
+    assert noted.read_text() == "SIGINT"  # written before _run_snakemake returned: it waited
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+
+
+def _signal_when_started(started: Path, signum: int) -> None:
+    deadline = time.monotonic() + 30
+    while not started.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.kill(os.getpid(), signum)

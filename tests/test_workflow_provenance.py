@@ -20,9 +20,8 @@ from pathlib import Path
 import pytest
 
 from pipeline.errors import InputError
-from pipeline.manifest import load_manifest
 from pipeline.parameters import Parameters, UndeclaredParameterError
-from pipeline.workflow import SNAKEFILE, read_record, recording_files, recording_output, run_recording_stage
+from pipeline.workflow import SNAKEFILE, read_record, recording_files, run_recording_stage
 from stats.tables import exclusions_table
 
 PARTICIPANTS = ("01", "02")
