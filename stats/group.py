@@ -59,6 +59,19 @@ _SAMPLES_NOTE = (
 )
 
 
+#: Fewest participants a participants-as-units ANOVA is run with. With two, the residual
+#: has one degree of freedom and Mauchly's test of sphericity (which pingouin runs for the
+#: Greenhouse-Geisser correction) divides by zero at three levels (the thirds); a group
+#: reduced to two by failed recordings then gets no test instead of stopping the statistics.
+MIN_ANOVA_PARTICIPANTS = 3
+
+
+def _too_few(n: int) -> str:
+    """Why a participants-as-units test is not run, in words."""
+    return "fewer than two participants" if n < 2 else (
+        f"only {n} participants, fewer than the {MIN_ANOVA_PARTICIPANTS} a sphericity-corrected test needs")
+
+
 def collect_bandpower(psd_tsvs: Iterable[str | PathLike], bands: Mapping[str, tuple[float, float]]) -> pd.DataFrame:
     """Band power of every recording's spectra (``…_psd.tsv``) in one tidy table.
 
@@ -188,8 +201,8 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
         words = _CONDITION_WORDS.get(condition, condition)
         at_channel = bandpower[(bandpower["condition"] == condition) & (bandpower["channel"] == params.channel)]
         n = at_channel["participant"].nunique()
-        if n < 2:
-            paragraphs["channel"].append(f"{words}: fewer than two participants with complete data; no test.")
+        if n < MIN_ANOVA_PARTICIPANTS:
+            paragraphs["channel"].append(f"{words}: {_too_few(n)} with complete data; no test.")
             continue
         for analysis, anova, post, intro in (
             ("channel", channel_anova(bandpower, condition, params.channel),
@@ -218,8 +231,8 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
                        f"As in the study (samples as units): a repeated-measures ANOVA compared 1 ({measure} data) "
                        f"x {len(segments)} (time-segments) for the {words} condition ({pairs['unit'].nunique()} "
                        f"samples per third, from {n} participants).", _SEGMENT_EFFECT, "")
-            if n < 2:
-                paragraphs["behaviour"].append(f"{measure}, {words}: fewer than two participants; no test.")
+            if n < MIN_ANOVA_PARTICIPANTS:
+                paragraphs["behaviour"].append(f"{measure}, {words}: {_too_few(n)}; no test.")
                 continue
             record("behaviour", "behaviour_participants", condition, measure,
                    behaviour_anova(behaviour, condition, measure), lsd_posthoc(rows, "value", "segment", "participant"),

@@ -90,8 +90,6 @@ def eeg_file(folder: Path, participant: str, role: str, suffix: str) -> Path:
 
 
 def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(tiny_dataset, tmp_path):
-    # Each condition keeps one participant with EEG, or none: the statistics then run without a test
-    # (with two, pingouin's Mauchly test divides by zero; see the report of this branch).
     folder = copy_study(tiny_dataset, tmp_path, {"01": ("eyesopen", "closedloop"), "02": ("eyesopen", "openloop"),
                                                  "03": ALL_ROLES})
     cut = eeg_file(folder, "01", "closedloop", ".eeg")
@@ -129,6 +127,7 @@ def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(tiny_d
     assert behaviour.groupby(["participant", "condition"]).size().nunique() == 1  # each as complete as the others
     summary = (out / "group" / "stats" / "summary.md").read_text()
     assert broken.reason in summary and unusable.reason in summary
+    assert re.search(r"F \(2, \d+\) = \d+\.\d{3}", summary)  # the behaviour is still tested
 
     html = (out / "report.html").read_text()
     assert "Failed (a stage refused its input): sub-01 closedloop (import)." in html
