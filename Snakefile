@@ -23,7 +23,6 @@ group rules read every record and take what is ``ok``; ``group/exclusions.tsv``
 and the report list the rest with their stage and reason.
 """
 
-import json
 import sys
 from pathlib import Path
 
