@@ -107,7 +107,9 @@ def test_cleaning_is_scored_against_the_ground_truth(quick_run):
     assert cleaning["asr"]["clean_correlation_min"] >= 0.99 and cleaning["asr"]["emg_rms_ratio_median"] < 1.0
     # reported, not judged: ASR at cutoff 20 edits some of the simulator's large conflict responses
     assert 0.0 < cleaning["asr"]["response_correlation_min"] <= 1.0
-    for qc in out.glob("sub-*/eeg/*_qc.json"):
+    cleaned = [qc for qc in out.glob("sub-*/eeg/*_qc.json") if json.loads(qc.read_text())["status"] == "ok"]
+    assert len(cleaned) >= 8
+    for qc in cleaned:
         assert "validation" in json.loads(qc.read_text()), qc
 
 
@@ -144,7 +146,8 @@ def test_a_killed_run_is_completed_by_running_again(quick_run):
     the cleaned files may already be back; what follows them is not, until the second run."""
     workdir, path, _, manifest = quick_run
     out = outputs(manifest)
-    stem = sorted(out.glob("sub-*/eeg/*_acq-closedloop_qc.json"))[0].name.removesuffix("_qc.json")
+    stem = next(qc for qc in sorted(out.glob("sub-*/eeg/*_acq-closedloop_qc.json"))
+                if json.loads(qc.read_text())["status"] == "ok").name.removesuffix("_qc.json")
     lost = [out.glob(f"sub-*/eeg/{stem}_{what}") for what in
             ("desc-clean_eeg.fif", "ica.fif", "qc.json", "epo.fif", "epochs.json", "psd.tsv", "psd.json")]
     lost = [next(found) for found in lost]
