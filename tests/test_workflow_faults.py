@@ -1,4 +1,4 @@
-"""`neuroadapt run` on damaged data and under interrupts, on the tiny simulated preset.
+"""`neuroadapt run` on damaged data and under interrupts, on the mini simulated preset.
 
 One session fixture simulates the dataset once; each test runs the workflow on
 its own copy (the manifest lists only the recordings the test needs, and no
@@ -31,7 +31,7 @@ import yaml
 
 pytestmark = pytest.mark.slow
 
-PRESET, SEED = "tiny", 11
+PRESET, SEED = "mini", 11
 ALL_ROLES = ("eyesopen", "openloop", "closedloop")
 
 
@@ -54,9 +54,9 @@ def run(folder: Path, timeout: float = 1500) -> tuple[int, str]:
 
 
 @pytest.fixture(scope="session")
-def tiny_dataset(tmp_path_factory) -> Path:
-    """The tiny preset, simulated once."""
-    folder = tmp_path_factory.mktemp("tiny")
+def mini_dataset(tmp_path_factory) -> Path:
+    """The mini preset, simulated once."""
+    folder = tmp_path_factory.mktemp("mini")
     with neuroadapt("simulate", "--preset", PRESET, "--seed", str(SEED), "--jobs", "2", "--out",
                     str(folder / "dataset"), cwd=folder) as process:
         output, _ = process.communicate(timeout=900)
@@ -89,8 +89,8 @@ def eeg_file(folder: Path, participant: str, role: str, suffix: str) -> Path:
     return next((folder / "dataset" / f"sub-{participant}" / "eeg").glob(f"*acq-{role}_eeg{suffix}"))
 
 
-def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(tiny_dataset, tmp_path):
-    folder = copy_study(tiny_dataset, tmp_path, {"01": ("eyesopen", "closedloop"), "02": ("eyesopen", "openloop"),
+def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(mini_dataset, tmp_path):
+    folder = copy_study(mini_dataset, tmp_path, {"01": ("eyesopen", "closedloop"), "02": ("eyesopen", "openloop"),
                                                  "03": ALL_ROLES})
     cut = eeg_file(folder, "01", "closedloop", ".eeg")
     cut.write_bytes(cut.read_bytes()[:cut.stat().st_size // 2])
@@ -191,12 +191,12 @@ def group_files(folder: Path) -> dict[str, bytes]:
     return files
 
 
-def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(tiny_dataset, tmp_path):
-    reference = copy_study(tiny_dataset, tmp_path / "reference", ONE)
+def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(mini_dataset, tmp_path):
+    reference = copy_study(mini_dataset, tmp_path / "reference", ONE)
     status, output = run(reference)
     assert status == 0, output[-4000:]
 
-    folder = copy_study(tiny_dataset, tmp_path / "stopped", ONE)
+    folder = copy_study(mini_dataset, tmp_path / "stopped", ONE)
     interrupt(folder, signal.SIGINT)
     interrupt(folder, signal.SIGTERM)  # the first stop left nothing in the way (lock, incomplete jobs)
     status, output = run(folder)

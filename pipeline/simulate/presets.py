@@ -18,7 +18,7 @@ class Preset:
     Attributes
     ----------
     name : str
-        ``tiny``, ``quick`` or ``paper``.
+        ``quick``, ``paper`` or ``mini``.
     n_participants : int
         Simulated participants.
     n_female : int
@@ -62,17 +62,17 @@ PRESETS: dict[str, Preset] = {
     "quick": Preset("quick", n_participants=5, n_female=2, age_range=(18, 42), n_corrupted=1,
                     baseline_s=60.0, openloop_s=150.0, closedloop_trials=16,
                     flat_channel_participants=2, noisy_channel_participants=2),
-    # The workflow's fault and interrupt tests: the fewest participants the group statistics
-    # take (three) with the shortest recordings every stage accepts; no recording corrupted
-    # (the tests damage their own copies) and no cap faults.
-    "tiny": Preset("tiny", n_participants=3, n_female=1, age_range=(20, 30), n_corrupted=0,
-                   baseline_s=40.0, openloop_s=60.0, closedloop_trials=6,
-                   flat_channel_participants=0, noisy_channel_participants=0,
-                   pretraining_participants=2, pretraining_per_class=20),
     # The study: 14 participants (3 F, 11 M, 18-42 y), two with corrupted EEG,
     # ~1-min baselines, ~15-min conditions, 100 closed-loop trials.
     "paper": Preset("paper", n_participants=14, n_female=3, age_range=(18, 42), n_corrupted=2,
                     baseline_s=60.0, openloop_s=900.0, closedloop_trials=100),
+    # The workflow's fault and interrupt tests (tests/test_workflow_faults.py): three
+    # participants (one to break, one to lose a baseline, one whole) with short recordings
+    # every stage accepts; none corrupted and no cap faults (the tests damage their own copies).
+    "mini": Preset("mini", n_participants=3, n_female=1, age_range=(20, 30), n_corrupted=0,
+                   baseline_s=40.0, openloop_s=60.0, closedloop_trials=6,
+                   flat_channel_participants=0, noisy_channel_participants=0,
+                   pretraining_participants=2, pretraining_per_class=20),
 }
 
 
