@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import textwrap
+import threading
+import time
 from pathlib import Path
 
 import pytest
@@ -12,7 +16,8 @@ import pytest
 from pipeline.cli import main
 from pipeline.errors import InputError
 from pipeline.manifest import load_manifest
-from pipeline.workflow import SNAKEFILE, recording_output, run_workflow
+from pipeline.workflow import (SNAKEFILE, Interrupted, _run_snakemake, derivatives_lock, derivatives_lock_path,
+                               recording_output, run_workflow)
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
@@ -22,7 +27,7 @@ def test_snakemake_dry_run_plans_at_the_repository_root():
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     manifest = load_manifest(PROJECT_ROOT / "data_manifest.yaml")
-    last_import = recording_output(manifest, "desc-import_eeg.fif", "05", "closedloop")
+    last_import = recording_output(manifest, "desc-import_record.json", "05", "closedloop")
     if manifest.missing_files():  # a fresh checkout: the bundled dataset is generated first
         assert "rule simulate:" in result.stdout
     if not Path(last_import).exists():
@@ -80,6 +85,61 @@ def _check_plan(capfd, tmp_path: Path, work: Path) -> None:
     planned = planned.out + planned.err
     assert "simulate" in planned and "import_raw" in planned
     assert str(tmp_path / "study" / "sim" / "derivatives" / "neuroadapt" / "sub-A1" / "eeg"
-               / "sub-A1_acq-openloop_desc-import_eeg.fif") in planned
+               / "sub-A1_acq-openloop_desc-import_record.json") in planned
     assert (work / ".snakemake").is_dir()
     assert not (tmp_path / "study" / "sim").exists()  # a dry run writes nothing
+
+
+def test_one_run_at_a_time_on_a_derivatives_folder_whoever_starts_it(tmp_path, monkeypatch, capfd):
+    """A run holds a lock in the derivatives folder; another, from another folder, is refused before it starts."""
+    (tmp_path / "rec").mkdir()
+    (tmp_path / "rec" / "eo.vhdr").write_bytes(b"")
+    path = tmp_path / "m.yaml"
+    path.write_text('dataset: {root: rec, derivatives: out}\n'
+                    'participants: [{id: "07", recordings: {eyesopen: {eeg: eo.vhdr}}}]\n')
+    manifest = load_manifest(path)
+    assert derivatives_lock_path(manifest) == tmp_path / "out" / "neuroadapt" / ".neuroadapt-run.lock"
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    with derivatives_lock(manifest):
+        with pytest.raises(InputError, match=r"another neuroadapt run is working on these derivatives \(pid \d+, "
+                                             r"started from .*\)"):
+            run_workflow(path, cores=1, extra=["--quiet", "all"])
+        assert main(["run", "--manifest", str(path)]) == 2
+        assert "another neuroadapt run" in capfd.readouterr().err
+        assert not (elsewhere / ".snakemake").exists()  # refused before Snakemake started
+        assert run_workflow(path, cores=1, extra=["-n"]) == 0  # planning takes no lock
+    simulated = load_manifest(PROJECT_ROOT / "data_manifest.yaml")  # derivatives inside a dataset to simulate
+    assert derivatives_lock_path(simulated).parent == PROJECT_ROOT / "data" / "simulated-quick-conflict-net"
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_is_handed_to_snakemake_as_sigint_and_waited_for(tmp_path, signum):
+    """The stand-in for Snakemake notes the signal it gets, takes a moment to stop, and is waited for."""
+    noted = tmp_path / "noted"
+    child = textwrap.dedent(f"""
+        import signal, sys, time
+        def stop(signum, frame):
+            time.sleep(1.0)  # finishing the running jobs
+            open({str(noted)!r}, "w").write(signal.Signals(signum).name)
+            sys.exit(1)
+        signal.signal(signal.SIGINT, stop)
+        open({str(noted)!r} + ".started", "w").close()
+        time.sleep(60)
+    """)
+    timer = threading.Thread(target=_signal_when_started, args=(Path(f"{noted}.started"), signum))
+    timer.start()
+    with pytest.raises(Interrupted, match=f"interrupted by {signal.Signals(signum).name}") as stopped:
+        _run_snakemake([sys.executable, "-c", child])
+    timer.join()
+    assert stopped.value.signum == signum
+    assert noted.read_text() == "SIGINT"  # written before _run_snakemake returned: it waited
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handlers restored
+
+
+def _signal_when_started(started: Path, signum: int) -> None:
+    deadline = time.monotonic() + 30
+    while not started.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.kill(os.getpid(), signum)
