@@ -40,7 +40,7 @@ from pipeline.workflow import (failures, group_output, is_ok, read_record, recor
 # them on two cores from oversubscribing the machine.
 threadpool_limits(1)
 
-MANIFEST = load_manifest(config.get("manifest", "data_manifest.yaml"))
+MANIFEST = load_manifest(config.get("manifest", "data_manifest.yaml"), derivatives=config.get("derivatives"))
 PARAMS = MANIFEST.parameters
 
 #: The conditions with a robot log.
@@ -64,6 +64,11 @@ EEG_FILES = {key: recording_files(path, with_events=key in ROBOT_INPUTS) for key
 #: Recordings that are cleaned: the task recordings and their participants' eyes-open baselines.
 CLEAN_UNITS = [key for key in EEG_INPUTS
                if key in TASK_UNITS or (key[1] == "eyesopen" and any(p == key[0] for p, _ in TASK_UNITS))]
+#: The lab's marker mapping of every recording that has one (the manifest's `markers:`), by (participant, role).
+MARKERS = {(participant.id, recording.role): recording.markers
+           for participant, recording in MANIFEST.recordings() if recording.markers is not None}
+#: How the robot logs are read (the manifest's `robot:` block).
+ROBOT_SOURCE = MANIFEST.robot
 #: The ICA override entry of every recording that has one, by (participant, role).
 OVERRIDES = {(participant.id, recording.role): recording.ica_override
              for participant, recording in MANIFEST.recordings() if recording.ica_override is not None}
@@ -89,6 +94,12 @@ def usable(what, units, record, datatype="eeg"):
     """``what`` of each unit whose ``record`` says ``ok`` (read in a ``run:`` block, once records exist)."""
     return [recording_output(MANIFEST, what, p, role, datatype) for p, role in units
             if is_ok(recording_output(MANIFEST, record, p, role, datatype))]
+
+
+def markers(wildcards):
+    """A recording's marker mapping (or None), in a tuple: Snakemake records, to compare, only params of
+    built-in types, by their repr; so editing the mapping reruns the stages that read markers."""
+    return (MARKERS.get((wildcards.participant, wildcards.role)),)
 
 
 def ica_override(participant, role):

@@ -77,6 +77,9 @@ def _check_manifest(args: argparse.Namespace) -> int:
 def _run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--manifest", default="data_manifest.yaml", help="the manifest (default: %(default)s)")
     parser.add_argument("--cores", type=int, default=2, help="cores Snakemake may use (default: %(default)s)")
+    parser.add_argument("--derivatives", metavar="DIR", default=None,
+                        help="the derivatives folder, replacing the manifest's; unlike the manifest's it may lie "
+                             "outside the dataset's root")
     parser.add_argument("snakemake_args", nargs=argparse.REMAINDER, help="further arguments, passed to Snakemake as they are")
 
 
@@ -87,7 +90,7 @@ def _run(args: argparse.Namespace) -> int:
     from pipeline.workflow import Interrupted, run_workflow
 
     try:
-        return run_workflow(args.manifest, cores=args.cores, extra=args.snakemake_args)
+        return run_workflow(args.manifest, cores=args.cores, extra=args.snakemake_args, derivatives=args.derivatives)
     except Interrupted as stop:
         print(f"neuroadapt run: {stop}", file=sys.stderr)
         return 128 + stop.signum

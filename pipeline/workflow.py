@@ -399,7 +399,8 @@ def _run_snakemake(command: list[str]) -> int:
     return status
 
 
-def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] = ()) -> int:
+def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] = (),
+                 derivatives: str | PathLike | None = None) -> int:
     """Run the Snakefile on a manifest in a Snakemake subprocess.
 
     The working directory stays the caller's (Snakemake keeps its ``.snakemake/``
@@ -420,6 +421,9 @@ def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] 
     extra : sequence of str
         Further Snakemake arguments, passed as they are (e.g. ``["-n"]`` for a dry run,
         or target files).
+    derivatives : path-like | None
+        A derivatives folder replacing the manifest's (``neuroadapt run --derivatives DIR``):
+        unlike the manifest's, it may lie outside the dataset's root.
 
     Returns
     -------
@@ -436,14 +440,15 @@ def run_workflow(manifest: str | PathLike, cores: int = 2, extra: Sequence[str] 
         When SIGINT or SIGTERM stopped the run (once Snakemake has stopped).
     """
     manifest_path = Path(manifest).resolve()
-    loaded = load_manifest(manifest_path)
+    loaded = load_manifest(manifest_path, derivatives=derivatives)
     if not SNAKEFILE.is_file():
         raise InputError(SNAKEFILE, "the workflow is missing: install neuroadapt from its source tree "
                                     "(pip install -e .) to run it")
     scheduler = [] if "--scheduler" in extra else ["--scheduler", "greedy"]
     command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(Path.cwd()),
                "--cores", str(cores), "--keep-going", "--rerun-incomplete", *scheduler, *extra,
-               "--config", f"manifest={manifest_path}"]
+               "--config", f"manifest={manifest_path}",
+               *([f"derivatives={loaded.derivatives}"] if derivatives is not None else [])]
     logger.info("running %s", " ".join(command))
     if _NO_RUN_OPTIONS & set(extra):
         return _run_snakemake(command)

@@ -72,7 +72,8 @@ def _too_few(n: int) -> str:
         f"only {n} participants, fewer than the {MIN_ANOVA_PARTICIPANTS} a sphericity-corrected test needs")
 
 
-def collect_bandpower(psd_tsvs: Iterable[str | PathLike], bands: Mapping[str, tuple[float, float]]) -> pd.DataFrame:
+def collect_bandpower(psd_tsvs: Iterable[str | PathLike], bands: Mapping[str, tuple[float, float]],
+                      average: str | None = None) -> pd.DataFrame:
     """Band power of every recording's spectra (``…_psd.tsv``) in one tidy table.
 
     Parameters
@@ -81,6 +82,8 @@ def collect_bandpower(psd_tsvs: Iterable[str | PathLike], bands: Mapping[str, tu
         Outputs of :func:`pipeline.preprocess.psd.run_psd`.
     bands : mapping
         ``{name: (low, high)}`` Hz (``Parameters.bands``).
+    average : {"db", "power"} | None
+        How a band's bins are averaged (``PSDParams.band_average``; None: its default).
 
     Returns
     -------
@@ -89,7 +92,8 @@ def collect_bandpower(psd_tsvs: Iterable[str | PathLike], bands: Mapping[str, tu
     """
     levels = ("participant", "condition", "segment", "channel")
     values = [c for c in SPECTRA_COLUMNS if c not in levels]
-    frames = [band_power(read_table(path, levels, values)[list(SPECTRA_COLUMNS)], dict(bands)) for path in psd_tsvs]
+    frames = [band_power(read_table(path, levels, values)[list(SPECTRA_COLUMNS)], dict(bands), average)
+              for path in psd_tsvs]
     if not frames:
         return pd.DataFrame(columns=list(BANDPOWER_COLUMNS))
     return pd.concat(frames, ignore_index=True)[list(BANDPOWER_COLUMNS)]

@@ -40,9 +40,9 @@ def write_group_tables(psd_tsvs: Iterable[str | PathLike], behaviour_tsvs: Itera
     bandpower_out, behaviour_out, samples_out : path-like
         ``group/bandpower.tsv``, ``group/behaviour.tsv`` and the per-sample table.
     params : Parameters
-        ``params.bands`` sets the bands.
+        ``params.bands`` sets the bands, ``params.psd.band_average`` how a band's bins are averaged.
     """
-    write_tsv(bandpower_out, collect_bandpower(psd_tsvs, params.bands))
+    write_tsv(bandpower_out, collect_bandpower(psd_tsvs, params.bands, average=params.psd.band_average))
     write_tsv(behaviour_out, collect_behaviour(behaviour_tsvs))
     write_tsv(samples_out, collect_behaviour_samples(sample_tsvs))
 

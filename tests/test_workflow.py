@@ -95,10 +95,10 @@ def test_one_run_at_a_time_on_a_derivatives_folder_whoever_starts_it(tmp_path, m
     (tmp_path / "rec").mkdir()
     (tmp_path / "rec" / "eo.vhdr").write_bytes(b"")
     path = tmp_path / "m.yaml"
-    path.write_text('dataset: {root: rec, derivatives: out}\n'
+    path.write_text('dataset: {root: rec, derivatives: rec/derivatives}\n'
                     'participants: [{id: "07", recordings: {eyesopen: {eeg: eo.vhdr}}}]\n')
     manifest = load_manifest(path)
-    assert derivatives_lock_path(manifest) == tmp_path / "out" / "neuroadapt" / ".neuroadapt-run.lock"
+    assert derivatives_lock_path(manifest) == tmp_path / "rec" / "derivatives" / "neuroadapt" / ".neuroadapt-run.lock"
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)

@@ -91,7 +91,6 @@ def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_p
     manifest_path.write_text(textwrap.dedent(f"""
         dataset:
           root: {real}
-          derivatives: {tmp_path / "derivatives"}
         participants:
           - id: "01"
             recordings:
@@ -108,9 +107,10 @@ def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_p
     before = sorted(p.name for p in real.rglob("*"))
     monkeypatch.chdir(tmp_path)
 
-    manifest = load_manifest(manifest_path)
+    derivatives = tmp_path / "derivatives"  # outside the (read-only) dataset: given as on the command line
+    manifest = load_manifest(manifest_path, derivatives=derivatives)
     exclusions = group_output(manifest, "group/exclusions.tsv")  # the imports, the screening, the table
-    status = run_workflow(manifest_path, cores=2, extra=[exclusions, "--quiet", "progress"])
+    status = run_workflow(manifest_path, cores=2, extra=[exclusions, "--quiet", "progress"], derivatives=derivatives)
 
     captured = capfd.readouterr()
     log = captured.err + captured.out

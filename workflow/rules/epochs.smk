@@ -7,7 +7,9 @@ rule epochs:
     output:
         record=recording_output(MANIFEST, "epochs.json"),
     params:
-        stage=stage_params("epochs"),
+        stage=stage_params("epochs", "robot_log"),
+        markers=markers,
+        robot_source=(ROBOT_SOURCE,),
         clean=recording_output(MANIFEST, "desc-clean_eeg.fif"),
         epochs=recording_output(MANIFEST, "epo.fif"),
     wildcard_constraints:
@@ -21,7 +23,8 @@ rule epochs:
         from pipeline.preprocess.epochs import run_epochs
 
         run_recording_stage("epochs", output.record,
-                            lambda record: run_epochs(params.clean, input.robot, params.epochs, record, params.stage),
+                            lambda record: run_epochs(params.clean, input.robot, params.epochs, record, params.stage,
+                                                      markers=params.markers[0], robot_source=params.robot_source[0]),
                             upstream=[input.cleaned], inputs=[params.clean, input.robot], outputs=[params.epochs],
                             params=params.stage)
 
@@ -67,7 +70,9 @@ rule behaviour:
     output:
         record=recording_output(MANIFEST, "behaviour.json", datatype="beh"),
     params:
-        stage=stage_params("epochs"),
+        stage=stage_params("epochs", "robot_log"),
+        markers=markers,
+        robot_source=(ROBOT_SOURCE,),
         behaviour=recording_output(MANIFEST, "behaviour.tsv", datatype="beh"),
         samples=recording_output(MANIFEST, "behaviour-samples.tsv.gz", datatype="beh"),
     wildcard_constraints:
@@ -83,5 +88,6 @@ rule behaviour:
         run_recording_stage(
             "behaviour", output.record,
             lambda record: run_behaviour(input.robot, params.behaviour, params.samples, params.stage,
-                                         participant=wildcards.participant, condition=wildcards.role),
+                                         participant=wildcards.participant, condition=wildcards.role,
+                                         markers=params.markers[0], robot_source=params.robot_source[0]),
             inputs=[input.robot], outputs=[params.behaviour, params.samples], params=params.stage)

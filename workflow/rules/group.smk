@@ -39,7 +39,7 @@ rule group_tables:
     resources:
         mem_mb=4000,
     params:
-        stage=stage_params("bands"),
+        stage=stage_params("bands", "psd"),
     benchmark:
         benchmark("group_tables", per_recording=False)
     run:

@@ -9,11 +9,12 @@ rule import_raw:
         record=recording_output(MANIFEST, "desc-import_record.json"),
     params:
         fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
+        markers=markers,
     benchmark:
         benchmark("import_raw")
     run:
         from pipeline.preprocess.import_raw import run_import
 
         run_recording_stage("import", output.record,
-                            lambda record: run_import(input.files[0], params.fif, record),
+                            lambda record: run_import(input.files[0], params.fif, record, markers=params.markers[0]),
                             inputs=input.files, outputs=[params.fif])
