@@ -1,12 +1,18 @@
-"""Shared fixtures: paths to the project and to the real recordings beside it."""
+"""Shared fixtures: paths to the project and to the real recordings beside it, and one quick-preset run."""
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
+from pipeline.manifest import load_manifest
+
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
+SNAKEFILE = PROJECT_ROOT / "Snakefile"
 
 
 def _find_real_data() -> Path:
@@ -27,3 +33,23 @@ def real_data() -> Path:
     if not REAL_DATA.is_dir():
         pytest.fail(f"the real recordings are missing: {REAL_DATA}")
     return REAL_DATA
+
+
+def snakemake(workdir: Path, manifest: Path, *args: str, timeout: float = 1800) -> subprocess.CompletedProcess:
+    """Run the project's Snakefile in ``workdir`` as ``neuroadapt run`` does."""
+    command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
+               "--cores", "2", "--keep-going", "--rerun-incomplete", "--config", f"manifest={manifest}", *args]
+    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
+
+
+@pytest.fixture(scope="session")
+def quick_run(tmp_path_factory):
+    """The root manifest copied into an empty folder and run to the end, locally (the end-to-end tests read
+    it; the SLURM test compares its own run with it)."""
+    workdir = tmp_path_factory.mktemp("quick")
+    manifest = workdir / "data_manifest.yaml"
+    shutil.copy(PROJECT_ROOT / "data_manifest.yaml", manifest)
+    result = snakemake(workdir, manifest)
+    if result.returncode != 0:
+        pytest.fail(f"the workflow failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
+    return workdir, manifest, result, load_manifest(manifest)

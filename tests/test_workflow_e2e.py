@@ -1,6 +1,6 @@
 """The whole workflow, end to end, on the quick preset: the actual Snakefile, as a user runs it.
 
-One run (a session fixture) simulates the bundled quick dataset from the root
+One run (the session fixture ``quick_run`` of conftest.py) simulates the bundled quick dataset from the root
 manifest, takes every recording through the chain and the group stages to the
 report; the tests read what it wrote. The scores against the simulator's
 ground truth come from the workflow's own validation record and are checked
@@ -20,33 +20,12 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import PROJECT_ROOT
+from conftest import SNAKEFILE, snakemake
 
-from pipeline.manifest import load_manifest
 
 pytestmark = pytest.mark.slow
 
-SNAKEFILE = PROJECT_ROOT / "Snakefile"
 FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8")
-
-
-def snakemake(workdir: Path, manifest: Path, *args: str, timeout: float = 1800) -> subprocess.CompletedProcess:
-    """Run the project's Snakefile in ``workdir`` as ``neuroadapt run`` does."""
-    command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
-               "--cores", "2", "--keep-going", "--rerun-incomplete", "--config", f"manifest={manifest}", *args]
-    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
-
-
-@pytest.fixture(scope="session")
-def quick_run(tmp_path_factory):
-    """A fresh copy of the root manifest in an empty folder, run to the end."""
-    workdir = tmp_path_factory.mktemp("quick")
-    manifest = workdir / "data_manifest.yaml"
-    shutil.copy(PROJECT_ROOT / "data_manifest.yaml", manifest)
-    result = snakemake(workdir, manifest)
-    if result.returncode != 0:
-        pytest.fail(f"the workflow failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
-    return workdir, manifest, result, load_manifest(manifest)
 
 
 def outputs(manifest) -> Path:

@@ -1,20 +1,35 @@
 # Snakemake profile for a SLURM cluster: `snakemake --profile profiles/slurm`
-# (or `neuroadapt run --profile profiles/slurm`). Needs the executor plugin:
+# (add `--config manifest=FILE` for another manifest). Needs the executor plugin:
 # `pip install -e ".[slurm]"` (snakemake-executor-plugin-slurm).
 #
 # Each rule is one SLURM job; the resources below are what a paper-size
-# recording (15 min, 32 channels, 1000 Hz) needs, measured with
-# benchmarks/bench_workflow.py, with headroom. Set `slurm_partition` and
-# `slurm_account` for your site.
+# recording (15 min, 32 channels, 1000 Hz) needs, from the jobs' benchmark
+# records (benchmarks/bench_workflow.py), with headroom.
+#
+# What a site edits is marked "SITE:"; everything else works as it is on any
+# SLURM, with or without an accounting database (slurmdbd).
 executor: slurm
 jobs: 100                      # jobs queued at once
 keep-going: true               # a failing participant fails alone
 rerun-incomplete: true         # a job killed by its time limit is redone
 latency-wait: 60               # shared file systems show new files late
-retries: 1
+retries: 1                     # a job that fails (node failure, scancel) is submitted once more
+scheduler: greedy              # Snakemake's ILP scheduler can deadlock its SIGTERM handler
+
+# Job status from squeue: it works with or without an accounting database (sacct
+# needs slurmdbd). squeue forgets a finished job after the cluster's MinJobAge
+# (SLURM's default 300 s), far longer than the interval between status checks.
+# SITE: with slurmdbd you may prefer `sacct`, which also reports finished jobs' use.
+slurm-status-command: squeue
+slurm-init-seconds-before-status-checks: 5
+
+# Account: none is given, so the plugin tries once, at the start, to guess one from
+# sacct (a warning where there is no slurmdbd) and then submits without one, which
+# a cluster without accounting accepts. SITE: where jobs must be charged to an
+# account, set `slurm_account: <your account>` under default-resources.
+
 default-resources:
-  slurm_partition: "standard"
-  slurm_account: ""
+  # SITE: `slurm_partition: <name>` here to leave the cluster's default partition.
   mem_mb: 2000
   runtime: 20                  # minutes
   cpus_per_task: 1

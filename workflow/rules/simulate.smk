@@ -6,7 +6,13 @@
 # simulate rule writes as a whole.
 
 if MANIFEST.simulate is not None:
+    import os
+
     from pipeline.simulate.presets import conflict_net_path
+
+    # Every CPU of the machine: a local run caps it at --cores; on a cluster the profile's
+    # set-threads decides (`workflow.cores` is undefined there, and Snakemake refuses to plan).
+    MAX_THREADS = os.cpu_count() or 1
 
     CONFLICT_NET = str(conflict_net_path(MANIFEST.root, MANIFEST.simulate.preset, MANIFEST.simulate.seed))
 
@@ -16,7 +22,7 @@ if MANIFEST.simulate is not None:
         params:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
-        threads: workflow.cores
+        threads: MAX_THREADS
         benchmark:
             str(Path(CONFLICT_NET).parent / "benchmarks" / "train_conflict_net.tsv")
         run:
@@ -34,7 +40,7 @@ if MANIFEST.simulate is not None:
         params:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
-        threads: workflow.cores
+        threads: MAX_THREADS
         benchmark:
             str(Path(CONFLICT_NET).parent / "benchmarks" / "simulate.tsv")
         run:

@@ -1,0 +1,124 @@
+"""A single-node SLURM cluster on this machine, for the tests of the SLURM profile.
+
+Debian's ``slurm-wlm`` and ``munge`` (``.ci/run`` installs them): ``munged``,
+``slurmctld`` and ``slurmd`` on localhost, the machine's CPUs, no accounting
+database (as many small sites run it). The configuration goes where every
+SLURM command and job looks for it, ``/etc/slurm/slurm.conf``; a configuration
+that is not ours is never touched.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+#: Where SLURM's commands and jobs read their configuration.
+SLURM_CONF = Path("/etc/slurm/slurm.conf")
+#: The first line of a configuration this module wrote.
+MARK = "# neuroadapt test cluster: written by tests/slurm_cluster.py"
+#: The daemons, in start order.
+DAEMONS = ("munged", "slurmctld", "slurmd")
+
+
+def missing() -> str | None:
+    """Why a cluster cannot be started here, or None."""
+    if os.geteuid() != 0:
+        return "starting SLURM's daemons needs root"
+    absent = [name for name in (*DAEMONS, "sbatch", "squeue", "scancel") if shutil.which(name) is None
+              and not Path("/usr/sbin", name).exists()]
+    if absent:
+        return f"SLURM is not installed (no {', '.join(absent)}: apt-get install slurm-wlm munge)"
+    if SLURM_CONF.exists() and not SLURM_CONF.read_text().startswith(MARK):
+        return f"{SLURM_CONF} belongs to a real cluster"
+    return None
+
+
+def _config(state: Path, cpus: int, memory_mb: int) -> str:
+    return "\n".join([
+        MARK,
+        "ClusterName=neuroadapt-test",
+        "SlurmctldHost=localhost",
+        "SlurmUser=root",
+        "AuthType=auth/munge",
+        f"StateSaveLocation={state / 'ctld'}",
+        f"SlurmdSpoolDir={state / 'spool'}",
+        f"SlurmctldPidFile={state / 'slurmctld.pid'}",
+        f"SlurmdPidFile={state / 'slurmd.pid'}",
+        f"SlurmctldLogFile={state / 'slurmctld.log'}",
+        f"SlurmdLogFile={state / 'slurmd.log'}",
+        "ProctrackType=proctrack/linuxproc",  # no cgroups in a container
+        "TaskPlugin=task/none",
+        "SelectType=select/cons_tres",
+        "SelectTypeParameters=CR_Core_Memory",
+        "AccountingStorageType=accounting_storage/none",  # no slurmdbd: no sacct, no seff
+        "JobAcctGatherType=jobacct_gather/linux",
+        "MinJobAge=300",
+        "ReturnToService=2",
+        "MpiDefault=none",
+        f"NodeName=localhost CPUs={cpus} RealMemory={memory_mb} State=UNKNOWN",
+        "PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP",
+        "",
+    ])
+
+
+def _sbin(name: str) -> str:
+    return shutil.which(name) or str(Path("/usr/sbin", name))
+
+
+def _wait_until(check, timeout: float, what: str) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if check():
+            return
+        time.sleep(0.5)
+    raise RuntimeError(f"the test cluster's {what} did not come up within {timeout:g} s")
+
+
+def _node_idle() -> bool:
+    result = subprocess.run(["sinfo", "-h", "-o", "%t"], capture_output=True, text=True)
+    return result.returncode == 0 and result.stdout.strip() in {"idle", "mix", "alloc"}
+
+
+@contextmanager
+def single_node_cluster(state: Path, cpus: int = 2, memory_mb: int = 16000) -> Iterator[None]:
+    """Start munged, slurmctld and slurmd on localhost; stop them (and forget the configuration) at the end.
+
+    Parameters
+    ----------
+    state : Path
+        An empty folder for the daemons' state, spool and logs.
+    cpus, memory_mb : int
+        What the node offers.
+    """
+    state.mkdir(parents=True, exist_ok=True)
+    for folder in ("ctld", "spool"):
+        (state / folder).mkdir(exist_ok=True)
+    SLURM_CONF.parent.mkdir(parents=True, exist_ok=True)
+    SLURM_CONF.write_text(_config(state, cpus, memory_mb))
+    started: list[str] = []
+    try:
+        munge_run = Path("/run/munge")
+        munge_run.mkdir(parents=True, exist_ok=True)
+        shutil.chown(munge_run, "munge", "munge")
+        if not Path("/etc/munge/munge.key").exists():
+            subprocess.run([_sbin("mungekey"), "--create"], check=True)
+            shutil.chown("/etc/munge/munge.key", "munge", "munge")
+        if subprocess.run(["munge", "-n"], capture_output=True).returncode != 0:
+            subprocess.run(["runuser", "-u", "munge", "--", _sbin("munged")], check=True)
+            started.append("munged")
+        subprocess.run([_sbin("slurmctld")], check=True)
+        started.append("slurmctld")
+        subprocess.run([_sbin("slurmd")], check=True)
+        started.append("slurmd")
+        _wait_until(_node_idle, 60, "node")
+        yield
+    finally:
+        subprocess.run(["scancel", "--user", "root"], capture_output=True)
+        for name in reversed(started):
+            subprocess.run(["pkill", "-x", name], capture_output=True)
+        SLURM_CONF.unlink(missing_ok=True)

@@ -1,0 +1,131 @@
+"""The README's SLURM command, run on a real (single-node) SLURM.
+
+A cluster of one node is started on this machine (``tests/slurm_cluster.py``:
+Debian's ``slurm-wlm`` and ``munge``, no accounting database). The quick
+preset's dataset, as the local end-to-end run simulated it, is copied without
+its derivatives and taken through ``snakemake --profile profiles/slurm
+--config manifest=…`` in the project folder, exactly as the README says. While
+it runs, one running ``clean`` job is cancelled with ``scancel``: the profile's
+retry must complete it. The group tables must equal the local run's, byte for
+byte, and no job may use more memory or time than the profile asks for it.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from conftest import PROJECT_ROOT
+from slurm_cluster import missing, single_node_cluster
+
+from pipeline.manifest import load_manifest
+
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(missing() is not None, reason=str(missing()))]
+
+PROFILE = PROJECT_ROOT / "profiles" / "slurm"
+#: The group tables a SLURM run must write exactly as a local run does.
+GROUP_TABLES = ("bandpower.tsv", "behaviour.tsv", "dipoles.tsv", "rl.tsv", "exclusions.tsv", "stats/anova.tsv",
+                "stats/posthoc.tsv", "stats/descriptives.tsv", "stats/summary.md")
+SUBMITTED = re.compile(r"Job (\d+) has been submitted with SLURM jobid (\d+) \(log: .*/rule_(\w+?)/")
+
+
+def _snakemake_command() -> list[str]:
+    found = shutil.which("snakemake", path=str(Path(sys.executable).parent))
+    return [found] if found else [sys.executable, "-m", "snakemake"]
+
+
+class _CancelOneCleanJob(threading.Thread):
+    """Cancel the first ``clean`` job that SLURM reports running, once."""
+
+    def __init__(self) -> None:
+        super().__init__(daemon=True)
+        self.cancelled: str | None = None
+        self.stop = threading.Event()
+
+    def run(self) -> None:
+        while not self.stop.is_set() and self.cancelled is None:
+            listing = subprocess.run(["squeue", "-h", "-t", "RUNNING", "-o", "%i|%k|%M"], capture_output=True,
+                                     text=True).stdout
+            for line in listing.splitlines():
+                job, comment, elapsed = line.split("|")
+                if comment.startswith("rule_clean_") and elapsed not in {"0:00", "0:01", "0:02"}:
+                    subprocess.run(["scancel", job], check=True)
+                    self.cancelled = job
+                    break
+            time.sleep(0.5)
+
+
+@pytest.fixture(scope="module")
+def slurm_run(quick_run, tmp_path_factory):
+    local_workdir, _, _, local = quick_run
+    workdir = tmp_path_factory.mktemp("slurm")
+    derivatives = local.derivatives / "neuroadapt"
+    shutil.copytree(local_workdir / "data", workdir / "data",
+                    ignore=lambda folder, names: ["neuroadapt"] if Path(folder) == derivatives.parent else [])
+    manifest = workdir / "data_manifest.yaml"
+    shutil.copy(local.path, manifest)
+    command = [*_snakemake_command(), "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
+    with single_node_cluster(tmp_path_factory.mktemp("slurm-state")):
+        canceller = _CancelOneCleanJob()
+        canceller.start()
+        start = time.monotonic()
+        result = subprocess.run(command, cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=1500)
+        elapsed = time.monotonic() - start
+        canceller.stop.set()
+    log = result.stdout + result.stderr
+    if result.returncode != 0:
+        pytest.fail(f"the SLURM run failed:\n{log[-6000:]}")
+    return load_manifest(manifest), local, log, canceller.cancelled, elapsed
+
+
+def test_runs_every_job_through_slurm_and_writes_every_output(slurm_run):
+    manifest, _, log, _, elapsed = slurm_run
+    jobs = SUBMITTED.findall(log)
+    assert {"import_raw", "screen", "clean", "epochs", "psd", "behaviour", "group_tables", "report"} <= {
+        rule for _, _, rule in jobs}
+    out = manifest.derivatives / "neuroadapt"
+    assert (out / "report.html").stat().st_size > 10_000
+    for figure in ("fig4", "fig5", "fig6", "fig7", "fig8"):
+        assert (out / "figures" / f"{figure}.png").is_file()
+    print(f"\nSLURM run: {len(jobs)} SLURM jobs, {elapsed:.0f} s wall")
+
+
+def test_group_tables_equal_the_local_runs_bytes(slurm_run):
+    manifest, local, _, _, _ = slurm_run
+    for table in GROUP_TABLES:
+        ours = manifest.derivatives / "neuroadapt" / "group" / table
+        theirs = local.derivatives / "neuroadapt" / "group" / table
+        assert ours.read_bytes() == theirs.read_bytes(), table
+
+
+def test_a_cancelled_job_is_retried_to_completion(slurm_run):
+    _, _, log, cancelled, _ = slurm_run
+    assert cancelled is not None, "no clean job was seen running"
+    jobs = SUBMITTED.findall(log)
+    (snakemake_job,) = [job for job, slurm_job, _ in jobs if slurm_job == cancelled]
+    attempts = [slurm_job for job, slurm_job, rule in jobs if job == snakemake_job and rule == "clean"]
+    assert len(attempts) == 2 and attempts[0] == cancelled, attempts
+    assert re.search(rf"SLURM-job '{cancelled}' failed, SLURM status is: 'CANCELLED", log)
+
+
+def test_no_job_exceeds_the_resources_the_profile_asks_for(slurm_run):
+    """The profile's memory and run time per rule against Snakemake's benchmark record of each job (this
+    cluster has no accounting database, so neither ``sacct`` nor ``seff`` can tell)."""
+    manifest, _, _, _, _ = slurm_run
+    profile = yaml.safe_load((PROFILE / "config.yaml").read_text())
+    records = sorted((manifest.derivatives / "neuroadapt" / "benchmarks").glob("*/*.tsv"))
+    assert records
+    for record in records:
+        rule = record.parent.name
+        asked = {**profile["default-resources"], **profile["set-resources"].get(rule, {})}
+        used = pd.read_csv(record, sep="\t").iloc[-1]
+        assert used["max_rss"] < asked["mem_mb"], (record, used["max_rss"], asked["mem_mb"])
+        assert used["s"] < 60 * asked["runtime"], (record, used["s"], asked["runtime"])
