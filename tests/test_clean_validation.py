@@ -140,10 +140,10 @@ def test_blink_component_rejected_with_eye_label(simulated):
 
 def test_blinks_are_cut_where_no_component_takes_them(simulated):
     """In the study's order a blink leaves the analysed data through the burst rejection instead."""
-    for truth, score, annotations, first_time in simulated:
+    for truth, score, marks, first_time in simulated:
         if score["blink"]["rejected"]:
             continue
-        cut = [(a["onset"] - first_time, a["onset"] - first_time + a["duration"]) for a in annotations
+        cut = [(a["onset"] - first_time, a["onset"] - first_time + a["duration"]) for a in marks
                if a["description"] in (BURST_ANNOTATION, WINDOW_ANNOTATION)]
         blinks = [(onset, onset + duration) for artifact in truth["artifacts"] if artifact["kind"] == "blink"
                   for onset, duration in zip(artifact["onsets_s"], artifact["durations_s"])]
