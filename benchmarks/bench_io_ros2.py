@@ -11,14 +11,18 @@ build machine (shared): write 10.9 s, read 11.3 s (most of it mcap_ros2's pure-P
 from __future__ import annotations
 
 import resource
+import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from pipeline.io.robot import read_robot_log
-from tests.ros2_bags import reach_angles, write_ros2_bag
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from pipeline.io.robot import read_robot_log  # noqa: E402
+from ros2_bags import reach_angles, write_ros2_bag  # noqa: E402
 
 DURATION_S = 5 * 60
 RATE_HZ = 500.0

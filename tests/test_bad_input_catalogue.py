@@ -401,7 +401,7 @@ def mcap_empty(tmp):
 
 def ros2_bag(path: Path) -> Path:
     """A lab's ROS 2 bag (JointState, WrenchStamped, String) written with mcap_ros2's writer."""
-    from tests.ros2_bags import reach_trajectory, write_ros2_bag
+    from ros2_bags import reach_trajectory, write_ros2_bag
 
     t, q = reach_trajectory(duration_s=10.0, rate_hz=500.0)
     return write_ros2_bag(path, t, q, np.ones((len(t), 3)), [(1.0, "trial_start"), (9.0, "trial_end")])

@@ -16,7 +16,7 @@ from pipeline.io.robot_source import RobotSource
 from pipeline.markers import MarkerMapping, MarkerRule
 from pipeline.parameters import Parameters, RobotLogParams
 from pipeline.simulate.kinematics import ArmModel, forward_kinematics, singularity_measure
-from tests.ros2_bags import reach_angles, reach_trajectory, write_ros2_bag
+from ros2_bags import reach_angles, reach_trajectory, write_ros2_bag
 
 MARKERS = [(0.4, "trial_start"), (1.2, "S 11"), (1.9, "S 12"), (3.6, "trial_end")]
 

@@ -703,7 +703,7 @@ def test_deep_check_counts_markers_per_role(tmp_path, real_data, capsys):
     import numpy as np
 
     from pipeline.config.deep import marker_counts
-    from tests.ros2_bags import reach_trajectory, write_ros2_bag
+    from ros2_bags import reach_trajectory, write_ros2_bag
 
     for name in ("test.bdf", "testbva.vhdr", "testbva.vmrk", "testbva.dat"):
         shutil.copyfile(real_data / name, tmp_path / name)
@@ -767,7 +767,7 @@ def test_deep_check_names_a_ros2_bags_own_topics(tmp_path, real_data):
     import numpy as np
 
     from pipeline.config.deep import deep_problems
-    from tests.ros2_bags import reach_trajectory, write_ros2_bag
+    from ros2_bags import reach_trajectory, write_ros2_bag
 
     shutil.copyfile(real_data / "test.bdf", tmp_path / "test.bdf")
     t, q = reach_trajectory(duration_s=1.0, rate_hz=125.0)

@@ -163,7 +163,7 @@ def test_a_lab_recording_and_its_ros2_bag_through_import_epochs_and_behaviour(re
     from pipeline.io.robot_source import RobotSource
     from pipeline.preprocess.epochs import run_epochs
     from pipeline.preprocess.import_raw import run_import
-    from tests.ros2_bags import reach_trajectory, write_ros2_bag
+    from ros2_bags import reach_trajectory, write_ros2_bag
 
     vhdr = lab_brainvision(real_data, tmp_path / "lab", {1: 11, 2: 12, 3: 13, 4: 14})
     eeg_markers = read_raw(vhdr, preload=False).annotations
