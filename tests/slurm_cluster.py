@@ -25,8 +25,15 @@ MARK = "# neuroadapt test cluster: written by tests/slurm_cluster.py"
 DAEMONS = ("munged", "slurmctld", "slurmd")
 
 
+#: The environment variable that asks for the SLURM test (it takes 10-20 minutes on two cores, more than
+#: the CI's budget leaves beside the rest of the suite).
+OPT_IN = "NEUROADAPT_SLURM_TEST"
+
+
 def missing() -> str | None:
-    """Why a cluster cannot be started here, or None."""
+    """Why a cluster cannot be started here (or is not asked for), or None."""
+    if os.environ.get(OPT_IN) != "1":
+        return f"the SLURM test runs when {OPT_IN}=1 (10-20 minutes on two cores)"
     if os.geteuid() != 0:
         return "starting SLURM's daemons needs root"
     absent = [name for name in (*DAEMONS, "sbatch", "squeue", "scancel") if shutil.which(name) is None

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import shutil
 from pathlib import Path
 
 import mne
 import numpy as np
 import pytest
 import scipy.io
+from octave_reference import live_missing
 
 from pipeline.channels import CH_NAMES_32
 from pipeline.io.montage import standard_montage
@@ -40,11 +40,8 @@ def _make_fixtures():
 
 
 MAKE = _make_fixtures()
-LIVE_MISSING = [what for what, present in (("octave-cli", shutil.which("octave-cli")),
-                                           (str(REF_ROOT / "dnacombo+SASICA"), (REF_ROOT / "dnacombo+SASICA").is_dir()),
-                                           (str(REF_ROOT / "sccn+eeglab"), (REF_ROOT / "sccn+eeglab").is_dir()))
-                if not present]
-live = pytest.mark.skipif(bool(LIVE_MISSING), reason=f"no reference to run: missing {', '.join(LIVE_MISSING)}")
+LIVE_MISSING = live_missing(REF_ROOT / "dnacombo+SASICA", REF_ROOT / "sccn+eeglab")
+live = pytest.mark.skipif(LIVE_MISSING is not None, reason=str(LIVE_MISSING))
 
 
 def load_input(name: str) -> dict:

@@ -10,7 +10,6 @@ study's burst criterion 20 and the default 64 MB ``maxmem``.
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import mne
 import numpy as np
 import pytest
 import scipy.io
+from octave_reference import live_missing
 
 from pipeline.parameters import ASRParams
 from pipeline.preprocess.asr import CalibrationError, asr_raw, clean_asr
@@ -119,10 +119,9 @@ def test_asr_raw_skips_asr_where_the_reference_fails():
 @pytest.fixture(scope="module")
 def live_reference(tmp_path_factory) -> Path:
     """clean_rawdata's clean_asr run now on the fixture inputs (Octave and the reference code needed)."""
-    if shutil.which("octave-cli") is None:
-        pytest.skip("octave-cli is not installed")
-    if not (CLEAN_RAWDATA / "clean_asr.m").is_file():
-        pytest.skip(f"no clean_rawdata checkout at {CLEAN_RAWDATA} (set CLEAN_RAWDATA)")
+    missing = live_missing(CLEAN_RAWDATA / "clean_asr.m")
+    if missing:
+        pytest.skip(f"{missing} (set CLEAN_RAWDATA for another checkout)")
     out = tmp_path_factory.mktemp("clean_asr")
     env = {**os.environ, "CLEAN_RAWDATA": str(CLEAN_RAWDATA), "ASR_OUT": str(out),
            "CLEAN_RAWDATA_COMMIT": "unknown"}

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import shutil
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -20,6 +19,7 @@ import mne
 import numpy as np
 import pytest
 import scipy.io
+from octave_reference import live_missing
 
 from pipeline.errors import InputError
 from pipeline.parameters import BadChannelParams
@@ -41,10 +41,7 @@ def _load_maker():
 
 
 MAKER = _load_maker()
-LIVE_REASON = next((reason for missing, reason in [
-    (shutil.which("octave-cli") is None, "octave-cli is not installed"),
-    (not (MAKER.REF_DIR / "clean_channels.m").is_file(), f"no clean_rawdata checkout at {MAKER.REF_DIR}"),
-] if missing), None)
+LIVE_REASON = live_missing(MAKER.REF_DIR / "clean_channels.m")
 SOURCES = ["stored", pytest.param("live", marks=[pytest.mark.slow,
                                                  pytest.mark.skipif(LIVE_REASON is not None, reason=str(LIVE_REASON))])]
 

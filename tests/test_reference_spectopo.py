@@ -10,7 +10,6 @@ every band mean.
 
 from __future__ import annotations
 
-import shutil
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -20,6 +19,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import scipy.io
+from octave_reference import live_missing
 
 from pipeline.parameters import Parameters, PSDParams
 from pipeline.preprocess.psd import band_power, normalised_spectra, psd_array
@@ -117,10 +117,9 @@ def test_default_is_the_pwelch_branch():
 
 @pytest.fixture(scope="module")
 def live_reference(tmp_path_factory):
-    if shutil.which("octave-cli") is None:
-        pytest.skip("octave-cli is not installed: the fixtures stand in for the live reference")
-    if not (EEGLAB / "functions" / "sigprocfunc" / "spectopo.m").is_file():
-        pytest.skip(f"EEGLAB is not at {EEGLAB}: the fixtures stand in for the live reference")
+    missing = live_missing(EEGLAB / "functions" / "sigprocfunc" / "spectopo.m")
+    if missing:
+        pytest.skip(missing)
     out = tmp_path_factory.mktemp("spectopo_live")
     make_fixtures.run_octave(EEGLAB, FIXTURES, out)
     return out
