@@ -69,10 +69,14 @@ def copy_study(dataset: Path, folder: Path, roles: dict[str, tuple[str, ...]]) -
     shutil.copytree(dataset, folder / "dataset", ignore=shutil.ignore_patterns("derivatives"))
     simulated = yaml.safe_load((dataset / "data_manifest.yaml").read_text())
     listed = {entry["id"]: entry["recordings"] for entry in simulated["participants"]}
+    # ASR corrects without rejecting: on the mini preset's one-minute sessions (a dozen approaches) the
+    # study's burst rejection can drop every epoch of a third (it takes the simulator's large conflict
+    # responses for bursts), and these tests are about faults, not about that.
     manifest = {"dataset": {"root": "dataset", "derivatives": "dataset/derivatives"},
                 "participants": [{"id": p, "recordings": {role: listed[p][role] for role in wanted}}
                                  for p, wanted in roles.items()],
-                "questionnaire": simulated["questionnaire"]}
+                "questionnaire": simulated["questionnaire"],
+                "parameters": {"asr": {"burst_rejection": False, "window_criterion": None}}}
     (folder / "m.yaml").write_text(yaml.safe_dump(manifest, sort_keys=False))
     return folder
 
@@ -110,7 +114,7 @@ def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(mini_d
     # The header gives no DataPoints: the reader finds the cut where the markers run past the data.
     recording = str(cut.parent / cut.name.rsplit("_", 1)[0])
     assert (broken.scope, broken.stage, broken.status) == ("eeg", "import", "failed")
-    assert broken.reason.startswith(recording) and "outside the recording" in broken.reason
+    assert broken.reason.startswith(recording) and "beyond the data" in broken.reason  # the reader sees the cut
     assert (unusable.stage, unusable.status) == ("screen", "unusable") and "corrupted recording" in unusable.reason
     assert (normalised.stage, normalised.status) == ("psd", "unusable")
     assert "eyes-open baseline" in normalised.reason and "corrupted recording" in normalised.reason
@@ -132,7 +136,7 @@ def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(mini_d
     html = (out / "report.html").read_text()
     assert "Failed (a stage refused its input): sub-01 closedloop (import)." in html
     assert "Unusable: sub-02 eyesopen (screen), sub-02 openloop (psd)." in html
-    assert "outside the recording" in html and "corrupted recording" in html and "eyes-open baseline" in html
+    assert "beyond the data" in html and "corrupted recording" in html and "eyes-open baseline" in html
     assert not (out / "sub-01" / "eeg" / "sub-01_acq-closedloop_desc-import_eeg.fif").exists()
 
 
