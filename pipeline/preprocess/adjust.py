@@ -47,7 +47,7 @@ import numpy as np
 
 from pipeline.io.montage import standard_montage
 from pipeline.parameters import ADJUSTParams
-from pipeline.preprocess.recording import unit_sphere_positions
+from pipeline.preprocess.recording import sphere_centre, unit_sphere_positions
 
 logger = logging.getLogger(__name__)
 
@@ -89,17 +89,6 @@ class AdjustResult:
     def artifacts(self) -> list[int]:
         """Indices of the components with at least one label."""
         return [i for i, labels in enumerate(self.labels) if labels]
-
-
-def sphere_centre(pos: np.ndarray) -> np.ndarray:
-    """Centre of the least-squares sphere through positions.
-
-    |p − c|² = r² is linear in (c, r² − |c|²): 2 p·c + (r² − |c|²) = |p|² (the fit
-    :func:`pipeline.preprocess.recording.unit_sphere_positions` projects on).
-    """
-    design = np.column_stack([2 * pos, np.ones(len(pos))])
-    solution, *_ = np.linalg.lstsq(design, np.sum(pos**2, axis=1), rcond=None)
-    return solution[:3]
 
 
 def head_sphere_frame(pos: np.ndarray, vertex: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

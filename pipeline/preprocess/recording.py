@@ -23,6 +23,16 @@ def channel_positions(info: mne.Info, ch_names: list[str]) -> np.ndarray | None:
     return pos
 
 
+def sphere_centre(pos: np.ndarray) -> np.ndarray:
+    """Centre of the least-squares sphere through positions (any unit).
+
+    |p − c|² = r² is linear in (c, r² − |c|²): 2 p·c + (r² − |c|²) = |p|².
+    """
+    design = np.column_stack([2 * pos, np.ones(len(pos))])
+    solution, *_ = np.linalg.lstsq(design, np.sum(pos**2, axis=1), rcond=None)
+    return solution[:3]
+
+
 def unit_sphere_positions(pos: np.ndarray) -> np.ndarray:
     """Project electrode positions on the unit sphere fitted to them (least-squares sphere).
 
@@ -36,8 +46,5 @@ def unit_sphere_positions(pos: np.ndarray) -> np.ndarray:
     array, shape (n_channels, 3)
         Unit vectors from the fitted centre; distances between them are in head radii.
     """
-    # |p - c|^2 = r^2  <=>  2 p·c + (r^2 - |c|^2) = |p|^2, linear in (c, r^2 - |c|^2)
-    design = np.column_stack([2 * pos, np.ones(len(pos))])
-    solution, *_ = np.linalg.lstsq(design, np.sum(pos**2, axis=1), rcond=None)
-    centred = pos - solution[:3]
+    centred = pos - sphere_centre(pos)
     return centred / np.linalg.norm(centred, axis=1, keepdims=True)
