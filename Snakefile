@@ -29,16 +29,16 @@ from pathlib import Path
 # The package beside this Snakefile, whether or not it is installed.
 sys.path.insert(0, workflow.basedir)
 
-from threadpoolctl import threadpool_limits
+from pipeline.threads import single_threaded_numerics
+
+# First: every BLAS and OpenMP runtime of this process and of its jobs on one thread, so results do not
+# depend on the machine's cores (and two jobs on two cores do not oversubscribe them).
+single_threaded_numerics()
 
 from pipeline.io.atomic import write_tsv
 from pipeline.manifest import ROLES, load_manifest
 from pipeline.workflow import (failures, group_output, is_ok, read_record, recording_files, recording_output,
                                run_recording_stage, simulation_truth)
-
-# Jobs with a `run:` block share this process; one BLAS/OpenMP thread each keeps two of
-# them on two cores from oversubscribing the machine.
-threadpool_limits(1)
 
 MANIFEST = load_manifest(config.get("manifest", "data_manifest.yaml"), derivatives=config.get("derivatives"))
 PARAMS = MANIFEST.parameters

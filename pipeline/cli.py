@@ -15,6 +15,7 @@ from collections.abc import Callable, Sequence
 
 from pipeline import __version__
 from pipeline.errors import InputError
+from pipeline.threads import single_threaded_numerics
 
 logger = logging.getLogger("neuroadapt")
 
@@ -229,6 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``neuroadapt`` console script."""
+    single_threaded_numerics()
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
     if unknown:  # only `run` takes arguments it does not know: they are Snakemake's (e.g. `run -n`)

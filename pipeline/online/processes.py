@@ -69,9 +69,9 @@ def _child_main(target: Callable[..., None], control: Control, kwargs: dict[str,
     from the session's start (``go``) on, which leaves out importing and connecting.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import threadpoolctl
+    from pipeline.threads import single_threaded_numerics
 
-    threadpoolctl.threadpool_limits(limits=1)
+    single_threaded_numerics()
     logging.basicConfig(level=log_level, format=f"%(levelname)s %(name)s [{control.name}]: %(message)s")
     wall, error = time.monotonic(), None
     try:

@@ -32,7 +32,6 @@ from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
-import threadpoolctl
 import torch
 import yaml
 from tqdm import tqdm
@@ -52,6 +51,7 @@ from pipeline.simulate.presets import PRESETS, Preset, conflict_net_path
 from pipeline.simulate.pretraining import PretrainingParams, run_pretraining
 from pipeline.simulate.questionnaire import questionnaire_rows, write_questionnaire
 from pipeline.simulate.session import ConditionResult, simulate_condition
+from pipeline.threads import single_threaded_numerics
 
 logger = logging.getLogger(__name__)
 
@@ -268,7 +268,7 @@ def _init_worker(conflict_net: str, log_level: int) -> None:
     """Set up a worker: one BLAS and torch thread, the classifier from its cache, the parent's log level."""
     global _worker_classifier
     threading.Thread(target=_exit_with_parent, name="exit-with-parent", daemon=True).start()
-    threadpoolctl.threadpool_limits(limits=1)
+    single_threaded_numerics()
     torch.set_num_threads(1)
     logging.basicConfig(level=log_level, format="%(levelname)s %(name)s [%(processName)s]: %(message)s")
     _worker_classifier = load_conflict_net(conflict_net)
