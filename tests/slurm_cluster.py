@@ -25,15 +25,8 @@ MARK = "# neuroadapt test cluster: written by tests/slurm_cluster.py"
 DAEMONS = ("munged", "slurmctld", "slurmd")
 
 
-#: The environment variable that asks for the SLURM test (it takes 10-20 minutes on two cores, more than
-#: the CI's budget leaves beside the rest of the suite).
-OPT_IN = "NEUROADAPT_SLURM_TEST"
-
-
 def missing() -> str | None:
-    """Why a cluster cannot be started here (or is not asked for), or None."""
-    if os.environ.get(OPT_IN) != "1":
-        return f"the SLURM test runs when {OPT_IN}=1 (10-20 minutes on two cores)"
+    """Why a cluster cannot be started here, or None."""
     if os.geteuid() != 0:
         return "starting SLURM's daemons needs root"
     absent = [name for name in (*DAEMONS, "sbatch", "squeue", "scancel") if shutil.which(name) is None
@@ -45,7 +38,7 @@ def missing() -> str | None:
     return None
 
 
-def _config(state: Path, cpus: int, memory_mb: int) -> str:
+def _config(state: Path, cpus: int, memory_mb: int, min_job_age: int) -> str:
     return "\n".join([
         MARK,
         "ClusterName=neuroadapt-test",
@@ -64,7 +57,7 @@ def _config(state: Path, cpus: int, memory_mb: int) -> str:
         "SelectTypeParameters=CR_Core_Memory",
         "AccountingStorageType=accounting_storage/none",  # no slurmdbd: no sacct, no seff
         "JobAcctGatherType=jobacct_gather/linux",
-        "MinJobAge=300",
+        f"MinJobAge={min_job_age}",
         "ReturnToService=2",
         "MpiDefault=none",
         f"NodeName=localhost CPUs={cpus} RealMemory={memory_mb} State=UNKNOWN",
@@ -92,7 +85,8 @@ def _node_idle() -> bool:
 
 
 @contextmanager
-def single_node_cluster(state: Path, cpus: int = 2, memory_mb: int = 16000) -> Iterator[None]:
+def single_node_cluster(state: Path, cpus: int = 2, memory_mb: int = 16000,
+                        min_job_age: int = 300) -> Iterator[None]:
     """Start munged, slurmctld and slurmd on localhost; stop them (and forget the configuration) at the end.
 
     Parameters
@@ -101,12 +95,14 @@ def single_node_cluster(state: Path, cpus: int = 2, memory_mb: int = 16000) -> I
         An empty folder for the daemons' state, spool and logs.
     cpus, memory_mb : int
         What the node offers.
+    min_job_age : int
+        Seconds SLURM remembers a finished job (``scontrol show job``); SLURM's default is 300.
     """
     state.mkdir(parents=True, exist_ok=True)
     for folder in ("ctld", "spool"):
         (state / folder).mkdir(exist_ok=True)
     SLURM_CONF.parent.mkdir(parents=True, exist_ok=True)
-    SLURM_CONF.write_text(_config(state, cpus, memory_mb))
+    SLURM_CONF.write_text(_config(state, cpus, memory_mb, min_job_age))
     started: list[str] = []
     try:
         munge_run = Path("/run/munge")

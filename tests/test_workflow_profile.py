@@ -17,6 +17,7 @@ def test_profile_names_only_rules_the_workflow_has():
     rules = subprocess.run([sys.executable, "-m", "snakemake", "--list-rules"], cwd=PROJECT_ROOT,
                            capture_output=True, text=True, check=True).stdout.split()
     assert set(config["set-resources"]) <= set(rules)
+    assert set(config["groups"]) <= set(rules)
 
 
 def test_plans_with_the_slurm_executor():

@@ -4,14 +4,16 @@ A cluster of one node is started on this machine (``tests/slurm_cluster.py``:
 Debian's ``slurm-wlm`` and ``munge``, no accounting database). The quick
 preset's dataset, as the local end-to-end run simulated it, is copied without
 its derivatives and taken through ``snakemake --profile profiles/slurm
---config manifest=…`` in the project folder, exactly as the README says. While
-it runs, one running ``clean`` job is cancelled with ``scancel``: the profile's
-retry must complete it. The group tables must equal the local run's, byte for
+--config manifest=…`` in the project folder, exactly as the README says (the
+profile's job groups included: a recording's import, screening and cleaning are
+one SLURM job). While it runs, one running job that cleans a recording is
+cancelled with ``scancel``: the profile's retry must complete it. The group tables must equal the local run's, byte for
 byte, and no job may use more memory or time than the profile asks for it.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -34,7 +36,9 @@ PROFILE = PROJECT_ROOT / "profiles" / "slurm"
 #: The group tables a SLURM run must write exactly as a local run does.
 GROUP_TABLES = ("bandpower.tsv", "behaviour.tsv", "dipoles.tsv", "rl.tsv", "exclusions.tsv", "stats/anova.tsv",
                 "stats/posthoc.tsv", "stats/descriptives.tsv", "stats/summary.md")
-SUBMITTED = re.compile(r"Job (\d+) has been submitted with SLURM jobid (\d+) \(log: .*/rule_(\w+?)/")
+#: A submission in Snakemake's log: its job id (a group job's is a UUID), the SLURM job id, the log's folder
+#: (``rule_<rule>`` or ``group_<group>_<its rules>``).
+SUBMITTED = re.compile(r"Job (\S+) has been submitted with SLURM jobid (\d+) \(log: .*/slurm_logs/((?:rule|group)_\w+?)/")
 
 
 def _snakemake_command() -> list[str]:
@@ -43,7 +47,7 @@ def _snakemake_command() -> list[str]:
 
 
 class _CancelOneCleanJob(threading.Thread):
-    """Cancel the first ``clean`` job that SLURM reports running, once."""
+    """Cancel, once, the first SLURM job running a ``clean`` (alone or in its recording's group)."""
 
     def __init__(self) -> None:
         super().__init__(daemon=True)
@@ -56,7 +60,7 @@ class _CancelOneCleanJob(threading.Thread):
                                      text=True).stdout
             for line in listing.splitlines():
                 job, comment, elapsed = line.split("|")
-                if comment.startswith("rule_clean_") and elapsed not in {"0:00", "0:01", "0:02"}:
+                if re.match(r"rule_(clean|recording_\w*clean)_", comment) and elapsed not in {"0:00", "0:01", "0:02"}:
                     subprocess.run(["scancel", job], check=True)
                     self.cancelled = job
                     break
@@ -73,7 +77,10 @@ def slurm_run(quick_run, tmp_path_factory):
     manifest = workdir / "data_manifest.yaml"
     shutil.copy(local.path, manifest)
     command = [*_snakemake_command(), "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
-    with single_node_cluster(tmp_path_factory.mktemp("slurm-state")):
+    # The node offers twice the machine's cores, so one job's start-up (srun, Python, the workflow parsed
+    # anew) overlaps another's computation: the run fits CI's time. Results do not depend on it (one BLAS
+    # thread per job; the tables are compared byte for byte).
+    with single_node_cluster(tmp_path_factory.mktemp("slurm-state"), cpus=2 * (os.cpu_count() or 1)):
         canceller = _CancelOneCleanJob()
         canceller.start()
         start = time.monotonic()
@@ -86,12 +93,18 @@ def slurm_run(quick_run, tmp_path_factory):
     return load_manifest(manifest), local, log, canceller.cancelled, elapsed
 
 
-def test_runs_every_job_through_slurm_and_writes_every_output(slurm_run):
-    manifest, _, log, _, elapsed = slurm_run
+def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm_run):
+    manifest, local, log, _, elapsed = slurm_run
     jobs = SUBMITTED.findall(log)
-    assert {"import_raw", "screen", "clean", "epochs", "psd", "behaviour", "group_tables", "report"} <= {
-        rule for _, _, rule in jobs}
+    folders = {folder for _, _, folder in jobs}
+    assert {"group_recording_clean_import_raw_screen", "group_spectra_epochs_psd", "rule_behaviour"} <= folders
+    assert any(folder.startswith("group_group_") for folder in folders), folders
+    # Every rule that ran locally ran through SLURM, once per recording or once for the group.
     out = manifest.derivatives / "neuroadapt"
+    ours = {path.relative_to(out) for path in (out / "benchmarks").rglob("*.tsv")}
+    theirs = {path.relative_to(local.derivatives / "neuroadapt")
+              for path in (local.derivatives / "neuroadapt" / "benchmarks").rglob("*.tsv")}
+    assert ours == theirs
     assert (out / "report.html").stat().st_size > 10_000
     for figure in ("fig4", "fig5", "fig6", "fig7", "fig8"):
         assert (out / "figures" / f"{figure}.png").is_file()
@@ -111,7 +124,7 @@ def test_a_cancelled_job_is_retried_to_completion(slurm_run):
     assert cancelled is not None, "no clean job was seen running"
     jobs = SUBMITTED.findall(log)
     (snakemake_job,) = [job for job, slurm_job, _ in jobs if slurm_job == cancelled]
-    attempts = [slurm_job for job, slurm_job, rule in jobs if job == snakemake_job and rule == "clean"]
+    attempts = [slurm_job for job, slurm_job, folder in jobs if job == snakemake_job and "clean" in folder]
     assert len(attempts) == 2 and attempts[0] == cancelled, attempts
     assert re.search(rf"SLURM-job '{cancelled}' failed, SLURM status is: 'CANCELLED", log)
 

@@ -2,7 +2,7 @@
 # (add `--config manifest=FILE` for another manifest). Needs the executor plugin:
 # `pip install -e ".[slurm]"` (snakemake-executor-plugin-slurm).
 #
-# Each rule is one SLURM job; the resources below are what a paper-size
+# Each rule (or group of rules, below) is one SLURM job; the resources below are what a paper-size
 # recording (15 min, 32 channels, 1000 Hz) needs, from the jobs' benchmark
 # records (benchmarks/bench_workflow.py), with headroom.
 #
@@ -27,6 +27,25 @@ slurm-init-seconds-before-status-checks: 5
 # sacct (a warning where there is no slurmdbd) and then submits without one, which
 # a cluster without accounting accepts. SITE: where jobs must be charged to an
 # account, set `slurm_account: <your account>` under default-resources.
+
+# Job groups: a recording's import, screening and cleaning are one SLURM job, and a
+# task recording's epochs and spectra another, so each job is mostly computation
+# rather than the start-up every SLURM job pays (queueing, srun, Python and the
+# workflow parsed anew: about 5-10 s each) and the wait for the next status check.
+# The group stages run as one job too. A group job asks for the most memory of its
+# jobs and the sum of their run times (benchmarks/bench_slurm.py measures the effect).
+groups:
+  import_raw: recording
+  screen: recording
+  clean: recording
+  epochs: spectra
+  psd: spectra
+  group_tables: group
+  group_stats: group
+  dipoles: group
+  figures: group
+  validation: group
+  report: group
 
 default-resources:
   # SITE: `slurm_partition: <name>` here to leave the cluster's default partition.
