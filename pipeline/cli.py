@@ -210,6 +210,44 @@ def _online(args: argparse.Namespace) -> int:
     return 130 if record["interrupted"] else 0
 
 
+def _compare_arguments(parser: argparse.ArgumentParser) -> None:
+    from pipeline.compare import DEFAULT_ATOL, DEFAULT_RTOL, SCOPES
+
+    parser.add_argument("runs", nargs="+", metavar="RUN",
+                        help="two runs, RUN_A RUN_B (each a derivatives folder, a run's neuroadapt folder or a stored "
+                             "reference); one with --write-reference")
+    parser.add_argument("--rtol", type=float, default=DEFAULT_RTOL,
+                        help="relative tolerance: numbers agree when |a - b| <= atol + rtol |b| (default: %(default)g)")
+    parser.add_argument("--atol", type=float, default=DEFAULT_ATOL, help="absolute tolerance (default: %(default)g)")
+    parser.add_argument("--scope", choices=SCOPES, default="group",
+                        help="group: the group tables and validation verdicts; all: also every per-recording table "
+                             "and validation block (default: %(default)s)")
+    parser.add_argument("--max-differences", type=int, default=None, metavar="N",
+                        help="list at most N differences (default: all)")
+    parser.add_argument("--write-reference", metavar="DIR",
+                        help="instead of comparing, store RUN's tables and verdicts in DIR, a reference that "
+                             "compare reads as a run")
+
+
+@command("compare", "compare two runs' tables and verdicts within tolerance (exit 1 when any differs)",
+         _compare_arguments)
+def _compare(args: argparse.Namespace) -> int:
+    """Exit status 0 when the runs agree, 1 when anything differs, 2 on bad input."""
+    from pipeline.compare import compare_runs, format_comparison, write_reference
+
+    if args.write_reference is not None:
+        if len(args.runs) != 1:
+            raise InputError(None, f"--write-reference takes one run, not {len(args.runs)}")
+        for path in write_reference(args.runs[0], args.write_reference, scope=args.scope):
+            print(path)
+        return 0
+    if len(args.runs) != 2:
+        raise InputError(None, f"compare takes two runs, RUN_A RUN_B, not {len(args.runs)}")
+    result = compare_runs(*args.runs, rtol=args.rtol, atol=args.atol, scope=args.scope)
+    print(format_comparison(result, max_differences=args.max_differences))
+    return 0 if result.ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand."""
     parser = argparse.ArgumentParser(
