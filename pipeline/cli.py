@@ -11,7 +11,8 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, nullcontext
 
 from pipeline import __version__
 from pipeline.errors import InputError
@@ -248,6 +249,56 @@ def _compare(args: argparse.Namespace) -> int:
     return 0 if result.ok else 1
 
 
+#: The format of every log line on the terminal.
+LOG_FORMAT = "%(levelname)s %(name)s: %(message)s"
+
+
+def _add_verbosity(parser: argparse.ArgumentParser, default: object) -> None:
+    """``--debug``, ``-v`` and ``-q``: on the main parser (``default`` False) and, with ``default``
+    :data:`argparse.SUPPRESS`, on each subcommand, so they are accepted before or after it."""
+    parser.add_argument("--debug", action="store_true", default=default, help="show tracebacks and log at DEBUG level")
+    loudness = parser.add_mutually_exclusive_group()
+    loudness.add_argument("-v", "--verbose", action="store_true", default=default, help="log progress at INFO level")
+    loudness.add_argument("-q", "--quiet", action="store_true", default=default,
+                          help="log errors only (no warnings)")
+
+
+def log_level(args: argparse.Namespace) -> int:
+    """The level the flags ask for: DEBUG with --debug, INFO with -v, ERROR with -q, else WARNING."""
+    return (logging.DEBUG if args.debug else logging.INFO if args.verbose
+            else logging.ERROR if args.quiet else logging.WARNING)
+
+
+@contextmanager
+def terminal_logging(level: int) -> Iterator[None]:
+    """Log to the terminal at ``level`` while a command runs.
+
+    Python warnings (:func:`logging.captureWarnings`) and MNE's messages go through
+    logging, MNE's at WARNING or above unless ``level`` is DEBUG; while a tqdm progress
+    bar is drawn, log lines are written through :func:`tqdm.tqdm.write`, which moves the
+    bar below them instead of writing over it.
+    """
+    import mne
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    logging.basicConfig(level=level, format=LOG_FORMAT)
+    mne_logger = logging.getLogger("mne")
+    mne_state = mne_logger.handlers, mne_logger.propagate, mne_logger.level
+    mne_logger.handlers = [handler for handler in mne_logger.handlers if isinstance(handler, logging.FileHandler)]
+    mne_logger.propagate = True  # to the root's handler: stderr, our format, through tqdm
+    mne.set_log_level(logging.INFO if level <= logging.DEBUG else max(level, logging.WARNING))
+    logging.captureWarnings(True)
+    console = any(isinstance(handler, logging.StreamHandler) and handler.stream in (sys.stdout, sys.stderr)
+                  for handler in logging.root.handlers)
+    try:
+        with logging_redirect_tqdm() if console else nullcontext():
+            yield
+    finally:  # as it was: main() may run again in the same process (tests)
+        logging.captureWarnings(False)
+        mne_logger.handlers, mne_logger.propagate = mne_state[:2]
+        mne_logger.setLevel(mne_state[2])
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand."""
     parser = argparse.ArgumentParser(
@@ -255,12 +306,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Reproduce 'Neuroadaptation in Physical Human-Robot Collaboration': the EEG pipeline and "
                     "statistics (a Snakemake workflow over a data manifest) and the closed-loop simulator.")
     parser.add_argument("--version", action="version", version=f"neuroadapt {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress at INFO level")
+    _add_verbosity(parser, False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (help_text, arguments, func) in _COMMANDS.items():
         sub_parser = sub.add_parser(name, help=help_text, description=help_text)
         arguments(sub_parser)
+        _add_verbosity(sub_parser, argparse.SUPPRESS)
         sub_parser.set_defaults(func=func)
     return parser
 
@@ -273,10 +324,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not hasattr(args, "snakemake_args"):
             parser.error(f"unrecognized arguments: {' '.join(unknown)}")
         args.snakemake_args = unknown + args.snakemake_args
-    logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+    if args.verbose and args.quiet:  # one before the subcommand, the other after it
+        parser.error("-v/--verbose and -q/--quiet exclude each other")
     try:
-        return args.func(args)
+        with terminal_logging(log_level(args)):
+            return args.func(args)
     except InputError as err:
         if args.debug:
             raise

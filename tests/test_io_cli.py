@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 import os
 import shutil
 import subprocess
@@ -166,3 +167,69 @@ def test_clean_keeps_the_full_stem_and_writes_nothing_outside_its_outputs(real_d
     qc = json.loads((out / "session.2_qc.json").read_text())
     assert all(component["iclabel"] for component in qc["ica"]["components"])  # ICLabel (onnxruntime) ran
     assert sorted(str(p.relative_to(home)) for p in home.rglob("*")) == []
+
+
+@pytest.mark.parametrize("flags", [("-v", "compare"), ("compare", "-v"), ("compare", "--verbose"),
+                                   ("--debug", "compare"), ("compare", "--debug")])
+def test_verbosity_flags_work_before_and_after_the_subcommand(tmp_path, flags):
+    group = tmp_path / "derivatives" / "neuroadapt" / "group"
+    group.mkdir(parents=True)
+    (group / "bandpower.tsv").write_text("participant\tpower_db\n02\t1.5\n")
+    before, command = (flags[0], flags[1]) if flags[0] != "compare" else ("", flags[0])
+    args = [arg for arg in (before, command) if arg] + [str(tmp_path / "derivatives")] * 2
+    if not before:
+        args.append(flags[1])
+    result = _run_cli(*args)
+    assert result.returncode == 0, result.stderr
+    assert "INFO pipeline.compare: compared 1 files" in result.stderr
+    quiet = _run_cli(*[arg if arg not in ("-v", "--verbose", "--debug") else "-q" for arg in args])
+    assert quiet.returncode == 0 and quiet.stderr == ""
+
+
+def test_verbose_and_quiet_exclude_each_other_wherever_given():
+    from pipeline.cli import build_parser, log_level
+
+    parser = build_parser()
+    for argv in (["-q", "inspect", "x.edf"], ["inspect", "x.edf", "-q"], ["inspect", "-q", "x.edf"]):
+        args = parser.parse_args(argv)
+        assert (args.quiet, args.verbose, args.debug, log_level(args)) == (True, False, False, logging.ERROR)
+    assert log_level(parser.parse_args(["inspect", "x.edf"])) == logging.WARNING
+    assert log_level(parser.parse_args(["inspect", "x.edf", "-v"])) == logging.INFO
+    for argv in (["-v", "inspect", "x.edf", "-q"], ["inspect", "x.edf", "-v", "-q"]):
+        with pytest.raises(SystemExit) as stop:
+            main(argv)
+        assert stop.value.code == 2
+
+
+def test_log_lines_and_warnings_do_not_run_into_a_progress_bar(monkeypatch):
+    """On a terminal, a log line written while a tqdm bar is drawn clears the bar first (tqdm.write)
+    and stands on a line of its own; a Python warning is a log line too."""
+    import io
+    import re
+    import warnings
+
+    from tqdm import tqdm
+
+    from pipeline.cli import terminal_logging
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    monkeypatch.setattr(logging.root, "handlers", [])
+    monkeypatch.setattr(logging.root, "level", logging.root.level)
+    with terminal_logging(logging.INFO), warnings.catch_warnings():
+        warnings.simplefilter("always")
+        for step in tqdm(range(3), desc="stages", disable=None, mininterval=0):
+            if step == 1:
+                logging.getLogger("pipeline.test").info("halfway")
+                warnings.warn("a warning mid-bar", UserWarning)
+    written = terminal.getvalue()
+    assert "stages:  33%" in written  # the bar was drawn
+    lines = re.split(r"[\r\n]", written)
+    assert "INFO pipeline.test: halfway" in lines
+    assert any(re.fullmatch(r"WARNING py\.warnings: .*UserWarning: a warning mid-bar", line) for line in lines)
+    assert not any("stages" in line and ("halfway" in line or "mid-bar" in line) for line in lines)
+    assert logging.getLogger("mne").propagate is False  # as MNE set it, once the command is done
