@@ -19,14 +19,16 @@ from pipeline.errors import InputError
 
 logger = logging.getLogger("neuroadapt")
 
-_COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
+_COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int],
+                            int]] = {}
 
 
-def command(name: str, help_text: str, arguments: Callable[[argparse.ArgumentParser], None]):
-    """Register ``func`` as the subcommand ``name`` (decorator)."""
+def command(name: str, help_text: str, arguments: Callable[[argparse.ArgumentParser], None], *,
+            level: int = logging.WARNING):
+    """Register ``func`` as the subcommand ``name`` (decorator); ``level`` is its log level without -v/-q."""
 
     def register(func: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-        _COMMANDS[name] = (help_text, arguments, func)
+        _COMMANDS[name] = (help_text, arguments, func, level)
         return func
 
     return register
@@ -106,13 +108,21 @@ def _clean_arguments(parser: argparse.ArgumentParser) -> None:
                              "(bad channels removed, after ASR, before ICA)")
 
 
-@command("clean", "run the cleaning chain on one recording", _clean_arguments)
+@command("clean", "run the cleaning chain on one recording (logs its stages and ends with a summary: bad "
+                  "channels, ASR's share, components removed, time per stage; -q for none)", _clean_arguments,
+         level=logging.INFO)
 def _clean(args: argparse.Namespace) -> int:
     from pipeline.io.atomic import check_output_folder
     from pipeline.preprocess.chain import clean_file
 
+    import json
+
+    from pipeline.preprocess.qc_summary import summarise_qc
+
     check_output_folder(args.out)  # before any work: the chain takes minutes
     outputs = clean_file(args.file, args.out, manifest=args.manifest, keep_stages=args.keep_stages)
+    qc = json.loads(outputs["qc"].read_text())
+    logger.info("%s", summarise_qc(qc, outputs["qc"].name.removesuffix("_qc.json")))
     for path in outputs.values():
         print(path)
     return 0
@@ -264,9 +274,10 @@ def _add_verbosity(parser: argparse.ArgumentParser, default: object) -> None:
 
 
 def log_level(args: argparse.Namespace) -> int:
-    """The level the flags ask for: DEBUG with --debug, INFO with -v, ERROR with -q, else WARNING."""
+    """The level the flags ask for: DEBUG with --debug, INFO with -v, ERROR with -q, else the command's own
+    (WARNING; INFO for ``clean``)."""
     return (logging.DEBUG if args.debug else logging.INFO if args.verbose
-            else logging.ERROR if args.quiet else logging.WARNING)
+            else logging.ERROR if args.quiet else getattr(args, "default_level", logging.WARNING))
 
 
 @contextmanager
@@ -308,11 +319,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"neuroadapt {__version__}")
     _add_verbosity(parser, False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, (help_text, arguments, func) in _COMMANDS.items():
+    for name, (help_text, arguments, func, level) in _COMMANDS.items():
         sub_parser = sub.add_parser(name, help=help_text, description=help_text)
         arguments(sub_parser)
         _add_verbosity(sub_parser, argparse.SUPPRESS)
-        sub_parser.set_defaults(func=func)
+        sub_parser.set_defaults(func=func, default_level=level)
     return parser
 
 

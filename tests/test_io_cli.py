@@ -166,6 +166,10 @@ def test_clean_keeps_the_full_stem_and_writes_nothing_outside_its_outputs(real_d
     assert first.read_text() == '{"input": "session.1.edf"}\n'
     qc = json.loads((out / "session.2_qc.json").read_text())
     assert all(component["iclabel"] for component in qc["ica"]["components"])  # ICLabel (onnxruntime) ran
+    summary = done.stderr[done.stderr.index("INFO neuroadapt: cleaned session.2:"):]  # the block it ends with
+    assert f"bad channels: {len(qc['bad_channels'])} of " in summary and "time per stage (s): resample" in summary
+    removed = sum(component["rejected"] for component in qc["ica"]["components"])
+    assert f"components, {removed} removed" in summary
     assert sorted(str(p.relative_to(home)) for p in home.rglob("*")) == []
 
 
@@ -233,3 +237,67 @@ def test_log_lines_and_warnings_do_not_run_into_a_progress_bar(monkeypatch):
     assert any(re.fullmatch(r"WARNING py\.warnings: .*UserWarning: a warning mid-bar", line) for line in lines)
     assert not any("stages" in line and ("halfway" in line or "mid-bar" in line) for line in lines)
     assert logging.getLogger("mne").propagate is False  # as MNE set it, once the command is done
+
+
+QC = {"status": "ok",
+      "input": {"path": "in/sub-04_eeg.vhdr", "sfreq": 1000.0, "n_channels": 33, "n_samples": 143720,
+                "n_eeg_channels": 32},
+      "stages": {"resample": {"seconds": 0.512}, "bad_channels": {"seconds": 2.276},
+                 "asr": {"seconds": 3.196}, "ica": {"seconds": 11.859},
+                 "interpolate": {"seconds": 0.016, "channels": ["P4", "CP1"]}},
+      "bad_channels": {"P4": "flat", "CP1": "high-frequency noise"},
+      "asr": {"share_changed": 0.1276927, "share_rejected": 0.0125, "cutoff": 20.0, "skipped": None},
+      "ica": {"n_components": 29, "method": "picard (extended infomax)", "variance_removed": 0.0364508,
+              "components": [
+                  {"index": 0, "adjust_labels": ["blink"], "iclabel": {"eye blink": 0.9974, "brain": 0.0003},
+                   "iclabel_label": "eye blink", "rejected": True, "rule": "ADJUST: blink"},
+                  {"index": 1, "adjust_labels": [], "iclabel": {"brain": 0.91}, "iclabel_label": "brain",
+                   "rejected": False, "rule": None},
+                  {"index": 7, "adjust_labels": [], "iclabel": {"muscle artifact": 0.64},
+                   "iclabel_label": "muscle artifact", "rejected": True, "rule": "override"}]},
+      "override": {"file": "ica_overrides.yaml", "role": "closedloop", "reject": [7], "keep": []}}
+
+
+def test_the_clean_summary_reads_the_qc_record():
+    from pipeline.preprocess.qc_summary import summarise_qc
+
+    lines = summarise_qc(QC, "sub-04_acq-closedloop").splitlines()
+    assert lines[0] == "cleaned sub-04_acq-closedloop: 32 EEG channels, 143.7 s at 1000 Hz"
+    assert lines[1:5] == ["bad channels: 2 of 32", "  P4     flat", "  CP1    high-frequency noise",
+                          "  interpolated after ICA: P4, CP1"]
+    assert lines[5] == "ASR (cutoff 20 SD): 12.8% of the samples changed, 1.2% rejected"
+    assert lines[6] == "ICA, picard (extended infomax): 29 components, 2 removed, 3.6% of the variance"
+    assert lines[7] == "  IC 0   ADJUST: blink; ICLabel: eye blink 1.00"
+    assert lines[8] == "  IC 7   override; ADJUST: none; ICLabel: muscle artifact 0.64"
+    assert lines[9] == "  override ica_overrides.yaml: reject [7], keep []"
+    assert lines[10] == ("time per stage (s): resample 0.5, bad_channels 2.3, asr 3.2, ica 11.9, interpolate 0.0; "
+                         "total 17.9")
+    skipped = {**QC, "bad_channels": {}, "asr": {"skipped": "no clean calibration data", "cutoff": 20.0},
+               "override": None}
+    lines = summarise_qc(skipped).splitlines()
+    assert lines[0].startswith("cleaned in/sub-04_eeg.vhdr:")
+    assert lines[1:3] == ["bad channels: none of 32", "ASR: skipped (no clean calibration data)"]
+
+
+def test_clean_ends_with_the_summary_logged(monkeypatch, tmp_path, caplog, capsys):
+    """`neuroadapt clean` logs the summary at its default level (INFO) and still prints its outputs' paths."""
+    import pipeline.preprocess.chain as chain
+
+    def fake_clean_file(path, out, *, manifest=None, keep_stages=False):
+        outputs = {"clean": tmp_path / "x_desc-clean_eeg.fif", "ica": tmp_path / "x_ica.fif", "qc": tmp_path / "x_qc.json"}
+        outputs["qc"].write_text(json.dumps(QC))
+        return outputs
+
+    monkeypatch.setattr(chain, "clean_file", fake_clean_file)
+    caplog.set_level(logging.DEBUG)
+    assert main(["clean", "in.vhdr", "--out", str(tmp_path)]) == 0
+    (record,) = [r for r in caplog.records if r.name == "neuroadapt"]
+    assert record.levelno == logging.INFO
+    assert record.getMessage().splitlines()[:2] == ["cleaned x: 32 EEG channels, 143.7 s at 1000 Hz",
+                                                    "bad channels: 2 of 32"]
+    assert capsys.readouterr().out.splitlines() == [str(tmp_path / name) for name in
+                                                    ("x_desc-clean_eeg.fif", "x_ica.fif", "x_qc.json")]
+    from pipeline.cli import build_parser, log_level
+
+    assert log_level(build_parser().parse_args(["clean", "in.vhdr", "--out", "o"])) == logging.INFO
+    assert log_level(build_parser().parse_args(["clean", "in.vhdr", "--out", "o", "-q"])) == logging.ERROR
