@@ -242,7 +242,7 @@ def _read_table(path: Path) -> pd.DataFrame:
         raise InputError(path, f"cannot be read as a tab-separated table: {err}") from err
 
 
-def _as_numbers(column: pd.Series) -> np.ndarray | None:
+def as_numbers(column: pd.Series) -> np.ndarray | None:
     """The column as floats (empty cells NaN), or None if any cell is not a number."""
     text = column.str.strip()
     numbers = pd.to_numeric(text.where(text != "", "nan"), errors="coerce")
@@ -253,7 +253,7 @@ def _as_numbers(column: pd.Series) -> np.ndarray | None:
 
 def _is_identifier(column: pd.Series) -> bool:
     """Text, or integers written without a decimal point (``01``, ``12``)."""
-    return _as_numbers(column) is None or bool(column.str.fullmatch(_INTEGER).all())
+    return as_numbers(column) is None or bool(column.str.fullmatch(_INTEGER).all())
 
 
 def _unique(frames: tuple[pd.DataFrame, ...], key: list[str]) -> bool:
@@ -315,7 +315,7 @@ def _compare_tables(relative: str, path_a: Path, path_b: Path, result: Compariso
     n_different, max_diff = 0, 0.0
     for column in (column for column in a.columns if column in b.columns and column not in key):
         text_a, text_b = a[column], b[column]
-        numbers_a, numbers_b = _as_numbers(text_a), _as_numbers(text_b)
+        numbers_a, numbers_b = as_numbers(text_a), as_numbers(text_b)
         if numbers_a is not None and numbers_b is not None:
             close = np.isclose(numbers_a, numbers_b, rtol=result.rtol, atol=result.atol, equal_nan=True)
             with np.errstate(invalid="ignore"):

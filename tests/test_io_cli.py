@@ -98,10 +98,129 @@ def test_truncated_robot_log(capsys, tmp_path):
 def test_inspect_json_keys(capsys, real_data):
     assert main(["inspect", str(real_data / "testbva.vhdr"), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert list(summary) == ["format", "n_channels", "ch_names", "sfreq", "n_samples", "duration_s",
-                             "n_markers", "marker_labels"]
+    assert list(summary) == ["format", "n_channels", "ch_names", "ch_types", "channel_types", "sfreq", "n_samples",
+                             "duration_s", "n_markers", "marker_labels", "marker_counts"]
     assert summary["format"] == "BrainVision"
     assert summary["duration_s"] == pytest.approx(2112 / 200)
+    assert summary["channel_types"] == {"eeg": 29, "eog": 1, "ecg": 2}
+    assert [summary["ch_types"][summary["ch_names"].index(name)] for name in ("Fz", "Eog", "Ekg1")] == [
+        "eeg", "eog", "ecg"]
+    assert summary["marker_counts"] == {"Stimulus/S  1": 2, "Stimulus/S  2": 1, "Stimulus/S  3": 1,
+                                        "Stimulus/S  4": 12}
+    assert summary["n_markers"] == 16
+
+
+def test_inspect_table_shows_channel_types_and_marker_counts(capsys, real_data):
+    assert main(["inspect", str(real_data / "test.bdf")]) == 0
+    table = capsys.readouterr().out
+    assert "17 (eeg 16, stim 1): Fp1," in table and "Status (stim)" in table
+    assert "markers        80: '254' 40, '255' 40" in table
+
+
+def test_inspect_says_which_xdf_stream_it_read(capsys, real_data):
+    assert main(["inspect", str(real_data / "xdf-examples" / "clock_resets.xdf"), "--json"]) == 0
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)
+    assert [(s["name"], s["type"], s["role"], s["n_samples"]) for s in summary["streams"]] == [
+        ("MyMarkerStream", "Markers", "markers", 175), ("BioSemi", "EEG", "EEG", 27815)]
+    assert summary["n_markers"] == 175 and summary["marker_counts"]["Test-1-2-3"] == 39
+    assert summary["n_samples"] == 27815
+    assert main(["inspect", str(real_data / "xdf-examples" / "empty_streams.xdf")]) == 0
+    table = capsys.readouterr().out
+    assert "'Data stream: test stream 0 counter' (data, int32): 1 channels at 1 Hz, 10 samples -> read as the EEG" \
+        in " ".join(table.split())
+    assert "'Empty data stream: test stream 0 counter' (data, float32): 1 channels at 1 Hz, 0 samples -> ignored" \
+        in " ".join(table.split())
+
+
+@pytest.mark.parametrize("companion", [".vmrk", ".dat"])
+def test_a_brainvision_data_or_marker_file_points_at_its_header(capsys, real_data, tmp_path, companion):
+    _copy_brainvision(real_data, tmp_path)
+    kind = "marker" if companion == ".vmrk" else "data"
+    err = _inspect_fails(capsys, tmp_path / f"testbva{companion}", f"the {kind} file of a BrainVision recording",
+                         f"give its header instead: {tmp_path / 'testbva.vhdr'}")
+    assert "unsupported" not in err
+    # a header of another name that lists the file is found by what it lists
+    (tmp_path / "testbva.vhdr").rename(tmp_path / "session.vhdr")
+    _inspect_fails(capsys, tmp_path / f"testbva{companion}", f"give its header instead: {tmp_path / 'session.vhdr'}")
+    (tmp_path / "session.vhdr").unlink()
+    _inspect_fails(capsys, tmp_path / f"testbva{companion}", "none beside it names it")
+    assert main(["clean", str(tmp_path / f"testbva{companion}"), "--out", str(tmp_path / "out")]) == 2
+    assert "give its header (.vhdr) instead" in capsys.readouterr().err
+
+
+def _derivatives(tmp_path):
+    """A FIF raw, epochs with metadata and an ICA as the pipeline writes them."""
+    import mne
+    import pandas as pd
+
+    rng = np.random.default_rng(0)
+    names = ["Fz", "Cz", "Pz", "Oz"]
+    info = mne.create_info(names, 250.0, "eeg")
+    raw = mne.io.RawArray(rng.normal(scale=1e-5, size=(4, 2500)), info, verbose="error")
+    raw.set_montage("standard_1020", verbose="error")
+    raw.set_annotations(mne.Annotations([1.0, 2.0, 3.0], [0.0] * 3, ["sigma_q", "sigma_half", "sigma_q"]))
+    raw.save(tmp_path / "sub-02_acq-closedloop_desc-clean_eeg.fif", verbose="error")
+    events = np.column_stack([np.arange(6) * 100, np.zeros(6, int), [1, 1, 2, 1, 2, 2]])
+    metadata = pd.DataFrame({"label": ["sigma_q", "sigma_q", "sigma_half", "sigma_q", "sigma_half", "sigma_half"],
+                             "trial": [0, 0, 1, 1, 2, 2], "segment": ["T1", "T1", "T2", "T2", "T3", "T3"]})
+    epochs = mne.EpochsArray(rng.normal(size=(6, 4, 100)) * 1e-5, info, events=events, tmin=0.0,
+                             event_id={"sigma_q": 1, "sigma_half": 2}, metadata=metadata, verbose="error")
+    epochs.save(tmp_path / "sub-02_acq-closedloop_epo.fif", verbose="error")
+    ica = mne.preprocessing.ICA(n_components=3, method="picard", rng=0, max_iter=50)
+    ica.fit(raw, verbose="error")
+    ica.exclude = [1]
+    ica.save(tmp_path / "sub-02_acq-closedloop_ica.fif", verbose="error")
+    return tmp_path
+
+
+def test_inspect_reads_the_pipelines_fif_outputs(capsys, tmp_path):
+    folder = _derivatives(tmp_path)
+    assert main(["inspect", str(folder / "sub-02_acq-closedloop_epo.fif"), "--json"]) == 0
+    epochs = json.loads(capsys.readouterr().out)
+    assert (epochs["format"], epochs["n_epochs"], epochs["n_times"], epochs["sfreq"]) == ("FIF epochs", 6, 100, 250.0)
+    assert epochs["event_counts"] == {"sigma_half": 3, "sigma_q": 3}
+    assert epochs["metadata_columns"] == ["label", "trial", "segment"]
+    assert epochs["metadata_counts"]["segment"] == {"T1": 2, "T2": 2, "T3": 2}
+    assert epochs["channel_types"] == {"eeg": 4}
+    assert main(["inspect", str(folder / "sub-02_acq-closedloop_epo.fif")]) == 0
+    assert "events         'sigma_half' 3, 'sigma_q' 3" in capsys.readouterr().out
+    assert main(["inspect", str(folder / "sub-02_acq-closedloop_ica.fif"), "--json"]) == 0
+    ica = json.loads(capsys.readouterr().out)
+    assert (ica["format"], ica["n_components"], ica["exclude"], ica["n_samples_fitted"]) == ("FIF ICA", 3, [1], 2500)
+    assert main(["inspect", str(folder / "sub-02_acq-closedloop_desc-clean_eeg.fif"), "--json"]) == 0
+    raw = json.loads(capsys.readouterr().out)
+    assert (raw["format"], raw["n_samples"], raw["marker_counts"]) == ("FIF", 2500, {"sigma_half": 1, "sigma_q": 2})
+    (folder / "broken_epo.fif").write_bytes(b"not a fif file at all" * 10)
+    _inspect_fails(capsys, folder / "broken_epo.fif", "not readable as MNE epochs")
+
+
+def test_inspect_reads_records_and_tables(capsys, tmp_path):
+    qc = tmp_path / "sub-04_acq-closedloop_qc.json"
+    qc.write_text(json.dumps({**QC, "provenance": {"software": {"neuroadapt": "0.1.0", "mne": "1.13.2"}},
+                              "outputs": [{"path": "x_desc-clean_eeg.fif", "sha256": "ab"}]}))
+    assert main(["inspect", str(qc)]) == 0
+    table = capsys.readouterr().out
+    assert "pipeline record (qc)" in table and "cleaning  " in table and "bad channels: 2 of 32" in table
+    assert "output" in table and "x_desc-clean_eeg.fif" in table and "neuroadapt 0.1.0, mne 1.13.2" in table
+    screen = tmp_path / "sub-01_acq-openloop_screen.json"
+    screen.write_text(json.dumps({"status": "unusable", "problem": {"stage": "screen", "reason": "corrupted"},
+                                  "bad_window_share": 0.74, "counts": {"a/T1": 3}}))
+    assert main(["inspect", str(screen), "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert (record["record"], record["status"], record["problem"]["reason"]) == ("screen", "unusable", "corrupted")
+    assert record["facts"] == {"bad_window_share": 0.74, "counts.a/T1": 3}
+    tsv = tmp_path / "exclusions.tsv"
+    tsv.write_text("participant\tpower_db\treason\n01\t1.5\tx\n02\t\ty\n10\t-2.0\tx\n")
+    assert main(["inspect", str(tsv), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert (summary["n_rows"], summary["n_columns"]) == (3, 3)
+    assert summary["columns"] == [
+        {"name": "participant", "kind": "text", "n_levels": 3, "levels": ["01", "02", "10"]},
+        {"name": "power_db", "kind": "number", "min": -2.0, "max": 1.5, "n_nan": 1},
+        {"name": "reason", "kind": "text", "n_levels": 2, "levels": ["x", "y"]}]
+    (tmp_path / "list.json").write_text("[1, 2]")
+    _inspect_fails(capsys, tmp_path / "list.json", "not a pipeline record")
 
 
 def test_inspect_robot_log(capsys, tmp_path):

@@ -36,6 +36,8 @@ FORMATS: dict[str, str] = {
     ".vhdr": "BrainVision", ".edf": "EDF", ".bdf": "BDF", ".set": "EEGLAB",
     ".fif": "FIF", ".fif.gz": "FIF", ".xdf": "XDF",
 }
+#: The files of a BrainVision recording besides its header (read through the header).
+BRAINVISION_COMPANIONS = (".vmrk", ".eeg", ".dat")
 #: Bytes per sample of each BrainVision ``BinaryFormat``.
 BRAINVISION_SAMPLE_BYTES = {"INT_16": 2, "UINT_16": 2, "INT_32": 4, "IEEE_FLOAT_32": 4, "IEEE_FLOAT_64": 8}
 #: Seconds of data checked for NaN at a time when the recording is not preloaded.
@@ -67,6 +69,11 @@ def _format_suffix(path: str | os.PathLike) -> str:
             return suffix
     if name.endswith(".mcap"):
         raise InputError(path, "is a robot log (MCAP), not an EEG recording: name it as a recording's robot log")
+    if name.endswith(BRAINVISION_COMPANIONS):
+        vhdr = brainvision_header_of(path)
+        kind = "marker" if name.endswith(".vmrk") else "data"
+        where = f"give its header instead: {vhdr}" if vhdr else "give its header (.vhdr) instead; none beside it names it"
+        raise InputError(path, f"is the {kind} file of a BrainVision recording, not a recording on its own: {where}")
     raise InputError(path, f"not an EEG recording: unsupported file type; readable are {', '.join(FORMATS)}")
 
 
@@ -80,6 +87,25 @@ def recording_stem(path: str | os.PathLike) -> str:
     """
     name = Path(path).name
     return name[:len(name) - len(_format_suffix(path))]
+
+
+def brainvision_header_of(path: str | os.PathLike) -> Path | None:
+    """The BrainVision header (``.vhdr``) beside a data or marker file that names it, if any.
+
+    A header naming the file as its ``DataFile`` or ``MarkerFile`` wins; failing that, the
+    ``.vhdr`` of the same stem; else None.
+    """
+    path = Path(path)
+    headers = sorted(p for p in path.parent.glob("*") if p.name.lower().endswith(".vhdr") and p.is_file())
+    for vhdr in headers:
+        try:
+            header = _read_brainvision_header(vhdr)
+        except (InputError, OSError):
+            continue
+        common = header["Common Infos"] if header.has_section("Common Infos") else {}
+        if path.name in (common.get("datafile"), common.get("markerfile")):
+            return vhdr
+    return next((vhdr for vhdr in headers if vhdr.stem == path.stem), None)
 
 
 def _read_brainvision_header(vhdr: Path) -> configparser.ConfigParser:
@@ -339,7 +365,7 @@ def bids_events_as_annotations(raw: mne.io.BaseRaw, events_tsv: Path) -> None:
                                         orig_time=raw.annotations.orig_time))
 
 
-def read_raw(path: str | os.PathLike, *, preload: bool = True) -> mne.io.BaseRaw:
+def read_raw(path: str | os.PathLike, *, preload: bool = True, xdf_streams: list[dict] | None = None) -> mne.io.BaseRaw:
     """Read an EEG recording with its markers and the 10-20 montage set.
 
     Parameters
@@ -349,6 +375,8 @@ def read_raw(path: str | os.PathLike, *, preload: bool = True) -> mne.io.BaseRaw
         ``.fif.gz`` or ``.xdf`` file; opened read-only.
     preload : bool
         Load the data into memory (XDF is always loaded).
+    xdf_streams : list of dict | None
+        An XDF file's streams, when already loaded by :func:`pipeline.io.xdf.load_xdf_streams`.
 
     Returns
     -------
@@ -369,7 +397,7 @@ def read_raw(path: str | os.PathLike, *, preload: bool = True) -> mne.io.BaseRaw
     if fmt == "XDF":
         from pipeline.io.xdf import read_raw_xdf
 
-        raw = read_raw_xdf(path)
+        raw = read_raw_xdf(path, streams=xdf_streams)
     else:
         if fmt == "BrainVision":
             check_brainvision_files(path)

@@ -104,6 +104,28 @@ def choose_eeg_stream(streams: list[dict]) -> dict | None:
     return max(candidates, key=lambda s: int(_field(s["info"], "channel_count", "0")))
 
 
+def describe_streams(streams: list[dict]) -> list[dict[str, Any]]:
+    """What :func:`read_raw_xdf` makes of each stream, for ``neuroadapt inspect``.
+
+    Returns
+    -------
+    list of dict
+        One ``{stream_id, name, type, channel_format, n_channels, nominal_srate, n_samples, role}``
+        per stream, in the file's order; ``role`` is ``EEG`` for the stream read as the recording
+        (:func:`choose_eeg_stream`), ``markers`` for those read as annotations, ``ignored`` (empty,
+        or numeric and not chosen) for the rest.
+    """
+    eeg = choose_eeg_stream(streams)
+    rows = []
+    for stream in streams:
+        role = "EEG" if stream is eeg else "markers" if is_marker_stream(stream) and _n_samples(stream) else "ignored"
+        rows.append({"stream_id": stream["info"].get("stream_id"), "name": _field(stream["info"], "name"),
+                     "type": _field(stream["info"], "type"), "channel_format": _field(stream["info"], "channel_format"),
+                     "n_channels": int(_field(stream["info"], "channel_count", "0") or 0),
+                     "nominal_srate": _nominal_rate(stream), "n_samples": _n_samples(stream), "role": role})
+    return rows
+
+
 def _channel_headers(stream: dict) -> list[dict[str, str]]:
     """One ``{label, type, unit}`` dict per channel, from the stream's ``desc``."""
     n = int(_field(stream["info"], "channel_count", "0"))
@@ -171,25 +193,15 @@ class _PyxdfRecords(logging.Handler):
         self._logger.propagate = self._propagate
 
 
-def read_raw_xdf(path: str | os.PathLike) -> mne.io.RawArray:
-    """Read the EEG stream of an XDF file and its markers.
-
-    Parameters
-    ----------
-    path : path-like
-        The ``.xdf`` file; opened read-only.
-
-    Returns
-    -------
-    mne.io.RawArray
-        Data in volts (ExG channels) with the markers as annotations; the
-        montage is not yet set (:func:`pipeline.io.eeg.read_raw` does that).
+def load_xdf_streams(path: str | os.PathLike) -> list[dict]:
+    """Every stream of an XDF file as pyxdf gives it (clocks synchronised, resets handled, dejittered),
+    checked whole.
 
     Raises
     ------
     InputError
-        If the file is cut short or corrupt, has no EEG-like stream, or the
-        EEG holds NaN or infinite values.
+        If the file is cut short or corrupt, or a stream holds fewer or more samples than its
+        footer announces.
     """
     import pyxdf
 
@@ -214,6 +226,34 @@ def read_raw_xdf(path: str | os.PathLike) -> mne.io.RawArray:
         if announced.isdigit() and abs(_n_samples(stream) - int(announced)) > FOOTER_COUNT_TOLERANCE:
             raise InputError(path, f"stream {_field(stream['info'], 'name')!r} holds {_n_samples(stream)} samples, "
                                    f"its footer announces {announced}: chunks were lost or damaged")
+    return streams
+
+
+def read_raw_xdf(path: str | os.PathLike, *, streams: list[dict] | None = None) -> mne.io.RawArray:
+    """Read the EEG stream of an XDF file and its markers.
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.xdf`` file; opened read-only.
+    streams : list of dict | None
+        Its streams, when already loaded by :func:`load_xdf_streams` (``inspect`` reads them once).
+
+    Returns
+    -------
+    mne.io.RawArray
+        Data in volts (ExG channels) with the markers as annotations; the
+        montage is not yet set (:func:`pipeline.io.eeg.read_raw` does that).
+
+    Raises
+    ------
+    InputError
+        If the file is cut short or corrupt, has no EEG-like stream, or the
+        EEG holds NaN or infinite values.
+    """
+    path = Path(path)
+    if streams is None:
+        streams = load_xdf_streams(path)
     eeg = choose_eeg_stream(streams)
     if eeg is None:
         raise InputError(path, "no EEG stream: no stream has numeric samples at a regular rate")
