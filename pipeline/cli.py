@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
+import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, nullcontext
@@ -112,11 +114,10 @@ def _clean_arguments(parser: argparse.ArgumentParser) -> None:
                   "channels, ASR's share, components removed, time per stage; -q for none)", _clean_arguments,
          level=logging.INFO)
 def _clean(args: argparse.Namespace) -> int:
-    from pipeline.io.atomic import check_output_folder
-    from pipeline.preprocess.chain import clean_file
-
     import json
 
+    from pipeline.io.atomic import check_output_folder
+    from pipeline.preprocess.chain import clean_file
     from pipeline.preprocess.qc_summary import summarise_qc
 
     check_output_folder(args.out)  # before any work: the chain takes minutes
@@ -234,7 +235,7 @@ def _compare_arguments(parser: argparse.ArgumentParser) -> None:
                         help="group: the group tables and validation verdicts; all: also every per-recording table "
                              "and validation block (default: %(default)s)")
     parser.add_argument("--max-differences", type=int, default=None, metavar="N",
-                        help="list at most N differences (default: all)")
+                        help="list at most N differences and N rows/columns on one side only (default: all)")
     parser.add_argument("--write-reference", metavar="DIR",
                         help="instead of comparing, store RUN's tables and verdicts in DIR, a reference that "
                              "compare reads as a run")
@@ -340,6 +341,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with terminal_logging(log_level(args)):
             return args.func(args)
+    except BrokenPipeError:  # the reader stopped reading (`neuroadapt compare A B | head`): no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except InputError as err:
         if args.debug:
             raise

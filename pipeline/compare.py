@@ -405,7 +405,8 @@ def format_comparison(result: Comparison, *, max_differences: int | None = None)
     result : Comparison
         From :func:`compare_runs`.
     max_differences : int | None
-        List at most this many differences (the count is always given); None lists all.
+        List at most this many differences, and as many rows/columns/leaves on one side only
+        (the counts are always given); None lists all.
     """
     lines = [f"A: {result.root_a}", f"B: {result.root_b}",
              f"scope {result.scope}, rtol {result.rtol:g}, atol {result.atol:g}: "
@@ -422,10 +423,13 @@ def format_comparison(result: Comparison, *, max_differences: int | None = None)
         lines += [f"{s.file:<{width}}  {s.n_compared:>8}  {s.n_different:>6}  {s.max_diff:.3g}" for s in result.files]
     lines += [f"only in A: {name}" for name in result.only_in_a] + [f"only in B: {name}" for name in result.only_in_b]
     if result.structure:
-        lines += [""] + result.structure
+        shown = result.structure if max_differences is None else result.structure[:max_differences]
+        lines += ["", *shown]
+        if len(shown) < len(result.structure):
+            lines.append(f"... {len(result.structure) - len(shown)} more rows, columns or leaves on one side only")
     if result.differences:
         shown = result.differences if max_differences is None else result.differences[:max_differences]
-        lines += ["", "\t".join(("table", "row", "column", "a", "b", "|diff|"))]
+        lines += ["", "table\trow\tcolumn\ta\tb\t|diff|"]
         lines += ["\t".join((d.file, d.row, d.column, d.a, d.b, "" if d.diff is None else f"{d.diff:.6g}"))
                   for d in shown]
         if len(shown) < len(result.differences):

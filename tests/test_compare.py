@@ -9,7 +9,7 @@ import shutil
 import pytest
 
 from pipeline.cli import main
-from pipeline.compare import compare_runs, format_comparison, table_key, write_reference
+from pipeline.compare import compare_runs, format_comparison, table_key
 
 BANDPOWER = ("participant\tcondition\tsegment\tband\tchannel\tpower_db\n"
              "02\topenloop\tT1\tdelta\tFz\t1.5\n"
@@ -136,6 +136,11 @@ def test_missing_and_extra_files_rows_and_columns_are_reported(runs, capsys):
     assert "group/exclusions.tsv: column 'stage' only in B" in out
     result = compare_runs(a, b)
     assert not result.differences  # what both have agrees
+    assert main(["compare", str(a), str(b), "--max-differences", "1"]) == 1
+    out = capsys.readouterr().out
+    assert "group/bandpower.tsv: row 03/openloop/T1/delta only in A" in out
+    assert "group/bandpower.tsv: row 04/openloop/T1/delta only in B" not in out
+    assert f"... {len(result.structure) - 1} more rows, columns or leaves on one side only" in out
     assert [s.n_compared for s in result.files if s.file == "group/bandpower.tsv"] == [3]
 
 
@@ -162,8 +167,8 @@ def test_a_changed_verdict_is_shown_side_by_side(tmp_path, capsys):
     b = make_run(tmp_path / "b", validation=changed)
     assert main(["compare", str(a), str(b)]) == 1
     out = capsys.readouterr().out
-    assert re.search(r"^group/validation.json: screening.passed +true +false +<-$", out, flags=re.M)
-    assert re.search(r"^group/validation.json: cleaning.asr.passed +true +true *$", out, flags=re.M)
+    assert re.search(r"^group/validation.json: screening.passed +true +false +<-$", out, flags=re.MULTILINE)
+    assert re.search(r"^group/validation.json: cleaning.asr.passed +true +true *$", out, flags=re.MULTILINE)
     assert "group/validation.json\tdipoles.components[0].distance_mm\t\t3.17\t13.0\t9.83" in out
     assert "group/validation.json: effects.note only in A" in out
     assert "group/validation.json: effects.n only in B" in out
@@ -187,8 +192,9 @@ def test_scope_all_adds_the_per_recording_tables_and_validation_blocks(runs):
 
 
 def test_the_row_key_is_the_identifier_columns_that_make_rows_unique():
-    import pandas as pd
     from io import StringIO
+
+    import pandas as pd
 
     def table(text):
         return pd.read_csv(StringIO(text), sep="\t", dtype=str, keep_default_na=False)

@@ -400,7 +400,7 @@ def test_the_clean_summary_reads_the_qc_record():
 
 def test_clean_ends_with_the_summary_logged(monkeypatch, tmp_path, caplog, capsys):
     """`neuroadapt clean` logs the summary at its default level (INFO) and still prints its outputs' paths."""
-    import pipeline.preprocess.chain as chain
+    from pipeline.preprocess import chain
 
     def fake_clean_file(path, out, *, manifest=None, keep_stages=False):
         outputs = {"clean": tmp_path / "x_desc-clean_eeg.fif", "ica": tmp_path / "x_ica.fif", "qc": tmp_path / "x_qc.json"}

@@ -20,12 +20,17 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import SNAKEFILE, snakemake
-
+from conftest import PROJECT_ROOT, SNAKEFILE, snakemake
 
 pytestmark = pytest.mark.slow
 
 FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8")
+
+#: The quick preset's group tables and verdicts, stored (tests/reference/quick/README.md says how to remake them).
+REFERENCE = PROJECT_ROOT / "tests" / "reference" / "quick"
+#: Same seed, same bytes on one machine; the tolerance leaves room for another CPU's last bits (BLAS), not more.
+REFERENCE_RTOL = 1e-6
+REFERENCE_ATOL = 1e-9
 
 
 def outputs(manifest) -> Path:
@@ -120,6 +125,18 @@ def test_the_report_states_whether_the_planted_effect_is_seen(quick_run):
     _, _, _, manifest = quick_run
     html = (outputs(manifest) / "report.html").read_text()
     assert "The simulated closed loop" in html and "Verdicts" in html
+
+
+def test_the_results_match_the_stored_reference(quick_run):
+    """`neuroadapt compare` of the stored reference with this run: every group table and verdict agrees."""
+    _, _, _, manifest = quick_run
+    result = subprocess.run([sys.executable, "-m", "pipeline.cli", "compare", str(REFERENCE), str(manifest.derivatives),
+                             "--rtol", str(REFERENCE_RTOL), "--atol", str(REFERENCE_ATOL), "--max-differences", "60"],
+                            capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, f"{result.stdout[-8000:]}\n{result.stderr[-2000:]}"
+    assert "no difference" in result.stdout
+    assert "group/validation.json: dipoles.passed" in result.stdout  # the verdicts were compared
+    assert "group/bandpower.tsv" in result.stdout
 
 
 def test_rerun_does_nothing(quick_run):
