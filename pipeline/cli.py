@@ -3,7 +3,8 @@
 Each subcommand is a thin shell around a function of the package: it parses
 arguments, calls that function and prints its result. A problem with an input
 (:class:`~pipeline.errors.InputError`) is printed as one line and exits with
-status 2; ``--debug`` shows the traceback instead.
+status 2; ``--debug`` shows the traceback instead. ``--debug``, ``-v`` and ``-q``
+are accepted before or after the subcommand.
 """
 
 from __future__ import annotations
