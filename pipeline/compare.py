@@ -16,7 +16,8 @@ sets of files are matched whatever the stages call their outputs:
 - **verdicts**: every JSON file whose name contains ``validation`` (the
   group's scores against the simulator's truth) and, in scope ``all``, the
   ``validation`` block of any per-recording record, flattened to one leaf per
-  path (``cleaning.asr.passed``, ``dipoles.components[2].distance_mm``);
+  path (``cleaning.asr.passed``, ``dipoles.components[02/openloop].distance_mm``: a list's
+  objects are labelled by their leading text fields where these tell them apart);
   numbers within tolerance (booleans are not numbers), other leaves exactly.
 
 Two numbers ``a`` (run A) and ``b`` (run B) agree when
@@ -344,14 +345,29 @@ def _read_json(path: Path) -> Any:
         raise InputError(path, f"cannot be read as JSON: {err}") from err
 
 
+def _element_labels(items: list) -> list[str]:
+    """Labels of a list's elements: for objects, the values of their leading text fields that tell
+    them apart (``02/openloop`` for a recording's row); else the position."""
+    if all(isinstance(item, dict) for item in items):
+        text = [name for name in items[0] if all(isinstance(item.get(name), str) for item in items)]
+        key: list[str] = []
+        for name in text:
+            key.append(name)
+            labels = ["/".join(item[k] for k in key) for item in items]
+            if len(set(labels)) == len(labels):
+                return labels
+    return [str(i) for i in range(len(items))]
+
+
 def flatten(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
-    """Every leaf of a JSON value with its path (``a.b[2].c``); an empty dict or list is a leaf."""
+    """Every leaf of a JSON value with its path (``a.b[2].c``; ``a.rows[02/openloop].c`` when a list's
+    objects have text fields that tell them apart); an empty dict or list is a leaf."""
     if isinstance(value, dict) and value:
         for name, item in value.items():
             yield from flatten(item, f"{prefix}.{name}" if prefix else str(name))
     elif isinstance(value, list) and value:
-        for i, item in enumerate(value):
-            yield from flatten(item, f"{prefix}[{i}]")
+        for label, item in zip(_element_labels(value), value):
+            yield from flatten(item, f"{prefix}[{label}]")
     else:
         yield prefix, value
 

@@ -169,11 +169,16 @@ def test_a_changed_verdict_is_shown_side_by_side(tmp_path, capsys):
     out = capsys.readouterr().out
     assert re.search(r"^group/validation.json: screening.passed +true +false +<-$", out, flags=re.MULTILINE)
     assert re.search(r"^group/validation.json: cleaning.asr.passed +true +true *$", out, flags=re.MULTILINE)
-    assert "group/validation.json\tdipoles.components[0].distance_mm\t\t3.17\t13.0\t9.83" in out
+    assert "group/validation.json\tdipoles.components[02].distance_mm\t\t3.17\t13.0\t9.83" in out
     assert "group/validation.json: effects.note only in A" in out
     assert "group/validation.json: effects.n only in B" in out
     result = compare_runs(a, b)
-    assert {d.row for d in result.differences} == {"screening.passed", "dipoles.components[0].distance_mm"}
+    assert {d.row for d in result.differences} == {"screening.passed", "dipoles.components[02].distance_mm"}
+    # a component of another recording is another element, not the first one changed
+    changed["dipoles"]["components"] = [{**VALIDATION["dipoles"]["components"][0], "participant": "03"}]
+    result = compare_runs(a, make_run(tmp_path / "c", validation=changed))
+    assert "group/validation.json: dipoles.components[02].distance_mm only in A" in result.structure
+    assert "group/validation.json: dipoles.components[03].distance_mm only in B" in result.structure
     assert result.differences[0].diff is None  # a boolean is no number
 
 
