@@ -3,15 +3,19 @@
 Each subcommand is a thin shell around a function of the package: it parses
 arguments, calls that function and prints its result. A problem with an input
 (:class:`~pipeline.errors.InputError`) is printed as one line and exits with
-status 2; ``--debug`` shows the traceback instead.
+status 2; ``--debug`` shows the traceback instead. ``--debug``, ``-v`` and ``-q``
+are accepted before or after the subcommand.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
+import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager, nullcontext
 
 from pipeline import __version__
 from pipeline.errors import InputError
@@ -19,14 +23,16 @@ from pipeline.threads import single_threaded_numerics
 
 logger = logging.getLogger("neuroadapt")
 
-_COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int]]] = {}
+_COMMANDS: dict[str, tuple[str, Callable[[argparse.ArgumentParser], None], Callable[[argparse.Namespace], int],
+                            int]] = {}
 
 
-def command(name: str, help_text: str, arguments: Callable[[argparse.ArgumentParser], None]):
-    """Register ``func`` as the subcommand ``name`` (decorator)."""
+def command(name: str, help_text: str, arguments: Callable[[argparse.ArgumentParser], None], *,
+            level: int = logging.WARNING):
+    """Register ``func`` as the subcommand ``name`` (decorator); ``level`` is its log level without -v/-q."""
 
     def register(func: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-        _COMMANDS[name] = (help_text, arguments, func)
+        _COMMANDS[name] = (help_text, arguments, func, level)
         return func
 
     return register
@@ -106,13 +112,20 @@ def _clean_arguments(parser: argparse.ArgumentParser) -> None:
                              "(bad channels removed, after ASR, before ICA)")
 
 
-@command("clean", "run the cleaning chain on one recording", _clean_arguments)
+@command("clean", "run the cleaning chain on one recording (logs its stages and ends with a summary: bad "
+                  "channels, ASR's share, components removed, time per stage; -q for none)", _clean_arguments,
+         level=logging.INFO)
 def _clean(args: argparse.Namespace) -> int:
+    import json
+
     from pipeline.io.atomic import check_output_folder
     from pipeline.preprocess.chain import clean_file
+    from pipeline.preprocess.qc_summary import summarise_qc
 
     check_output_folder(args.out)  # before any work: the chain takes minutes
     outputs = clean_file(args.file, args.out, manifest=args.manifest, keep_stages=args.keep_stages)
+    qc = json.loads(outputs["qc"].read_text())
+    logger.info("%s", summarise_qc(qc, outputs["qc"].name.removesuffix("_qc.json")))
     for path in outputs.values():
         print(path)
     return 0
@@ -211,6 +224,95 @@ def _online(args: argparse.Namespace) -> int:
     return 130 if record["interrupted"] else 0
 
 
+def _compare_arguments(parser: argparse.ArgumentParser) -> None:
+    from pipeline.compare import DEFAULT_ATOL, DEFAULT_RTOL, SCOPES
+
+    parser.add_argument("runs", nargs="+", metavar="RUN",
+                        help="two runs, RUN_A RUN_B (each a derivatives folder, a run's neuroadapt folder or a stored "
+                             "reference); one with --write-reference")
+    parser.add_argument("--rtol", type=float, default=DEFAULT_RTOL,
+                        help="relative tolerance: numbers agree when |a - b| <= atol + rtol |b| (default: %(default)g)")
+    parser.add_argument("--atol", type=float, default=DEFAULT_ATOL, help="absolute tolerance (default: %(default)g)")
+    parser.add_argument("--scope", choices=SCOPES, default="group",
+                        help="group: the group tables and validation verdicts; all: also every per-recording table "
+                             "and validation block (default: %(default)s)")
+    parser.add_argument("--max-differences", type=int, default=None, metavar="N",
+                        help="list at most N differences and N rows/columns on one side only (default: all)")
+    parser.add_argument("--write-reference", metavar="DIR",
+                        help="instead of comparing, store RUN's tables and verdicts in DIR, a reference that "
+                             "compare reads as a run")
+
+
+@command("compare", "compare two runs' tables and verdicts within tolerance (exit 1 when any differs)",
+         _compare_arguments)
+def _compare(args: argparse.Namespace) -> int:
+    """Exit status 0 when the runs agree, 1 when anything differs, 2 on bad input."""
+    from pipeline.compare import compare_runs, format_comparison, write_reference
+
+    if args.write_reference is not None:
+        if len(args.runs) != 1:
+            raise InputError(None, f"--write-reference takes one run, not {len(args.runs)}")
+        for path in write_reference(args.runs[0], args.write_reference, scope=args.scope):
+            print(path)
+        return 0
+    if len(args.runs) != 2:
+        raise InputError(None, f"compare takes two runs, RUN_A RUN_B, not {len(args.runs)}")
+    result = compare_runs(*args.runs, rtol=args.rtol, atol=args.atol, scope=args.scope)
+    print(format_comparison(result, max_differences=args.max_differences))
+    return 0 if result.ok else 1
+
+
+#: The format of every log line on the terminal.
+LOG_FORMAT = "%(levelname)s %(name)s: %(message)s"
+
+
+def _add_verbosity(parser: argparse.ArgumentParser, default: object) -> None:
+    """``--debug``, ``-v`` and ``-q``: on the main parser (``default`` False) and, with ``default``
+    :data:`argparse.SUPPRESS`, on each subcommand, so they are accepted before or after it."""
+    parser.add_argument("--debug", action="store_true", default=default, help="show tracebacks and log at DEBUG level")
+    loudness = parser.add_mutually_exclusive_group()
+    loudness.add_argument("-v", "--verbose", action="store_true", default=default, help="log progress at INFO level")
+    loudness.add_argument("-q", "--quiet", action="store_true", default=default,
+                          help="log errors only (no warnings)")
+
+
+def log_level(args: argparse.Namespace) -> int:
+    """The level the flags ask for: DEBUG with --debug, INFO with -v, ERROR with -q, else the command's own
+    (WARNING; INFO for ``clean``)."""
+    return (logging.DEBUG if args.debug else logging.INFO if args.verbose
+            else logging.ERROR if args.quiet else getattr(args, "default_level", logging.WARNING))
+
+
+@contextmanager
+def terminal_logging(level: int) -> Iterator[None]:
+    """Log to the terminal at ``level`` while a command runs.
+
+    Python warnings (:func:`logging.captureWarnings`) and MNE's messages go through
+    logging, MNE's at WARNING or above unless ``level`` is DEBUG; while a tqdm progress
+    bar is drawn, log lines are written through :func:`tqdm.tqdm.write`, which moves the
+    bar below them instead of writing over it.
+    """
+    import mne
+    from tqdm.contrib.logging import logging_redirect_tqdm
+
+    logging.basicConfig(level=level, format=LOG_FORMAT)
+    mne_logger = logging.getLogger("mne")
+    mne_state = mne_logger.handlers, mne_logger.propagate, mne_logger.level
+    mne_logger.handlers = [handler for handler in mne_logger.handlers if isinstance(handler, logging.FileHandler)]
+    mne_logger.propagate = True  # to the root's handler: stderr, our format, through tqdm
+    mne.set_log_level(logging.INFO if level <= logging.DEBUG else max(level, logging.WARNING))
+    logging.captureWarnings(True)
+    console = any(isinstance(handler, logging.StreamHandler) and handler.stream in (sys.stdout, sys.stderr)
+                  for handler in logging.root.handlers)
+    try:
+        with logging_redirect_tqdm() if console else nullcontext():
+            yield
+    finally:  # as it was: main() may run again in the same process (tests)
+        logging.captureWarnings(False)
+        mne_logger.handlers, mne_logger.propagate = mne_state[:2]
+        mne_logger.setLevel(mne_state[2])
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand."""
     parser = argparse.ArgumentParser(
@@ -218,13 +320,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Reproduce 'Neuroadaptation in Physical Human-Robot Collaboration': the EEG pipeline and "
                     "statistics (a Snakemake workflow over a data manifest) and the closed-loop simulator.")
     parser.add_argument("--version", action="version", version=f"neuroadapt {__version__}")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log progress at INFO level")
+    _add_verbosity(parser, False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name, (help_text, arguments, func) in _COMMANDS.items():
+    for name, (help_text, arguments, func, level) in _COMMANDS.items():
         sub_parser = sub.add_parser(name, help=help_text, description=help_text)
         arguments(sub_parser)
-        sub_parser.set_defaults(func=func)
+        _add_verbosity(sub_parser, argparse.SUPPRESS)
+        sub_parser.set_defaults(func=func, default_level=level)
     return parser
 
 
@@ -237,10 +339,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not hasattr(args, "snakemake_args"):
             parser.error(f"unrecognized arguments: {' '.join(unknown)}")
         args.snakemake_args = unknown + args.snakemake_args
-    logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+    if args.verbose and args.quiet:  # one before the subcommand, the other after it
+        parser.error("-v/--verbose and -q/--quiet exclude each other")
     try:
-        return args.func(args)
+        with terminal_logging(log_level(args)):
+            return args.func(args)
+    except BrokenPipeError:  # the reader stopped reading (`neuroadapt compare A B | head`): no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + signal.SIGPIPE
     except InputError as err:
         if args.debug:
             raise
