@@ -292,25 +292,18 @@ def terminal_logging(level: int) -> Iterator[None]:
     bar is drawn, log lines are written through :func:`tqdm.tqdm.write`, which moves the
     bar below them instead of writing over it.
     """
-    import mne
     from tqdm.contrib.logging import logging_redirect_tqdm
 
+    from pipeline.logs import through_logging
+
     logging.basicConfig(level=level, format=LOG_FORMAT)
-    mne_logger = logging.getLogger("mne")
-    mne_state = mne_logger.handlers, mne_logger.propagate, mne_logger.level
-    mne_logger.handlers = [handler for handler in mne_logger.handlers if isinstance(handler, logging.FileHandler)]
-    mne_logger.propagate = True  # to the root's handler: stderr, our format, through tqdm
-    mne.set_log_level(logging.INFO if level <= logging.DEBUG else max(level, logging.WARNING))
-    logging.captureWarnings(True)
     console = any(isinstance(handler, logging.StreamHandler) and handler.stream in (sys.stdout, sys.stderr)
                   for handler in logging.root.handlers)
-    try:
-        with logging_redirect_tqdm() if console else nullcontext():
-            yield
-    finally:  # as it was: main() may run again in the same process (tests)
-        logging.captureWarnings(False)
-        mne_logger.handlers, mne_logger.propagate = mne_state[:2]
-        mne_logger.setLevel(mne_state[2])
+    # MNE through the root's handler (stderr, our format, through tqdm); restored after, since main() may
+    # run again in the same process (tests).
+    with through_logging(logging.INFO if level <= logging.DEBUG else max(level, logging.WARNING)), \
+            logging_redirect_tqdm() if console else nullcontext():
+        yield
 
 
 def build_parser() -> argparse.ArgumentParser:
