@@ -51,12 +51,16 @@ fitting and epoching skip, so the markers keep their times; the data keep
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 import logging
+import sys
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import mne
 import numpy as np
-from meegkit.utils.asr import yulewalk
 from numpy.lib.stride_tricks import sliding_window_view
 from scipy.signal import iirnotch, lfilter
 from scipy.special import gamma, gammaincinv
@@ -85,9 +89,33 @@ MIN_BLOCKSIZE = 10
 UNCHANGED_UV = 1e-8
 #: Kept runs between rejected bursts shorter than this many samples (end − start) are rejected too.
 MIN_KEPT_RUN = 5
+#: Values gathered at a time by :func:`window_rms` (8 MB of float64).
+RMS_CHUNK_VALUES = 2**20
 #: Annotation descriptions of the stretches the dialog's defaults cut out.
 BURST_ANNOTATION = "BAD_ASR_burst"
 WINDOW_ANNOTATION = "BAD_ASR_window"
+
+
+@functools.cache
+def _yulewalk() -> Callable[[int, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """meegkit's ``yulewalk`` (``meegkit/utils/asr.py``), without importing the meegkit package.
+
+    ``import meegkit.utils.asr`` first runs meegkit's ``__init__``, which imports every
+    submodule of meegkit and with them pyriemann, scikit-learn, matplotlib and torch: 3-10 s of
+    every cleaning job's start-up, for one filter design. That module needs only NumPy and
+    SciPy, so it is executed on its own from the installed package (the same code: the same
+    coefficients); an already imported meegkit is used as it is.
+    """
+    if "meegkit.utils.asr" in sys.modules:
+        return sys.modules["meegkit.utils.asr"].yulewalk
+    package = importlib.util.find_spec("meegkit")
+    if package is None or not package.submodule_search_locations:
+        raise ImportError("meegkit (a dependency of neuroadapt) is not installed")
+    source = Path(package.submodule_search_locations[0]) / "utils" / "asr.py"
+    spec = importlib.util.spec_from_file_location(f"{__name__}._meegkit_utils_asr", source)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.yulewalk
 
 
 class CalibrationError(InputError):
@@ -117,9 +145,18 @@ def window_offsets(n_samples: int, window: float, overlap: float) -> np.ndarray:
 
 
 def window_rms(data: np.ndarray, window: int, offsets: np.ndarray) -> np.ndarray:
-    """RMS of each row of ``data`` in the windows ``[offset, offset + window)``, shape (n_rows, n_windows)."""
-    squares = sliding_window_view(data**2, window, axis=1)[:, offsets]
-    return np.sqrt(squares.sum(axis=2) / window)
+    """RMS of each row of ``data`` in the windows ``[offset, offset + window)``, shape (n_rows, n_windows).
+
+    The windows' samples are gathered :data:`RMS_CHUNK_VALUES` at a time rather than all at
+    once (overlapping windows would repeat the recording several times over in memory); each
+    window's sum is the same.
+    """
+    squares = sliding_window_view(data**2, window, axis=1)
+    sums = np.empty((data.shape[0], offsets.size))
+    step = max(1, RMS_CHUNK_VALUES // max(1, data.shape[0] * window))
+    for first in range(0, offsets.size, step):
+        sums[:, first:first + step] = squares[:, offsets[first:first + step]].sum(axis=2)
+    return np.sqrt(sums / window)
 
 
 def fit_eeg_distribution(values: np.ndarray, params: ASRParams) -> tuple[float, float]:
@@ -149,6 +186,10 @@ def fit_eeg_distribution(values: np.ndarray, params: ASRParams) -> tuple[float, 
     intervals = x[rows[:, None] + lows[None, :] - 1]
     starts = intervals[0].copy()
     intervals -= starts
+    n_columns = intervals.shape[1]
+    columns = np.broadcast_to(np.arange(n_columns), intervals.shape)
+    grid = [(float(shape), bounds, tuple(bounds.tolist())) for shape, bounds in
+            ((shape, _z_bounds(quants, shape)) for shape in shapes)]
     best = (np.inf, None, None, None)
     for m in matlab_round(n * colon(width, -FIT_STEPS[1], params.min_clean_fraction * width)).astype(int):
         nbins = int(matlab_round(3 * np.log2(1 + m / 2)))
@@ -157,15 +198,12 @@ def fit_eeg_distribution(values: np.ndarray, params: ASRParams) -> tuple[float, 
         # MATLAB's histc over the edges 0, 1, …, nbins−1, Inf (the last bin holds only Inf)
         finite = np.isfinite(scaled) & (scaled >= 0)
         bins = np.minimum(np.floor(np.where(finite, scaled, 0)), nbins - 1).astype(int)
-        counts = np.zeros((nbins, scaled.shape[1]))
-        np.add.at(counts, (bins[finite], np.nonzero(finite)[1]), 1)
+        counts = np.bincount(bins[finite] * n_columns + columns[:m][finite],
+                             minlength=nbins * n_columns).reshape(nbins, n_columns)
         log_q = np.log(counts + 0.01)
-        for shape in shapes:
-            bounds = _z_bounds(quants, shape)
-            centres = bounds[0] + np.arange(0.5, nbins) / nbins * np.diff(bounds)[0]
-            p = np.exp(-np.abs(centres) ** shape) * shape / (2 * gamma(1 / shape))
-            p /= p.sum()
-            kl = np.sum(p[:, None] * (np.log(p)[:, None] - log_q), axis=0) + np.log(m)
+        for shape, bounds, key in grid:
+            p, log_p = _shape_probabilities(shape, key, nbins)
+            kl = np.sum(p[:, None] * (log_p[:, None] - log_q), axis=0) + np.log(m)
             idx = int(np.argmin(kl))
             if kl[idx] < best[0]:
                 best = (kl[idx], shape, bounds, (starts[idx], starts[idx] + intervals[m - 1, idx]))
@@ -173,6 +211,24 @@ def fit_eeg_distribution(values: np.ndarray, params: ASRParams) -> tuple[float, 
     alpha = (high - low) / np.diff(bounds)[0]
     mu = low - bounds[0] * alpha
     return float(mu), float(np.sqrt(alpha**2 * gamma(3 / shape) / gamma(1 / shape)))
+
+
+@functools.lru_cache(maxsize=1024)
+def _shape_probabilities(shape: float, bounds_key: tuple[float, float],
+                         nbins: int) -> tuple[np.ndarray, np.ndarray]:
+    """The generalised Gaussian of ``shape`` at the centres of ``nbins`` bins between its bounds, summing to 1,
+    and its logarithm.
+
+    Depends on the shape and the bin count only, which repeat over the fit's grid (and over
+    the channels' and components' fits): computed once for each.
+    """
+    bounds = np.asarray(bounds_key)
+    centres = bounds[0] + np.arange(0.5, nbins) / nbins * np.diff(bounds)[0]
+    p = np.exp(-np.abs(centres) ** shape) * shape / (2 * gamma(1 / shape))
+    p /= p.sum()
+    log_p = np.log(p)
+    p.flags.writeable = log_p.flags.writeable = False
+    return p, log_p
 
 
 def _z_bounds(quants: np.ndarray, shape: float) -> np.ndarray:
@@ -242,7 +298,7 @@ def spectral_weighting(sfreq: float, params: ASRParams) -> tuple[np.ndarray, np.
     gains = list(WEIGHTING_GAINS)
     if sfreq < 80:  # clean_rawdata: the 80-Hz corner lies below 40 Hz, so it is dropped with the last gain
         del freqs[-1], gains[-1]
-    b, a = yulewalk(WEIGHTING_ORDER, np.array([*freqs, nyquist]) * 2 / sfreq, np.array(gains))
+    b, a = _yulewalk()(WEIGHTING_ORDER, np.array([*freqs, nyquist]) * 2 / sfreq, np.array(gains))
     if params.line_freq_hz is not None:
         for harmonic in np.arange(params.line_freq_hz, nyquist, params.line_freq_hz):
             b_notch, a_notch = iirnotch(harmonic, harmonic / params.line_notch_width_hz, fs=sfreq)

@@ -294,8 +294,10 @@ def prediction_correlations(data: np.ndarray, projectors: np.ndarray, window: in
     correlations = np.empty((n_channels, len(starts)))
     for w, start in enumerate(starts):
         x = data[:, start:start + window]
-        predictions = (stacked @ x).reshape(n_subsets, n_channels, window)
-        prediction = np.partition(predictions, middle, axis=0)[middle]
+        # the subsets' predictions of each sample side by side in memory, where partitioning is fastest
+        predictions = (stacked @ x).reshape(n_subsets, n_channels * window).T.copy()
+        predictions.partition(middle, axis=1)
+        prediction = predictions[:, middle].reshape(n_channels, window)
         denominator = np.sqrt(np.sum(x**2, axis=1)) * np.sqrt(np.sum(prediction**2, axis=1))
         with np.errstate(invalid="ignore", divide="ignore"):
             correlations[:, w] = np.sum(x * prediction, axis=1) / denominator

@@ -7,8 +7,9 @@ import mne
 from pipeline.parameters import BandpassParams
 
 
-def bandpass_raw(raw: mne.io.BaseRaw, params: BandpassParams) -> tuple[mne.io.BaseRaw, dict]:
-    """Band-pass the EEG channels of ``raw`` with a zero-phase FIR filter (a copy).
+def bandpass_raw(raw: mne.io.BaseRaw, params: BandpassParams, *,
+                 copy: bool = True) -> tuple[mne.io.BaseRaw, dict]:
+    """Band-pass the EEG channels of ``raw`` with a zero-phase FIR filter (a copy, unless ``copy`` is False).
 
     Parameters
     ----------
@@ -16,6 +17,8 @@ def bandpass_raw(raw: mne.io.BaseRaw, params: BandpassParams) -> tuple[mne.io.Ba
         The (resampled) recording, loaded.
     params : BandpassParams
         Pass-band edges and FIR design.
+    copy : bool
+        False filters ``raw`` itself, for a caller that does not keep the unfiltered recording.
 
     Returns
     -------
@@ -24,7 +27,7 @@ def bandpass_raw(raw: mne.io.BaseRaw, params: BandpassParams) -> tuple[mne.io.Ba
     facts : dict
         ``l_freq``, ``h_freq`` and the FIR ``filter_length`` in samples.
     """
-    out = raw.copy()
+    out = raw.copy() if copy else raw
     h_freq = params.h_freq if params.h_freq < out.info["sfreq"] / 2 else None
     fir = mne.filter.create_filter(None, out.info["sfreq"], params.l_freq, h_freq, method="fir", phase="zero",
                                    fir_design=params.fir_design, verbose="error")

@@ -183,12 +183,13 @@ def run_clean(raw: mne.io.BaseRaw, params: Parameters, *,
         with stage("resample") as facts:
             eeg = _eeg_only(raw, params)
             qc["input"]["n_eeg_channels"] = len(eeg.ch_names)
-            resampled, done = resample_raw(eeg, params.resample)
+            # eeg and then the resampled recording are the chain's own: changed in place, not copied
+            resampled, done = resample_raw(eeg, params.resample, copy=False)
             facts.update(done)
         with stage("bandpass") as facts:
-            filtered, done = bandpass_raw(resampled, params.bandpass)
+            filtered, done = bandpass_raw(resampled, params.bandpass, copy=False)
             facts.update(done)
-        del resampled
+        del eeg, resampled
         with stage("bad_channels") as facts:
             bads = find_bad_channels(filtered, params.bad_channels)
             filtered.info["bads"] = list(bads.reasons)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import warnings
 
 import mne
 import numpy as np
@@ -15,6 +16,40 @@ logger = logging.getLogger(__name__)
 
 #: The rank is read from about this many evenly spaced samples (decimation does not change it).
 RANK_PROBE_SAMPLES = 20000
+
+
+class LeanTanh:
+    """picard's ``tanh`` density (``picard.densities.Tanh``, NumPy path) with fewer passes over the data.
+
+    The same operations on the same values, so the same bits (and the same unmixing), but
+    computed in place: picard's own ``log_lik`` evaluates ``exp(-2·alpha·|y|)`` twice (once
+    for nothing) and each of its expressions allocates a temporary the size of the
+    components' time courses, several times per line-search step. (With numexpr installed
+    picard would evaluate these with numexpr instead, whose results differ in the last bits;
+    this class computes what picard's NumPy path computes, whatever is installed.)
+    """
+
+    def __init__(self, alpha: float = 1.0) -> None:
+        self.alpha = alpha
+
+    def log_lik(self, Y: np.ndarray) -> np.ndarray:
+        """``|Y| + log1p(exp(-2·alpha·|Y|)) / alpha``, elementwise."""
+        absolute = np.abs(Y)
+        out = np.multiply(absolute, -2.0 * self.alpha)
+        np.exp(out, out=out)
+        np.log1p(out, out=out)
+        out /= self.alpha
+        out += absolute
+        return out
+
+    def score_and_der(self, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``tanh(alpha·Y)`` and its derivative ``alpha − alpha·tanh(alpha·Y)²``."""
+        score = np.multiply(Y, self.alpha)
+        np.tanh(score, out=score)
+        derivative = np.square(score)
+        derivative *= self.alpha
+        np.subtract(self.alpha, derivative, out=derivative)
+        return score, derivative
 
 
 def data_rank(data: np.ndarray, tol: float) -> int:
@@ -75,7 +110,16 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
     ica = mne.preprocessing.ICA(n_components=n_components, method=params.method,
                                 fit_params=dict(ortho=False, extended=True), rng=params.random_state,
                                 max_iter=params.max_iter)
-    ica.fit(raw, picks=picks, decim=decim, verbose="error")
+    # picard's tanh density, computed leaner (the same bits); taken out again after the fit so that
+    # the ICA's recorded (and saved) fit_params are the plain ones
+    ica.fit_params.update(fun=LeanTanh(), check_fun=False)
+    try:
+        with warnings.catch_warnings():
+            # picard warns of any density it does not recognise as its own tanh
+            warnings.filterwarnings("ignore", message="Using a different density than tanh")
+            ica.fit(raw, picks=picks, decim=decim, verbose="error")
+    finally:
+        del ica.fit_params["fun"], ica.fit_params["check_fun"]
     logger.info("ICA: %d components from rank %d, fitted on every %d-th sample", n_components, rank, decim)
     return ica, {"rank": rank, "n_components": n_components, "decim": decim,
                  "n_samples_fitted": int(ica.n_samples_), "n_iter": int(ica.n_iter_)}

@@ -23,8 +23,9 @@ from pipeline.preprocess.recording import source_of
 logger = logging.getLogger(__name__)
 
 
-def resample_raw(raw: mne.io.BaseRaw, params: ResampleParams) -> tuple[mne.io.BaseRaw, dict]:
-    """Resample ``raw`` to ``params.sfreq`` (a copy; the input is not changed).
+def resample_raw(raw: mne.io.BaseRaw, params: ResampleParams, *,
+                 copy: bool = True) -> tuple[mne.io.BaseRaw, dict]:
+    """Resample ``raw`` to ``params.sfreq`` (a copy; the input is not changed, unless ``copy`` is False).
 
     Parameters
     ----------
@@ -32,6 +33,9 @@ def resample_raw(raw: mne.io.BaseRaw, params: ResampleParams) -> tuple[mne.io.Ba
         The recording.
     params : ResampleParams
         Target rate, lowest accepted input rate and method.
+    copy : bool
+        False resamples ``raw`` itself (loaded, then changed in place), for a caller that holds
+        its own copy: a recording at its original rate is then not copied once more.
 
     Returns
     -------
@@ -50,7 +54,7 @@ def resample_raw(raw: mne.io.BaseRaw, params: ResampleParams) -> tuple[mne.io.Ba
         raise InputError(source_of(raw), f"sampling rate {sfreq_in:g} Hz is below the lowest the cleaning chain "
                                          f"accepts ({params.min_sfreq:g} Hz): the band the study analyses was not "
                                          "fully recorded")
-    out = raw.copy().load_data()
+    out = raw.copy().load_data() if copy else raw.load_data()
     if sfreq_in == params.sfreq:
         direction = "none"
     else:
