@@ -20,6 +20,9 @@ Contenders:
   ``n_components`` of neuroadapt's own run, read from its QC record; the same
   ``max_iter``, picard's default ``tol`` as the chain uses, the same seed), ICLabel,
   and the removal of the components ICLabel does not call brain. Nothing is written.
+- ``baseline`` (``--baseline DIR``): ``neuroadapt clean`` from another checkout of
+  the project (e.g. the commit before a change), so that before and after are
+  timed in the same interleaved run.
 - ``eegprep`` (``--eegprep-python PATH``) and ``pylossless``
   (``--pylossless-python PATH``): run by the interpreter of their own
   environment (they pin dependencies this project's venv does not have); skipped,
@@ -111,8 +114,9 @@ WORKERS = {"kernels": run_kernels, "eegprep": run_eegprep, "pylossless": run_pyl
 
 
 def timed(command: list[str], cpu: int, cwd: Path) -> tuple[float, float]:
-    """Run ``command`` pinned to core ``cpu`` with one thread; its wall and CPU seconds."""
-    env = {**os.environ, **ONE_THREAD, "PYTHONPATH": str(ROOT)}
+    """Run ``command`` in ``cwd`` (also its PYTHONPATH) pinned to core ``cpu`` with one thread; its wall and
+    CPU seconds."""
+    env = {**os.environ, **ONE_THREAD, "PYTHONPATH": str(cwd)}
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run(["taskset", "-c", str(cpu), *command], check=True, cwd=cwd, env=env,
@@ -133,6 +137,7 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=15.0, help="length of a simulated recording")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--cpu", type=int, default=0, help="the core every contender is pinned to")
+    parser.add_argument("--baseline", type=Path, help="another checkout of neuroadapt to time as well")
     parser.add_argument("--eegprep-python", type=Path, help="python of an environment with eegprep installed")
     parser.add_argument("--pylossless-python", type=Path, help="python of an environment with pylossless installed")
     parser.add_argument("--json", type=Path, help="also write the runs and the summary here")
@@ -153,6 +158,12 @@ def main() -> None:
     out = Path(tempfile.mkdtemp(prefix="bench_peers_"))
     neuroadapt = [sys.executable, "-m", "pipeline.cli", "clean", str(args.fif), "--out", str(out)]
     contenders: dict[str, list[str]] = {"neuroadapt": neuroadapt}
+    folders = {name: ROOT for name in ("neuroadapt", "kernels", "eegprep", "pylossless")}
+    if args.baseline is not None:
+        baseline_out = Path(tempfile.mkdtemp(prefix="bench_peers_baseline_"))
+        contenders["baseline"] = [sys.executable, "-m", "pipeline.cli", "clean", str(args.fif), "--out",
+                                  str(baseline_out)]
+        folders["baseline"] = args.baseline.resolve()
     for name, python in (("eegprep", args.eegprep_python), ("pylossless", args.pylossless_python)):
         if python is None:
             print(f"{name}: not installed here (it needs its own environment); pass --{name}-python PATH to time it")
@@ -167,7 +178,7 @@ def main() -> None:
                            "--n-components", str(qc["ica"]["n_components"])]
             else:
                 command = contenders[name]
-            wall, cpu = timed(command, args.cpu, ROOT)
+            wall, cpu = timed(command, args.cpu, folders[name])
             runs[name].append((wall, cpu))
             print(f"repeat {repeat + 1}: {name:<11} wall {wall:7.1f} s  CPU {cpu:7.1f} s  "
                   f"(load average {os.getloadavg()[0]:.1f})", flush=True)
@@ -181,7 +192,7 @@ def main() -> None:
         cpu_ratio = statistics.median(cpus[name]) / statistics.median(cpus["kernels"])
         table[name] = {"wall_s": walls[name], "cpu_s": cpus[name], "wall_ratio": wall_ratio, "cpu_ratio": cpu_ratio}
         print(f"{name:<11}{summary(walls[name]):>26}{summary(cpus[name]):>26}{wall_ratio:>16.2f}{cpu_ratio:>15.2f}")
-    for name in ("eegprep", "pylossless"):
+    for name in ("baseline", "eegprep", "pylossless"):
         if name in runs:
             print(f"{name} / neuroadapt: wall {statistics.median(walls[name]) / statistics.median(walls['neuroadapt']):.2f}"
                   f", CPU {statistics.median(cpus[name]) / statistics.median(cpus['neuroadapt']):.2f}")
