@@ -13,9 +13,10 @@ table ``OUT/scaling.md`` are drawn from all that is stored.
   of the paper preset. The dataset is simulated once (the workflow's own
   ``simulate`` rule, on a manifest of all 14); each size is then a fresh
   Snakemake run, in its own folder, on a manifest that lists only its
-  participants (the same simulated files; the ``simulate:`` block is kept, so
-  the cleaning is still scored against the simulator's truth, and the
-  simulation, whose outputs exist, is not run again). Wall seconds end to end,
+  participants and its own derivatives folder (``--config derivatives=…``; the
+  same simulated files; the ``simulate:`` block is kept, so the cleaning is
+  still scored against the simulator's truth, and the simulation, whose outputs
+  exist, is not run again). Wall seconds end to end,
   and the jobs' summed seconds per rule from Snakemake's ``benchmark:`` records
   (``bench_workflow.py``'s table), each also per participant.
 
@@ -23,6 +24,7 @@ Usage::
 
     python benchmarks/bench_scaling.py --part clean --out /tmp/bench-scaling
     python benchmarks/bench_scaling.py --part workflow --cores 2 --out /tmp/bench-scaling
+    python benchmarks/bench_scaling.py --part workflow --dry-run --out /tmp/bench-scaling-plan  # plans only
 
 A flat cost per unit (the last columns) means a linear total; the fitted
 line's intercept is the fixed cost (start-up, group statistics).
@@ -74,39 +76,46 @@ def clean_part(out: Path, minutes: list[float], repeats: int, cpu: int) -> dict:
     return runs
 
 
-def write_manifest(path: Path, root: Path, derivatives: Path, n_participants: int) -> Path:
-    """The paper preset's manifest, with absolute dataset paths, listing its first ``n_participants``."""
+def write_manifest(path: Path, root: Path, n_participants: int) -> Path:
+    """The paper preset's manifest, its dataset at ``root`` (absolute), listing its first ``n_participants``."""
     from pipeline.simulate.dataset import dataset_manifest
     from pipeline.simulate.presets import PRESETS
 
     manifest = dataset_manifest(PRESETS["paper"], SEED)
     manifest["participants"] = manifest["participants"][:n_participants]
-    manifest["dataset"] = {"root": str(root), "derivatives": str(derivatives)}
+    manifest["dataset"] = {"root": str(root)}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(yaml.safe_dump(manifest, sort_keys=False))
     return path
 
 
-def snakemake(folder: Path, manifest: Path, cores: int, *targets: str) -> float:
-    """Run the workflow in ``folder``; its wall seconds."""
+def snakemake(folder: Path, manifest: Path, derivatives: Path, cores: int, *options: str) -> float:
+    """Run the workflow in ``folder``, writing into ``derivatives``; its wall seconds."""
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"), "--directory",
                     str(folder), "--cores", str(cores), "--keep-going", "--config", f"manifest={manifest}",
-                    *targets], check=True)
+                    f"derivatives={derivatives}", *options], check=True)
     return time.perf_counter() - start
 
 
-def workflow_part(out: Path, participants: list[int], cores: int) -> dict:
-    """The workflow on the first n participants of one simulated paper dataset, for each n."""
+def workflow_part(out: Path, participants: list[int], cores: int, dry_run: bool = False) -> dict:
+    """The workflow on the first n participants of one simulated paper dataset, for each n.
+
+    Each size writes its derivatives into its own folder (``--config derivatives=…``), so
+    every run starts from the same simulated files and nothing else; ``dry_run`` only plans
+    the runs (``snakemake -n``), to check the manifests.
+    """
     root = out / "simulated-paper"
-    full = write_manifest(out / "simulate" / "data_manifest.yaml", root, out / "simulate" / "derivatives",
-                          max(participants))
-    simulate_s = snakemake(out / "simulate", full, cores, "simulate")
+    extra = ("-n",) if dry_run else ()
+    full = write_manifest(out / "simulate" / "data_manifest.yaml", root, max(participants))
+    simulate_s = snakemake(out / "simulate", full, root / "derivatives", cores, *extra, "simulate")
     sizes = {}
     for n in participants:
         folder = out / f"workflow-{n:02d}"
-        manifest = write_manifest(folder / "data_manifest.yaml", root, folder / "derivatives", n)
-        wall = snakemake(folder, manifest, cores)
+        manifest = write_manifest(folder / "data_manifest.yaml", root, n)
+        wall = snakemake(folder, manifest, folder / "derivatives", cores, *extra)
+        if dry_run:
+            continue
         table = rule_table(folder)
         sizes[str(n)] = {"wall_s": wall, "job_s": float(table["total_s"].sum()),
                          "rules_s": table["total_s"].round(1).to_dict(),
@@ -195,12 +204,16 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2, help="repeats of each cleaning (interleaved)")
     parser.add_argument("--cpu", type=int, default=0, help="the core the cleanings are pinned to")
     parser.add_argument("--cores", type=int, default=2, help="Snakemake's --cores for the workflow part")
+    parser.add_argument("--dry-run", action="store_true", help="workflow part: only plan the runs (snakemake -n)")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     store = args.out / "scaling.json"
     results = json.loads(store.read_text()) if store.is_file() else {}
     if args.part == "clean":
         results["clean"] = clean_part(args.out, args.minutes, args.repeats, args.cpu)
+    elif args.part == "workflow" and args.dry_run:
+        workflow_part(args.out, args.participants, args.cores, dry_run=True)
+        return
     elif args.part == "workflow":
         results["workflow"] = workflow_part(args.out, args.participants, args.cores)
     store.write_text(json.dumps(results, indent=1))
