@@ -71,7 +71,10 @@ def clean_part(out: Path, minutes: list[float], repeats: int, cpu: int) -> dict:
             target = out / "clean" / f"{length:g}min"
             wall, cpu_s = timed([sys.executable, "-m", "pipeline.cli", "clean", str(fifs[length]), "--out",
                                  str(target)], cpu, ROOT)
-            runs[f"{length:g}"].append({"wall_s": wall, "cpu_s": cpu_s})
+            ica = json.loads(next(target.glob("*_qc.json")).read_text())["stages"]["ica"]
+            runs[f"{length:g}"].append({"wall_s": wall, "cpu_s": cpu_s, "ica_iterations": ica["n_iter"],
+                                        "ica_samples": ica["n_samples_fitted"],
+                                        "ica_components": ica["n_components"]})
             print(f"repeat {repeat + 1}: clean {length:g} min: wall {wall:.1f} s, CPU {cpu_s:.1f} s", flush=True)
     return runs
 
@@ -147,10 +150,14 @@ def report(out: Path, results: dict) -> None:
         wall = [statistics.median(r["wall_s"] for r in runs[m]) for m in minutes]
         cpu = [statistics.median(r["cpu_s"] for r in runs[m]) for m in minutes]
         slope, intercept = fit_line(x, cpu)
+        ica = [runs[m][0].get("ica_iterations", "?") for m in minutes], [runs[m][0].get("ica_samples", "?")
+                                                                            for m in minutes]
         lines += ["## neuroadapt clean, one core (median of the repeats)", "",
-                  "| minutes | wall s | CPU s | wall s / min | CPU s / min |", "|---:|---:|---:|---:|---:|"]
-        lines += [f"| {m:g} | {w:.1f} | {c:.1f} | {w / m:.2f} | {c / m:.2f} |" for m, w, c in zip(x, wall, cpu)]
-        lines += ["", f"CPU s = {slope:.2f} · minutes + {intercept:.1f} (least squares)", ""]
+                  "| minutes | wall s | CPU s | wall s / min | CPU s / min | ICA iterations | ICA samples |",
+                  "|---:|---:|---:|---:|---:|---:|---:|"]
+        lines += [f"| {m:g} | {w:.1f} | {c:.1f} | {w / m:.2f} | {c / m:.2f} | {i} | {k} |"
+                  for m, w, c, i, k in zip(x, wall, cpu, *ica)]
+        lines += ["", f"CPU s = {slope:.2f} · minutes {intercept:+.1f} (least squares)", ""]
         column = panels.index("clean")
         axes[0, column].plot(x, wall, "o-", label="wall")
         axes[0, column].plot(x, cpu, "s-", label="CPU")
@@ -174,7 +181,7 @@ def report(out: Path, results: dict) -> None:
                   "|---:|---:|---:|---:|---:|---:|"]
         lines += [f"| {k} | {w:.0f} | {j:.0f} | {w / k:.1f} | {j / k:.1f} | {sizes[c]['peak_rss_mb']:.0f} |"
                   for k, c, w, j in zip(n, counts, wall, jobs)]
-        lines += ["", f"wall s = {slope:.1f} · participants + {intercept:.0f} (least squares)", ""]
+        lines += ["", f"wall s = {slope:.1f} · participants {intercept:+.0f} (least squares)", ""]
         column = panels.index("workflow")
         axes[0, column].plot(n, wall, "o-", label="wall")
         axes[0, column].plot(n, jobs, "s-", label="summed job seconds")
