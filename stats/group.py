@@ -16,6 +16,9 @@ lacks a level (each listed with the reason), and writes:
     participant, condition, reason
 ``summary.md``
     the study's sentences with this data's numbers
+``summary.json``
+    the same results for the report, structured (:func:`structured_summary`): who was analysed and
+    who left out, each analysis's sentences and ANOVA rows, the first-to-last changes at the channel
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.behaviour import MEASURES
-from pipeline.io.atomic import atomic_path, write_tsv
+from pipeline.io.atomic import atomic_path, write_json, write_tsv
 from pipeline.parameters import Parameters
 from pipeline.preprocess.psd import SPECTRA_COLUMNS, band_power
 from pipeline.preprocess.segments import segment_names
@@ -38,7 +41,7 @@ from stats.anova import (ANOVA_COLUMNS, behaviour_anova, channel_anova, channel_
 from stats.checks import (BANDPOWER_LEVELS, BANDPOWER_VALUES, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES, SAMPLE_LEVELS,
                           SAMPLE_VALUES, check_levels, incomplete_units, read_table)
 from stats.posthoc import POSTHOC_COLUMNS, lsd_posthoc
-from stats.report import anova_paragraph, format_p
+from stats.report import anova_sentences, format_p
 
 logger = logging.getLogger(__name__)
 
@@ -169,7 +172,7 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
     Returns
     -------
     outputs : dict
-        ``{"anova", "posthoc", "descriptives", "excluded", "summary"}`` → paths.
+        ``{"anova", "posthoc", "descriptives", "excluded", "summary", "summary_json"}`` → paths.
     """
     segments = segment_names(params.epochs.n_segments)
     alpha = params.stats.alpha
@@ -192,13 +195,24 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
             behaviour.set_index(["participant", "condition"]).index.unique())]
 
     anovas, posthocs, paragraphs = [], [], {"behaviour": [], "channel": [], "topography": []}
+    analyses: list[dict] = []
 
     def record(section: str, analysis: str, condition: str, target: str, anova: pd.DataFrame,
                post: pd.DataFrame, intro: str, effects: Mapping[str, str], by_word: str) -> None:
         """Keep one analysis's ANOVA and post-hoc rows and its paper-style paragraph."""
         anovas.append(_keyed(anova, analysis, condition, target))
         posthocs.append(_keyed(post, analysis, condition, target))
-        paragraphs[section].append(anova_paragraph(intro, anova, effects, post, "time-segments", by_word, alpha))
+        effect_text, posthoc_text = anova_sentences(intro, anova, effects, post, "time-segments", by_word, alpha)
+        paragraphs[section].append(f"{effect_text} {posthoc_text}".rstrip())
+        analyses.append({"section": section, "analysis": analysis, "condition": condition, "target": target,
+                         "tested": True, "effects": effect_text, "posthoc": posthoc_text,
+                         "anova": _records(anova[list(ANOVA_COLUMNS)])})
+
+    def untested(section: str, analysis: str, condition: str, target: str, text: str) -> None:
+        """Say that an analysis was not run, and why."""
+        paragraphs[section].append(text)
+        analyses.append({"section": section, "analysis": analysis, "condition": condition, "target": target,
+                         "tested": False, "effects": text, "posthoc": "", "anova": []})
 
     bands_text = f"{len(params.bands)} (power bands) x {len(segments)} (time-segments)"
     for condition in sorted(bandpower["condition"].unique()):
@@ -206,7 +220,8 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
         at_channel = bandpower[(bandpower["condition"] == condition) & (bandpower["channel"] == params.channel)]
         n = at_channel["participant"].nunique()
         if n < MIN_ANOVA_PARTICIPANTS:
-            paragraphs["channel"].append(f"{words}: {_too_few(n)} with complete data; no test.")
+            untested("channel", "channel", condition, params.channel,
+                     f"{words}: {_too_few(n)} with complete data; no test.")
             continue
         for analysis, anova, post, intro in (
             ("channel", channel_anova(bandpower, condition, params.channel),
@@ -236,7 +251,8 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
                        f"x {len(segments)} (time-segments) for the {words} condition ({pairs['unit'].nunique()} "
                        f"samples per third, from {n} participants).", _SEGMENT_EFFECT, "")
             if n < MIN_ANOVA_PARTICIPANTS:
-                paragraphs["behaviour"].append(f"{measure}, {words}: {_too_few(n)}; no test.")
+                untested("behaviour", "behaviour_participants", condition, measure,
+                         f"{measure}, {words}: {_too_few(n)}; no test.")
                 continue
             record("behaviour", "behaviour_participants", condition, measure,
                    behaviour_anova(behaviour, condition, measure), lsd_posthoc(rows, "value", "segment", "participant"),
@@ -263,7 +279,42 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
     summary = _summary(bandpower, excluded_table, descriptives, posthoc_table, paragraphs, params, samples is not None)
     with atomic_path(outputs["summary"]) as tmp:
         tmp.write_text(summary)
+    outputs["summary_json"] = out_dir / "summary.json"
+    write_json(outputs["summary_json"], structured_summary(bandpower, behaviour, excluded_table, descriptives,
+                                                           posthoc_table, analyses, params))
     return outputs
+
+
+def _records(frame: pd.DataFrame) -> list[dict]:
+    """Rows as JSON-ready dicts, missing values as None."""
+    return [{key: (None if isinstance(value, float) and not np.isfinite(value) else
+                   value.item() if isinstance(value, np.generic) else value) for key, value in row.items()}
+            for row in frame.to_dict(orient="records")]
+
+
+def _participants(frame: pd.DataFrame) -> dict[str, list[str]]:
+    return {condition: sorted(rows["participant"].unique()) for condition, rows in frame.groupby("condition")}
+
+
+def structured_summary(bandpower: pd.DataFrame, behaviour: pd.DataFrame, excluded: pd.DataFrame,
+                       descriptives: pd.DataFrame, posthoc: pd.DataFrame, analyses: list[dict],
+                       params: Parameters) -> dict:
+    """The group results as data (``summary.json``), what the report shows.
+
+    Returns
+    -------
+    dict
+        ``channel, alpha, segments``; ``participants: {eeg, behaviour: {condition: [ids]}}`` (those
+        analysed); ``excluded: [{participant, condition, reason}]``; ``analyses: [{section, analysis,
+        condition, target, tested, effects, posthoc, anova}]`` (``effects`` and ``posthoc`` are the
+        study's sentences, ``anova`` the ANOVA rows); ``changes: [{condition, band, first, last,
+        mean_first, mean_last, change_db, p_lsd, significant}]`` (the channel's power from the first
+        to the last third).
+    """
+    return {"channel": params.channel, "alpha": params.stats.alpha, "segments": segment_names(params.epochs.n_segments),
+            "participants": {"eeg": _participants(bandpower[bandpower["channel"] == params.channel]),
+                             "behaviour": _participants(behaviour)},
+            "excluded": _records(excluded), "analyses": analyses, "changes": change_rows(descriptives, posthoc, params)}
 
 
 def _ordered(frames: list[pd.DataFrame], columns: Iterable[str]) -> pd.DataFrame:
@@ -271,19 +322,33 @@ def _ordered(frames: list[pd.DataFrame], columns: Iterable[str]) -> pd.DataFrame
     return pd.concat(frames, ignore_index=True)[columns] if frames else pd.DataFrame(columns=columns)
 
 
-def _changes(descriptives: pd.DataFrame, posthoc: pd.DataFrame, params: Parameters) -> list[str]:
-    """One line per condition × band: how power at the channel moved from the first to the last third."""
+def change_rows(descriptives: pd.DataFrame, posthoc: pd.DataFrame, params: Parameters) -> list[dict]:
+    """Per condition × band: the channel's mean power in the first and last third, the change and its LSD test."""
     segments = segment_names(params.epochs.n_segments)
     first, last = segments[0], segments[-1]
     means = descriptives[descriptives["analysis"] == "channel"].set_index(["condition", "target", "segment"])["mean"]
     tests = posthoc[posthoc["analysis"] == "channel"].set_index(["condition", "by", "A", "B"])["p_lsd"]
-    lines = []
+    rows = []
     for condition, band in sorted({(c, b) for c, b, _ in means.index}):
-        change = means[condition, band, last] - means[condition, band, first]
-        p = tests.get((condition, band, first, last), float("nan"))
-        verdict = ("fell" if change < 0 else "rose") if p < params.stats.alpha else "no significant change"
-        lines.append(f"- {_CONDITION_WORDS.get(condition, condition)}, {band}: {first} {means[condition, band, first]:.2f} "
-                     f"→ {last} {means[condition, band, last]:.2f} dB ({change:+.2f} dB, LSD {format_p(p)}): {verdict}")
+        p = float(tests.get((condition, band, first, last), float("nan")))
+        rows.append({"condition": condition, "band": band, "first": first, "last": last,
+                     "mean_first": float(means[condition, band, first]),
+                     "mean_last": float(means[condition, band, last]),
+                     "change_db": float(means[condition, band, last] - means[condition, band, first]),
+                     "p_lsd": p if np.isfinite(p) else None, "significant": bool(p < params.stats.alpha)})
+    return rows
+
+
+def _changes(descriptives: pd.DataFrame, posthoc: pd.DataFrame, params: Parameters) -> list[str]:
+    """One line per condition × band: how power at the channel moved from the first to the last third."""
+    lines = []
+    for row in change_rows(descriptives, posthoc, params):
+        change = row["change_db"]
+        verdict = ("fell" if change < 0 else "rose") if row["significant"] else "no significant change"
+        lines.append(f"- {_CONDITION_WORDS.get(row['condition'], row['condition'])}, {row['band']}: "
+                     f"{row['first']} {row['mean_first']:.2f} → {row['last']} {row['mean_last']:.2f} dB "
+                     f"({change:+.2f} dB, LSD {format_p(float('nan') if row['p_lsd'] is None else row['p_lsd'])}): "
+                     f"{verdict}")
     return lines
 
 

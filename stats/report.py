@@ -76,9 +76,9 @@ def posthoc_clause(rows: pd.DataFrame, alpha: float) -> str:
     return ", and ".join(parts)
 
 
-def anova_paragraph(intro: str, anova: pd.DataFrame, effect_names: Mapping[str, str], posthoc: pd.DataFrame,
-                    factor_name: str, by_suffix: str, alpha: float) -> str:
-    """One paragraph: the ANOVA's effects, then the LSD post-hoc tests per family.
+def anova_sentences(intro: str, anova: pd.DataFrame, effect_names: Mapping[str, str], posthoc: pd.DataFrame,
+                    factor_name: str, by_suffix: str, alpha: float) -> tuple[str, str]:
+    """One analysis in two sentences: the ANOVA's effects, then the LSD post-hoc tests per family.
 
     Parameters
     ----------
@@ -100,15 +100,25 @@ def anova_paragraph(intro: str, anova: pd.DataFrame, effect_names: Mapping[str, 
         when there is one family.
     alpha : float
         Significance level.
+
+    Returns
+    -------
+    effects, posthoc : str
+        The intro and ANOVA sentence; the post-hoc sentence (empty without post-hoc tests).
     """
     effects = anova.set_index("effect")
     clauses = [effect_clause(effects.loc[name], phrase, alpha) for name, phrase in effect_names.items()
                if name in effects.index]
-    text = f"{intro} There was {join_phrases(clauses)}."
     families = []
     for level, rows in posthoc.groupby("by", sort=False):
         clause = posthoc_clause(rows, alpha)
         families.append(f"{clause} for {level} {by_suffix}".rstrip() if by_suffix else clause)
-    if families:
-        text += f" LSD post-hoc tests on {factor_name} revealed " + "; ".join(families) + "."
-    return text
+    tests = f"LSD post-hoc tests on {factor_name} revealed " + "; ".join(families) + "." if families else ""
+    return f"{intro} There was {join_phrases(clauses)}.", tests
+
+
+def anova_paragraph(intro: str, anova: pd.DataFrame, effect_names: Mapping[str, str], posthoc: pd.DataFrame,
+                    factor_name: str, by_suffix: str, alpha: float) -> str:
+    """:func:`anova_sentences` as one paragraph."""
+    return " ".join(part for part in anova_sentences(intro, anova, effect_names, posthoc, factor_name, by_suffix,
+                                                     alpha) if part)

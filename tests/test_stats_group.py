@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import numpy as np
 import pandas as pd
 import pytest
@@ -72,6 +73,21 @@ def test_run_group_stats_writes_every_test_and_lists_who_was_left_out(group_file
     changes = [line for line in summary.splitlines() if "→ T3" in line]
     assert len(changes) == 2 * 4
     assert next(line for line in changes if line.startswith("- closed-loop, delta:")).endswith(": fell")
+
+    # The same results as data, for the report: its sentences are the summary's, its numbers the tables'.
+    structured = json.loads(outputs["summary_json"].read_text())
+    assert structured["channel"] == "Fz" and structured["segments"] == ["T1", "T2", "T3"]
+    assert "05" not in structured["participants"]["eeg"]["closedloop"]
+    assert len(structured["participants"]["eeg"]["closedloop"]) == 10
+    assert {"participant": "05", "condition": "all", "reason": "corrupted EEG"} in structured["excluded"]
+    channel = next(a for a in structured["analyses"] if a["analysis"] == "channel" and a["condition"] == "closedloop")
+    assert channel["effects"] in closed and channel["posthoc"] in closed and channel["posthoc"].startswith("LSD")
+    segment = next(row for row in channel["anova"] if row["effect"] == "segment")
+    assert segment["df2"] == fz.loc[("closedloop", "segment"), "df2"]
+    assert segment["F"] == pytest.approx(fz.loc[("closedloop", "segment"), "F"])
+    fall = next(c for c in structured["changes"] if c["condition"] == "closedloop" and c["band"] == "delta")
+    assert fall["significant"] and fall["change_db"] < 0
+    assert f"{fall['change_db']:+.2f} dB" in next(line for line in changes if line.startswith("- closed-loop, delta:"))
 
 
 def test_group_stats_refuses_a_table_that_lost_a_band(group_files, tmp_path):
