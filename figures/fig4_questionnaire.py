@@ -93,10 +93,16 @@ def plot_questionnaire(questionnaire: pd.DataFrame,
     -------
     drawn : DrawnFigure
         With data ``"answers"`` (question, answer, count, percent) and
-        ``"ratings"`` (item, condition, mean, sd, n).
+        ``"ratings"`` (item, condition, mean, sd, n, and the SD bar's ``sd_low``,
+        ``sd_high``, clipped to the scale).
     """
     answers = answer_shares(questionnaire)
     ratings = rating_summary(questionnaire, conditions)
+    low, high = LIKERT_RANGE
+    # SD bars end at the scale's ends: a rating cannot lie outside 1-5.
+    ratings["sd_low"] = np.minimum(ratings["sd"], ratings["mean"] - low)
+    ratings["sd_high"] = np.minimum(ratings["sd"], high - ratings["mean"])
+    n_answers = answers.groupby("question")["count"].sum()
     figure = Figure(figsize=(11, 4), layout="constrained")
     ax_a, ax_b = figure.subplots(1, 2, width_ratios=(1, 1.6))
 
@@ -104,21 +110,28 @@ def plot_questionnaire(questionnaire: pd.DataFrame,
     positions = np.arange(len(QUESTIONS))[::-1]
     ax_a.barh(positions, yes, color="#55a868", label="Yes")
     ax_a.barh(positions, 100 - yes, left=yes, color="#c44e52", label="No")
-    ax_a.set_yticks(positions, list(QUESTIONS.values()))
+    ax_a.set_yticks(positions, [f"{text}\n(n = {n_answers.get(q, 0)})" for q, text in QUESTIONS.items()])
     ax_a.set_xlim(0, 100)
     ax_a.set_xlabel("Participants (%)")
-    ax_a.legend(loc="lower right", fontsize=8)
+    ax_a.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncols=2, fontsize=8, frameon=False)
     panel_label(ax_a, "A")
 
     width = 0.8 / len(conditions)
     x = np.arange(len(RATING_ITEMS))
     for k, condition in enumerate(conditions):
         rows = ratings[ratings["condition"] == condition].set_index("item").reindex(list(RATING_ITEMS))
-        ax_b.bar(x + (k - (len(conditions) - 1) / 2) * width, rows["mean"], width, yerr=rows["sd"], capsize=3,
-                 color=CONDITION_COLORS.get(condition), label=condition_label(condition))
+        n = int(rows["n"].max()) if len(rows) else 0
+        ax_b.bar(x + (k - (len(conditions) - 1) / 2) * width, rows["mean"] - low, width, bottom=low,
+                 yerr=[rows["sd_low"], rows["sd_high"]], capsize=3, color=CONDITION_COLORS.get(condition),
+                 label=f"{condition_label(condition)} (n = {n})")
     ax_b.set_xticks(x, [item.capitalize() for item in RATING_ITEMS], rotation=20, fontsize=9)
-    ax_b.set_ylim(0, LIKERT_RANGE[1] + 0.9)
-    ax_b.set_ylabel("Rating (1–5, mean ± SD)")
-    ax_b.legend(fontsize=8, ncols=len(conditions))
+    ax_b.set_ylim(low, high)
+    ax_b.set_yticks(np.arange(low, high + 1))
+    ax_b.set_ylabel(f"Rating ({low}–{high}, mean ± SD)")
+    ax_b.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=len(conditions), fontsize=8, frameon=False)
     panel_label(ax_b, "B")
-    return DrawnFigure(figure, {"answers": answers, "ratings": ratings})
+    n_total = len(questionnaire)
+    caption = (f"Figure 4. Questionnaire of {n_total} participants. (A) Answers to the yes/no questions, % of those "
+               f"who answered (n per question). (B) Ratings on the {low}–{high} scale per condition, mean ± SD "
+               f"(SD bars end at the scale's ends), n per condition in the legend. Descriptive; no test.")
+    return DrawnFigure(figure, {"answers": answers, "ratings": ratings}, caption)

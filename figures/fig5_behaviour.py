@@ -32,6 +32,9 @@ def segment_means(behaviour: pd.DataFrame) -> pd.DataFrame:
     return summary.reset_index()
 
 
+#: Height of one bracket level, as a share of the tallest bar (with its SEM); a level holds a bracket and its stars.
+BRACKET_STEP = 0.14
+
 STAR_ANALYSIS = "behaviour_participants"
 """The post-hoc tests whose p-values give the stars: participant level (each participant's mean per
 third), not the study's samples-as-units test, whose p-values treat autocorrelated samples as
@@ -110,13 +113,23 @@ def plot_behaviour(behaviour: pd.DataFrame, posthoc: pd.DataFrame,
             ax.set_ylabel(measure_labels.get(measure, measure))
             ax.set_title(f"{condition_label(condition)}: {measure}", fontsize=10)
             top = float(np.nanmax(rows["mean"] + rows["sem"].fillna(0)))
-            step = 0.08 * top if top > 0 else 1.0
+            step = BRACKET_STEP * top if top > 0 else 1.0
             pairs = marks[(marks["condition"] == condition) & (marks["measure"] == measure)]
-            for k, pair in enumerate(pairs.itertuples()):
+            # Narrow brackets first, each a full step above the last: its stars sit on it, below the next.
+            pairs = pairs.assign(span=[abs(segments.index(r.b) - segments.index(r.a)) for r in pairs.itertuples()])
+            for k, pair in enumerate(pairs.sort_values(["span", "a"], kind="stable").itertuples()):
                 xa, xb = segments.index(pair.a), segments.index(pair.b)
-                y = top + step * (k + 1)
-                ax.plot([xa, xa, xb, xb], [y - step / 3, y, y, y - step / 3], color="black", lw=0.8)
-                ax.text((xa + xb) / 2, y, pair.stars, ha="center", va="bottom")
-            ax.set_ylim(0, top + step * (len(pairs) + 1.5))
+                y = top + step * (k + 0.5)
+                ax.plot([xa, xa, xb, xb], [y - step / 4, y, y, y - step / 4], color="black", lw=0.8)
+                ax.text((xa + xb) / 2, y + step * 0.02, pair.stars, ha="center", va="bottom", fontsize=9,
+                        gid=f"stars {pair.a}-{pair.b}")
+            ax.set_ylim(0, top + step * (len(pairs) + 0.5))
             panel_label(ax, next(letters))
-    return DrawnFigure(figure, {"bars": bars, "stars": marks})
+    n = int(bars["n"].max()) if len(bars) else 0
+    levels = ", ".join(f"{'*' * (k + 1)} p < {format(level, 'g').lstrip('0')}"
+                       for k, level in enumerate(params.star_levels))
+    caption = (f"Figure 5. {' and '.join(measure_labels.get(m, m) for m in measures)} per third of each session, "
+               f"mean ± SEM over n = {n} participants (each participant's mean per third). Brackets: LSD post-hoc "
+               f"tests (paired t-tests on the participants' means, df = n − 1, uncorrected for multiple "
+               f"comparisons, as the study) of the participant-level repeated-measures ANOVA; {levels}.")
+    return DrawnFigure(figure, {"bars": bars, "stars": marks}, caption)

@@ -33,6 +33,8 @@ from pipeline.talairach import anterior_cingulate_voxels, mni_to_talairach
 #: The three views: name, (horizontal, vertical) axes as indices of x, y, z.
 VIEWS: tuple[tuple[str, tuple[int, int]], ...] = (("Sagittal", (1, 2)), ("Coronal", (0, 2)), ("Axial", (0, 1)))
 _AXIS_NAMES = ("x (mm)", "y (mm)", "z (mm)")
+#: The ends of each Talairach axis (negative, positive), written at the edges of every view.
+ORIENTATION: tuple[tuple[str, str], ...] = (("L", "R"), ("P", "A"), ("I", "S"))
 #: Scalp points below this MNI z (mm) — the neck — are left out of the outline.
 SCALP_MIN_Z_MM = -80.0
 
@@ -52,10 +54,30 @@ def _outline(points: NDArray[np.float64], axes: tuple[int, int]) -> NDArray[np.f
     return plane[np.append(hull.vertices, hull.vertices[0])]
 
 
+def region_label(params: DipoleParams) -> str:
+    """How the legend names the anterior-cingulate region drawn."""
+    if params.acc_region == "box":
+        return (f"ACC box (|x| ≤ {params.acc_abs_x_mm:g}, y {params.acc_y_mm[0]:g}–{params.acc_y_mm[1]:g}, "
+                f"z {params.acc_z_mm[0]:g}–{params.acc_z_mm[1]:g} mm)")
+    areas = "/".join(str(a) for a in params.acc_brodmann_areas)
+    return f"ACC: Talairach atlas BA {areas} + {params.acc_gyrus}"
+
+
+def _draw_orientation(ax, axes: tuple[int, int]) -> None:
+    """The anatomical direction at each edge of a view (L/R, P/A, I/S)."""
+    h, v = axes
+    style = {"transform": ax.transAxes, "fontsize": 8, "color": "0.35", "fontweight": "bold"}
+    ax.text(0.02, 0.5, ORIENTATION[h][0], ha="left", va="center", gid="orientation", **style)
+    ax.text(0.98, 0.5, ORIENTATION[h][1], ha="right", va="center", gid="orientation", **style)
+    ax.text(0.5, 0.02, ORIENTATION[v][0], ha="center", va="bottom", gid="orientation", **style)
+    ax.text(0.5, 0.98, ORIENTATION[v][1], ha="center", va="top", gid="orientation", **style)
+
+
 def _draw_region(ax, params: DipoleParams, voxels: NDArray[np.float64] | None, axes: tuple[int, int]) -> None:
     """The anterior-cingulate region in one view: the box, or the outline of the atlas voxels' projection."""
     h, v = axes
     style = {"ls": "--", "lw": 0.8, "color": "tab:green"}
+    ax.plot([], [], label=region_label(params), **style)  # the legend's entry
     if voxels is None:
         box = np.array([[-params.acc_abs_x_mm, params.acc_abs_x_mm], list(params.acc_y_mm), list(params.acc_z_mm)])
         ax.add_patch(Rectangle((box[h, 0], box[v, 0]), np.ptp(box[h]), np.ptp(box[v]), fill=False, **style))
@@ -109,11 +131,20 @@ def plot_dipoles(dipoles: pd.DataFrame, params: DipoleParams | None = None) -> D
             ax.scatter(rows[coords[h]], rows[coords[v]], s=28, color=CONDITION_COLORS.get(condition),
                        edgecolor="black", lw=0.4, label=f"ACC, {condition_label(condition)}")
         ax.set_aspect("equal")
+        _draw_orientation(ax, (h, v))
         ax.set_title(title, fontsize=10)
         ax.set_xlabel(_AXIS_NAMES[h])
         ax.set_ylabel(_AXIS_NAMES[v])
         panel_label(ax, letter)
-    axes[-1].legend(fontsize=7, loc="lower right")
+    handles, labels = axes[0].get_legend_handles_labels()
+    figure.legend(handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize=8, frameon=False)
     figure.suptitle(f"Dipoles in the anterior cingulate (Talairach; RV ≤ {params.max_rv:.0%}): "
                     f"{len(acc)} of {len(acc) + len(other)}", fontsize=10)
-    return DrawnFigure(figure, {"acc": acc, "other": other})
+    n = acc.groupby("condition")["participant"].nunique() if len(acc) else pd.Series(dtype=int)
+    caption = (f"Figure 7. Equivalent dipoles of the kept independent components with residual variance ≤ "
+               f"{params.max_rv:.0%}, in Talairach space (mm; L/R, P/A, I/S: left/right, posterior/anterior, "
+               f"inferior/superior), on fsaverage's scalp and inner skull. Coloured: {len(acc)} dipoles in the "
+               f"anterior cingulate ({region_label(params)}; "
+               + (", ".join(f"{condition_label(c).lower()}: {int(n[c])} participants" for c in n.index) or "none")
+               + f"); grey: the {len(other)} others. Descriptive; no test.")
+    return DrawnFigure(figure, {"acc": acc, "other": other}, caption)

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from figures.output import DrawnFigure
 from figures.style import panel_label
@@ -33,47 +35,87 @@ def rl_table(rl_trials: Mapping[str, pd.DataFrame]) -> pd.DataFrame:
     return pd.concat(frames, ignore_index=True)[["participant", *columns]]
 
 
-def plot_learning(rl: pd.DataFrame, params: FigureParams | None = None) -> DrawnFigure:
-    """Figure 8: (A) actor cost, (B) critic cost over trials; (C) σ̄1 per participant.
+def representative(rl: pd.DataFrame, chosen: str | None = None) -> str:
+    """The participant shown first: ``chosen``, or the one whose σ̄1 course is nearest the group's mean course.
 
-    Costs are drawn per participant (thin) and as the mean over participants
-    per trial (bold).
+    Raises
+    ------
+    ValueError
+        If ``chosen`` has no trials in the table.
+    """
+    participants = sorted(rl["participant"].astype(str).unique())
+    if chosen is not None:
+        if chosen not in participants:
+            raise ValueError(f"figures.representative {chosen!r} has no closed-loop trials "
+                             f"(participants: {', '.join(participants)})")
+        return chosen
+    courses = rl.assign(participant=rl["participant"].astype(str)).pivot_table(
+        index="trial", columns="participant", values="action")
+    mean = courses.mean(axis=1)
+    distance = np.sqrt(courses.sub(mean, axis=0).pow(2).mean(axis=0))
+    return str(distance.idxmin())
+
+
+def _bounds(ax, bounds: tuple[float, float]) -> None:
+    for bound, name in zip(sorted(bounds), ("lower", "upper")):
+        ax.axhline(bound, color="grey", ls="--", lw=0.8)
+        ax.text(1.0, bound, f" {name} bound {bound:g}", transform=ax.get_yaxis_transform(), fontsize=7,
+                va="center", ha="left", color="0.3", gid=f"bound {name}")
+
+
+def plot_learning(rl: pd.DataFrame, params: FigureParams | None = None) -> DrawnFigure:
+    """Figure 8: a representative participant's (A) actor cost, (B) critic cost, (C) σ̄1 over the trials;
+    then the group's (D–F): every participant (thin) and the mean over participants per trial (bold).
 
     Parameters
     ----------
     rl : DataFrame
         ``participant, trial, action, actor_loss, critic_loss``.
     params : FigureParams | None
-        The σ̄1 bounds drawn in panel C; defaults when None.
+        The σ̄1 bounds drawn in panels C and F and the representative participant; defaults when None.
 
     Returns
     -------
     drawn : DrawnFigure
-        Data ``"costs"`` (trial, actor_loss, critic_loss: the means drawn bold)
-        and ``"actions"`` (participant, trial, action).
+        Data ``"representative"`` (its trial, action, actor_loss, critic_loss), ``"costs"``
+        (trial, actor_loss, critic_loss: the group means drawn bold) and ``"actions"``
+        (participant, trial, action).
     """
     params = params or FigureParams()
-    rl = rl.sort_values(["participant", "trial"])
-    costs = rl.groupby("trial", as_index=False)[["actor_loss", "critic_loss"]].mean()
+    rl = rl.assign(participant=rl["participant"].astype(str)).sort_values(["participant", "trial"])
+    chosen = representative(rl, params.representative)
+    one = rl[rl["participant"] == chosen][["trial", "action", "actor_loss", "critic_loss"]].reset_index(drop=True)
+    means = rl.groupby("trial", as_index=False)[["actor_loss", "critic_loss", "action"]].mean()
     actions = rl[["participant", "trial", "action"]].reset_index(drop=True)
+    n = rl["participant"].nunique()
 
-    figure = Figure(figsize=(13, 3.6), layout="constrained")
-    axes = figure.subplots(1, 3)
-    for ax, (column, label), letter in zip(axes, _COSTS, "AB"):
+    figure = Figure(figsize=(13, 6.4), layout="constrained")
+    axes = figure.subplots(2, 3)
+    columns = (*_COSTS, ("action", "σ̄1 set by CC-DDPG"))
+    for col, (column, label) in enumerate(columns):
+        ax = axes[0, col]
+        ax.plot(one["trial"], one[column], color="black", lw=1.4, gid=f"representative {column}")
+        ax.set_title(f"sub-{chosen}: {label.lower() if col < 2 else label}", fontsize=10)
+        ax = axes[1, col]
         for _, rows in rl.groupby("participant"):
             ax.plot(rows["trial"], rows[column], color="0.75", lw=0.6)
-        ax.plot(costs["trial"], costs[column], color="black", lw=1.6, label="mean over participants")
+        ax.plot(means["trial"], means[column], color="black", lw=1.6, gid=f"mean {column}")
+        ax.set_title(f"Group (n = {n}): each (grey), mean (black)", fontsize=10)
+    for ax, letter in zip(axes.ravel(), "ABCDEF"):
         ax.set_xlabel("Trial")
-        ax.set_ylabel(label)
-        ax.legend(fontsize=8)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
         panel_label(ax, letter)
-    ax = axes[2]
-    for participant, rows in actions.groupby("participant"):
-        ax.plot(rows["trial"], rows["action"], lw=0.9, label=str(participant))
-    for bound in params.action_bounds:
-        ax.axhline(bound, color="grey", ls="--", lw=0.8)
-    ax.set_xlabel("Trial")
-    ax.set_ylabel("σ̄1 set by CC-DDPG")
-    ax.legend(fontsize=6, ncols=2, title="participant", title_fontsize=7)
-    panel_label(ax, "C")
-    return DrawnFigure(figure, {"costs": costs, "actions": actions})
+    for row in range(2):
+        axes[row, 0].set_ylabel(_COSTS[0][1])
+        axes[row, 1].set_ylabel(_COSTS[1][1])
+        axes[row, 2].set_ylabel("σ̄1")
+        _bounds(axes[row, 2], params.action_bounds)
+    representative_rule = ("chosen in the parameters" if params.representative is not None
+                           else "the participant whose σ̄1 course is nearest the group's mean")
+    caption = (f"Figure 8. The CC-DDPG agent over the closed-loop trials. (A–C) A representative participant "
+               f"(sub-{chosen}, {representative_rule}): actor cost, critic cost and the σ̄1 the agent set, with the "
+               f"bounds {params.action_bounds[0]:g} and {params.action_bounds[1]:g} of the range approaching the "
+               f"singularity. (D–F) All n = {n} participants (grey) and their mean per trial (black). Costs as the "
+               f"agent logged them (a.u.); σ̄1 dimensionless. Descriptive; no test.")
+    return DrawnFigure(figure, {"representative": one, "costs": means[["trial", "actor_loss", "critic_loss"]],
+                                "actions": actions}, caption)

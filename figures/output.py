@@ -24,13 +24,20 @@ class DrawnFigure:
         Each panel's numbers as a tidy table, e.g. ``"bars"`` with the height
         and error of every bar, so a reader (or a test) can check the figure
         against the tables it was drawn from.
+    caption : str
+        What the figure shows: the test, its correction, the units and n.
     """
 
     figure: Figure
     data: dict[str, pd.DataFrame] = field(default_factory=dict)
+    caption: str = ""
 
 
-def save_figure(figure: Figure, stem: str | os.PathLike, dpi: int = 150) -> list[Path]:
+#: Where a caption is kept in each format's metadata (the report reads the PNG's).
+CAPTION_METADATA = {".png": "Description", ".pdf": "Subject"}
+
+
+def save_figure(figure: Figure, stem: str | os.PathLike, dpi: int = 150, caption: str = "") -> list[Path]:
     """Write ``<stem>.png`` and ``<stem>.pdf``, each whole or not at all.
 
     Parameters
@@ -41,6 +48,8 @@ def save_figure(figure: Figure, stem: str | os.PathLike, dpi: int = 150) -> list
         Output path without suffix (e.g. ``figures/fig5``).
     dpi : int
         Resolution of the PNG.
+    caption : str
+        Stored in the files' metadata (PNG ``Description``, PDF ``Subject``).
 
     Returns
     -------
@@ -52,6 +61,7 @@ def save_figure(figure: Figure, stem: str | os.PathLike, dpi: int = 150) -> list
     for suffix in (".png", ".pdf"):
         path = stem.with_name(stem.name + suffix)
         with atomic_path(path) as tmp:
-            figure.savefig(tmp, format=suffix[1:], dpi=dpi, bbox_inches="tight")
+            figure.savefig(tmp, format=suffix[1:], dpi=dpi, bbox_inches="tight",
+                           metadata={CAPTION_METADATA[suffix]: caption} if caption else None)
         paths.append(path)
     return paths

@@ -10,7 +10,7 @@ from pathlib import Path
 from figures import tables
 from figures.fig4_questionnaire import plot_questionnaire
 from figures.fig5_behaviour import behaviour_comparisons, plot_behaviour
-from figures.fig6_bandpower import plot_bandpower
+from figures.fig6_bandpower import channel_comparisons, plot_bandpower
 from figures.fig7_dipoles import plot_dipoles
 from figures.fig8_learning import plot_learning
 from figures.output import DrawnFigure, save_figure
@@ -38,7 +38,7 @@ def run_figures(out_dir: PathLike, *, questionnaire: PathLike | None = None, beh
         ``group/behaviour.tsv`` and the behaviour post-hoc table
         (``condition, measure, a, b, p``) → figure 5 (both needed).
     bandpower : path-like | None
-        ``group/bandpower.tsv`` → figure 6.
+        ``group/bandpower.tsv`` → figure 6 (its stars from ``posthoc`` when given).
     dipoles : path-like | None
         ``group/dipoles.tsv`` → figure 7.
     rl : path-like | None
@@ -66,8 +66,10 @@ def run_figures(out_dir: PathLike, *, questionnaire: PathLike | None = None, beh
                                             behaviour_comparisons(read(posthoc, tables.POSTHOC_COLUMNS)),
                                             params=params.figures)))
     if bandpower is not None:
-        jobs.append(("fig6", bandpower, lambda: plot_bandpower(read(bandpower, tables.BANDPOWER_COLUMNS),
-                                                               list(params.bands), params.channel)))
+        jobs.append(("fig6", bandpower, lambda: plot_bandpower(
+            read(bandpower, tables.BANDPOWER_COLUMNS), list(params.bands), params.channel,
+            None if posthoc is None else channel_comparisons(read(posthoc, (*tables.POSTHOC_COLUMNS, "by"))),
+            params.figures)))
     if dipoles is not None:
         jobs.append(("fig7", dipoles, lambda: plot_dipoles(read(dipoles, tables.DIPOLE_COLUMNS), params.dipoles)))
     if rl is not None:
@@ -81,6 +83,6 @@ def run_figures(out_dir: PathLike, *, questionnaire: PathLike | None = None, beh
             drawn = draw()
         except (ValueError, KeyError) as err:  # a table read fine but holds values the figure cannot draw
             raise InputError(path, f"cannot draw {name} from this table: {err}") from err
-        written[name] = save_figure(drawn.figure, out_dir / name, dpi=params.figures.dpi)
+        written[name] = save_figure(drawn.figure, out_dir / name, dpi=params.figures.dpi, caption=drawn.caption)
         logger.info("%s: %s", name, ", ".join(map(str, written[name])))
     return written

@@ -22,7 +22,7 @@ def montage_info(ch_names: tuple[str, ...]) -> mne.Info:
 
 
 def plot_values_topomap(values: pd.Series | Sequence[float], ax: Axes, *, info: mne.Info | None = None,
-                        vlim: tuple[float, float] | None = None, cmap: str = "RdBu_r"):
+                        vlim: tuple[float, float] | None = None, cmap: str = "RdBu_r", mark: Sequence[str] = ()):
     """Draw one value per channel as a scalp map.
 
     Parameters
@@ -38,6 +38,8 @@ def plot_values_topomap(values: pd.Series | Sequence[float], ax: Axes, *, info: 
         Colour limits; symmetric about zero around the largest magnitude when None.
     cmap : str
         Colour map.
+    mark : sequence of str
+        Channels drawn as a white circle (e.g. the channel of the box plots).
 
     Returns
     -------
@@ -52,6 +54,9 @@ def plot_values_topomap(values: pd.Series | Sequence[float], ax: Axes, *, info: 
     if vlim is None:
         extent = float(np.nanmax(np.abs(data))) or 1.0
         vlim = (-extent, extent)
+    mask = np.isin(info["ch_names"], list(mark)) if mark else None
     image, _ = mne.viz.plot_topomap(data, info, axes=ax, show=False, vlim=vlim, cmap=cmap, contours=4,
-                                    sensors=True)
+                                    sensors=True, mask=mask,
+                                    mask_params={"marker": "o", "markerfacecolor": "white", "markeredgecolor": "black",
+                                                 "markersize": 6})
     return image

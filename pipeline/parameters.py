@@ -381,6 +381,9 @@ class FigureParams:
     """p below these draws one, two, three stars (the study's figure 5 and 6 captions)."""
     action_bounds: tuple[float, float] = (0.35, 0.45)
     """Bounds of σ̄1 drawn in figure 8 (the study's range approaching the singularity)."""
+    representative: str | None = None
+    """The participant figure 8 shows first, as the study shows one participant before the group;
+    None: the one whose σ̄1 course over the trials is nearest (RMS) the group's mean course."""
     dpi: Annotated[int, Gt(0)] = 150
     """Resolution of the PNG files."""
 

@@ -32,11 +32,19 @@ def behaviour(rng: np.random.Generator) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+#: The channel post-hoc tests' p-values that :func:`posthoc` makes significant: (condition, band, A, B) → p.
+CHANNEL_P = {("closedloop", "delta", "T1", "T3"): 0.001, ("closedloop", "theta", "T1", "T2"): 0.02,
+             ("closedloop", "theta", "T1", "T3"): 0.004}
+
+
 def posthoc() -> pd.DataFrame:
-    """Post-hoc tests in the layout of ``group/stats/posthoc.tsv``."""
-    rows = [{"analysis": "behaviour_participants", "condition": c, "target": m, "A": a, "B": b, "p_lsd": p}
+    """Post-hoc tests in the layout of ``group/stats/posthoc.tsv``: behaviour, then the channel's per band."""
+    pairs = (("T1", "T2"), ("T1", "T3"), ("T2", "T3"))
+    rows = [{"analysis": "behaviour_participants", "condition": c, "target": m, "by": "", "A": a, "B": b, "p_lsd": p}
             for c in CONDITIONS for m in ("force", "acceleration")
-            for (a, b), p in ((("T1", "T2"), 0.0001), (("T1", "T3"), 0.003), (("T2", "T3"), 0.4))]
+            for (a, b), p in zip(pairs, (0.0001, 0.003, 0.4))]
+    rows += [{"analysis": "channel", "condition": c, "target": "Fz", "by": band, "A": a, "B": b,
+              "p_lsd": CHANNEL_P.get((c, band, a, b), 0.5)} for c in CONDITIONS for band in BANDS for a, b in pairs]
     return pd.DataFrame(rows)
 
 

@@ -28,7 +28,9 @@ def rng():
 
 
 def _bar_heights(ax) -> list[float]:
-    return [patch.get_height() for patch in ax.patches if isinstance(patch, matplotlib.patches.Rectangle)]
+    """Where each bar ends (its bottom plus its height: figure 4's bars start at the scale's 1)."""
+    return [patch.get_y() + patch.get_height() for patch in ax.patches
+            if isinstance(patch, matplotlib.patches.Rectangle)]
 
 
 def test_stars_follow_the_study_levels():
@@ -147,7 +149,7 @@ def test_fig8_costs_and_actions_come_from_the_rl_table(rng):
     drawn = plot_learning(rl)
     costs = drawn.data["costs"].set_index("trial")
     assert costs.loc[1, "actor_loss"] == pytest.approx(rl.query("trial == 1")["actor_loss"].mean())
-    mean_line = drawn.figure.axes[0].lines[-1]
+    mean_line = drawn.figure.axes[3].lines[-1]  # the group's panel D
     assert np.allclose(mean_line.get_ydata(), costs["actor_loss"])
 
     row = (rl["participant"] == "03") & (rl["trial"] == 5)
@@ -156,7 +158,7 @@ def test_fig8_costs_and_actions_come_from_the_rl_table(rng):
     redrawn = plot_learning(rl)
     assert redrawn.data["costs"].set_index("trial").loc[5, "critic_loss"] == pytest.approx(
         costs.loc[5, "critic_loss"] + (100.0 - old) / 4)  # one of four participants
-    assert np.allclose(redrawn.figure.axes[1].lines[-1].get_ydata(), redrawn.data["costs"]["critic_loss"])
+    assert np.allclose(redrawn.figure.axes[4].lines[-1].get_ydata(), redrawn.data["costs"]["critic_loss"])
     actions = redrawn.data["actions"].set_index(["participant", "trial"])["action"]
     assert actions["03", 5] == pytest.approx(0.449)
 
