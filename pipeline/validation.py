@@ -10,7 +10,7 @@ section, one verdict per stage:
   rejected with an eye label, or the blinks inside the stretches ASR's
   rejection removed), the anterior-cingulate component kept, ASR leaving the
   clean stretches it keeps untouched
-  and shrinking EMG (each recording's ``qc["validation"]``, pooled); how
+  and shrinking EMG (each recording's ``score`` stage record, pooled); how
   much ASR changed the planted conflict responses is reported beside it
   (``response_correlation_min``), without a verdict;
 - dipoles: the kept component that matches the planted cingulate source
@@ -78,11 +78,11 @@ def score_screening(manifest: Manifest, screen_files: Iterable[str | PathLike]) 
             "passed": bool((table["corrupted"] == table["excluded"]).all())}
 
 
-def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
-    """Pool the per-recording cleaning scores (``qc["validation"]``) into the issue's criteria."""
+def score_cleaning_runs(score_files: Iterable[str | PathLike]) -> dict:
+    """Pool the per-recording cleaning scores (the ``score`` stage's records) into the issue's criteria."""
     planted = found = hits = 0
     blinks, blinks_by_asr, conflicts, correlations, responses, emg = [], [], [], [], [], []
-    for path in qc_files:
+    for path in score_files:
         scores = _read_json(path).get("validation")
         if not scores:
             continue
@@ -120,11 +120,11 @@ def score_cleaning_runs(qc_files: Iterable[str | PathLike]) -> dict:
     }
 
 
-def score_dipoles(manifest: Manifest, qc_files: Iterable[str | PathLike], dipoles_tsv: str | PathLike) -> dict:
+def score_dipoles(manifest: Manifest, score_files: Iterable[str | PathLike], dipoles_tsv: str | PathLike) -> dict:
     """Distance of each cingulate component's dipole from the planted source, and its ACC flag."""
     dipoles = pd.read_csv(dipoles_tsv, sep="\t", dtype={"participant": str})
     rows = []
-    for path in qc_files:
+    for path in score_files:
         scores = _read_json(path).get("validation") or {}
         conflict = scores.get("conflict")
         participant, role = names_from_path(path)
@@ -179,7 +179,7 @@ def score_effects(posthoc_tsv: str | PathLike, params: Parameters) -> dict:
     return {"bands": verdicts, "statement": statement, "passed": all(closed) and not any(opened)}
 
 
-def run_validation(manifest: Manifest, qc_files: Iterable[str | PathLike], screen_files: Iterable[str | PathLike],
+def run_validation(manifest: Manifest, score_files: Iterable[str | PathLike], screen_files: Iterable[str | PathLike],
                    dipoles_tsv: str | PathLike, posthoc_tsv: str | PathLike, out_json: str | PathLike,
                    params: Parameters) -> dict:
     """Write ``group/validation.json``: every stage scored against the simulator's ground truth.
@@ -188,8 +188,8 @@ def run_validation(manifest: Manifest, qc_files: Iterable[str | PathLike], scree
     ----------
     manifest : Manifest
         A manifest of a simulated dataset (``simulate:`` block), which locates the truth.
-    qc_files, screen_files : iterable of path-like
-        The cleaning QC records (with their ``validation`` scores) and the screening records.
+    score_files, screen_files : iterable of path-like
+        The ``score`` stage's records (``{"validation": …}``) and the screening records.
     dipoles_tsv, posthoc_tsv : path-like
         ``group/dipoles.tsv`` and ``group/stats/posthoc.tsv``.
     out_json : path-like
@@ -197,9 +197,10 @@ def run_validation(manifest: Manifest, qc_files: Iterable[str | PathLike], scree
     params : Parameters
         The run's parameters.
     """
-    qc_files = [Path(p) for p in qc_files]
-    record = {"screening": score_screening(manifest, screen_files), "cleaning": score_cleaning_runs(qc_files),
-              "dipoles": score_dipoles(manifest, qc_files, dipoles_tsv), "effects": score_effects(posthoc_tsv, params)}
+    score_files = [Path(p) for p in score_files]
+    record = {"screening": score_screening(manifest, screen_files), "cleaning": score_cleaning_runs(score_files),
+              "dipoles": score_dipoles(manifest, score_files, dipoles_tsv),
+              "effects": score_effects(posthoc_tsv, params)}
     logger.info("validation: %s", {name: part.get("passed") for name, part in record.items()})
     write_json(out_json, record)
     return record

@@ -252,9 +252,19 @@ def test_run_clean_stage_writes_outputs(tmp_path):
     raw.save(src, verbose="error")
     out = tmp_path / "derivatives"
     paths = run_clean_stage(src, out / "x_desc-clean_eeg.fif", out / "x_ica.fif", out / "x_qc.json",
-                            replace(Parameters(), adjust=replace(Parameters().adjust, epoch_s=4.0)))
+                            replace(Parameters(), adjust=replace(Parameters().adjust, epoch_s=4.0)),
+                            filt_fif=out / "x_desc-filt_eeg.fif", asr_fif=out / "x_desc-asr_eeg.fif")
     assert all(p.is_file() for p in paths.values())
-    assert sorted(p.name for p in out.iterdir()) == ["x_desc-clean_eeg.fif", "x_ica.fif", "x_qc.json"]
-    assert json.loads(paths["qc"].read_text())["parameters"]["adjust"]["epoch_s"] == 4.0
+    assert sorted(p.name for p in out.iterdir()) == ["x_desc-asr_eeg.fif", "x_desc-clean_eeg.fif",
+                                                     "x_desc-filt_eeg.fif", "x_ica.fif", "x_qc.json"]
+    qc = json.loads(paths["qc"].read_text())
+    assert qc["parameters"]["adjust"]["epoch_s"] == 4.0
+    assert "validation" not in qc  # scoring against a truth is a stage of its own
+    # Before ASR every channel, the bad ones marked; after it the bad ones are gone, ASR's cuts annotated.
+    filt = mne.io.read_raw_fif(paths["filt"], verbose="error")
+    asr = mne.io.read_raw_fif(paths["asr"], verbose="error")
+    assert filt.info["bads"] == list(qc["bad_channels"])
+    assert sorted(set(filt.ch_names) - set(asr.ch_names)) == sorted(qc["bad_channels"])
     with pytest.raises(InputError, match="no such file"):
-        run_clean_stage(tmp_path / "missing.fif", out / "a.fif", out / "b_ica.fif", out / "c.json", Parameters())
+        run_clean_stage(tmp_path / "missing.fif", out / "a.fif", out / "b_ica.fif", out / "c.json", Parameters(),
+                        filt_fif=out / "d.fif", asr_fif=out / "e.fif")

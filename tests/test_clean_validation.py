@@ -21,7 +21,7 @@ import pytest
 from pipeline.parameters import Parameters
 from pipeline.preprocess.asr import BURST_ANNOTATION, WINDOW_ANNOTATION
 from pipeline.preprocess.chain import run_clean, run_clean_stage
-from pipeline.preprocess.validation import (RESPONSE_FLOOR, abs_correlations, artifact_mask, load_truth,
+from pipeline.preprocess.validation import (RESPONSE_FLOOR, run_score_stage, abs_correlations, artifact_mask,
                                             response_mask, score_bad_channels, score_cleaning, to_rate)
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -88,11 +88,24 @@ def simulated(tmp_path_factory):
             fif = root / "sub-01_acq-openloop_desc-import_eeg.fif"
             raw.save(fif, verbose="error")
             out = run_clean_stage(fif, root / "c_desc-clean_eeg.fif", root / "c_ica.fif", root / "c_qc.json",
-                                  Parameters(), truth=paths["truth"])
+                                  Parameters(), filt_fif=root / "c_desc-filt_eeg.fif", asr_fif=root / "c_desc-asr_eeg.fif")
             qc = json.loads(out["qc"].read_text())
-            truth, _ = load_truth(paths["truth"])
+            assert "validation" not in qc  # the QC record of simulated data has a lab's shape
+            scores = run_score_stage(out["qc"], out["ica"], out["filt"], out["asr"], paths["truth"],
+                                     root / "c_score.json")
+            assert json.loads((root / "c_score.json").read_text())["validation"]["asr"] == scores["asr"]
+            # Scored from the files the clean stage wrote, as from the chain's result in memory.
+            result = run_clean(raw, Parameters())
+            in_memory = score_cleaning(result.qc, result.ica, result.raw_before_asr, result.raw_after_asr, truth,
+                                       sources)
+            assert scores["bad_channels"] == in_memory["bad_channels"]
+            for key in ("component", "kept", "labels"):
+                assert scores["conflict"][key] == in_memory["conflict"][key], key
+            assert scores["conflict"]["map_abs_r"] == pytest.approx(in_memory["conflict"]["map_abs_r"], abs=1e-5)
+            for key in ("clean_share", "clean_correlation_min", "response_share", "response_correlation_min"):
+                assert scores["asr"][key] == pytest.approx(in_memory["asr"][key], abs=1e-5), key
             clean = mne.io.read_raw_fif(out["clean"], verbose="error")
-            results.append((truth, qc["validation"], clean.annotations, clean.first_time))
+            results.append((truth, scores, clean.annotations, clean.first_time))
         else:
             result = run_clean(raw, Parameters())
             results.append((truth, score_cleaning(result.qc, result.ica, result.raw_before_asr,

@@ -256,17 +256,22 @@ def _save_outputs(result: CleanResult, clean_fif: Path, ica_fif: Path, qc_json: 
     write_json(qc_json, result.qc)
 
 
-def _score(result: CleanResult, truth_json: str | PathLike) -> dict:
-    from pipeline.preprocess.validation import load_truth, score_cleaning
-
-    truth, sources = load_truth(truth_json)
-    return score_cleaning(result.qc, result.ica, result.raw_before_asr, result.raw_after_asr, truth, sources)
+def save_stages(result: CleanResult, filt_fif: Path, asr_fif: Path) -> None:
+    """Write the recording before ASR (resampled, band-passed, every channel, the bad ones marked) and after
+    it (the bad channels removed, with its ``BAD_ASR_…`` annotations): what ICA was learned from, what the
+    report draws the components' activations from and what scoring against a ground truth reads."""
+    _save_fif(result.raw_before_asr, filt_fif)
+    _save_fif(result.raw_after_asr.copy().drop_channels(result.raw_after_asr.info["bads"]), asr_fif)
 
 
 def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_fif: str | PathLike,
-                    qc_json: str | PathLike, params: Parameters, ica_override: ComponentOverride | None = None,
-                    truth: str | PathLike | None = None) -> dict[str, Path]:
-    """The Snakemake stage: clean an imported FIF and write the cleaned FIF, the ICA and the QC record.
+                    qc_json: str | PathLike, params: Parameters, ica_override: ComponentOverride | None = None, *,
+                    filt_fif: str | PathLike, asr_fif: str | PathLike) -> dict[str, Path]:
+    """The Snakemake stage: clean an imported FIF and write the cleaned FIF, the ICA, the stages before
+    and after ASR and the QC record.
+
+    The record has the same shape for every recording, simulated or not: scoring against the simulator's
+    truth is the ``score`` stage's (:func:`pipeline.preprocess.validation.run_score_stage`).
 
     Parameters
     ----------
@@ -277,22 +282,22 @@ def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_f
     params : Parameters
     ica_override : ComponentOverride | None
         This recording's entry of the manifest's ICA override file (``Recording.ica_override``).
-    truth : path-like | None
-        The simulator's ``…_truth.json`` (simulated data only): its scores go to ``qc["validation"]``.
+    filt_fif, asr_fif : path-like
+        Outputs: the recording before and after ASR (:func:`save_stages`).
 
     Returns
     -------
     dict
-        ``{"clean": …, "ica": …, "qc": …}`` paths.
+        ``{"clean": …, "ica": …, "qc": …, "filt": …, "asr": …}`` paths.
     """
     import_fif = Path(import_fif)
     if not import_fif.is_file():
         raise InputError(import_fif, "no such file")
     raw = mne.io.read_raw_fif(import_fif, preload=True, verbose="error")
     result = run_clean(raw, params, ica_override=ica_override)
-    if truth is not None:
-        result.qc["validation"] = _score(result, truth)
-    outputs = {"clean": Path(clean_fif), "ica": Path(ica_fif), "qc": Path(qc_json)}
+    outputs = {"clean": Path(clean_fif), "ica": Path(ica_fif), "qc": Path(qc_json), "filt": Path(filt_fif),
+               "asr": Path(asr_fif)}
+    save_stages(result, outputs["filt"], outputs["asr"])
     _save_outputs(result, outputs["clean"], outputs["ica"], outputs["qc"])
     return outputs
 
@@ -364,7 +369,5 @@ def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | Pa
     if keep_stages:
         outputs["filt"] = out_dir / f"{stem}_desc-filt_eeg.fif"
         outputs["asr"] = out_dir / f"{stem}_desc-asr_eeg.fif"
-        _save_fif(result.raw_before_asr, outputs["filt"])
-        after_asr = result.raw_after_asr.copy().drop_channels(result.raw_after_asr.info["bads"])
-        _save_fif(after_asr, outputs["asr"])
+        save_stages(result, outputs["filt"], outputs["asr"])
     return outputs

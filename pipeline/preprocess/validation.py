@@ -1,7 +1,8 @@
 """Scores of the cleaning chain against a simulated recording's ground truth.
 
-Only tests and the QC record's ``validation`` section of simulated data use
-this: the chain itself never sees the truth. Scores:
+Only tests and the workflow's ``score`` stage (simulated data, after the ``clean`` stage:
+:func:`run_score_stage`) use this: the chain itself never sees the truth, and its QC record
+has the same shape for simulated and recorded data. Scores:
 
 - bad channels: recall and precision of the planted ones;
 - blinks: the component whose activation correlates best with the planted
@@ -208,14 +209,14 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
                               "labels": components[best]["adjust_labels"], "kept": not components[best]["rejected"]}
 
     picks = mne.pick_types(raw_after_asr.info, eeg=True, exclude="bads")
-    before, after = raw_before_asr.get_data(picks=picks), raw_after_asr.get_data(picks=picks)
+    names = [raw_after_asr.ch_names[i] for i in picks]  # the good channels, whether or not the bad ones are kept
+    before, after = raw_before_asr.get_data(picks=names), raw_after_asr.get_data(picks=names)
     artifact_free = ~artifact_mask(truth, sfreq, n_times, TRANSIENT_KINDS, ARTIFACT_MARGIN_S)
     artifact_free &= ~edge_mask(n_times, sfreq, band["filter_length"], ARTIFACT_MARGIN_S)
     responses = response_mask(conflict, n_times, sfreq, RESPONSE_MARGIN_S) & artifact_free & ~rejected
     clean = artifact_free & ~responses & ~rejected
     correlations = _channel_correlations(before, after, clean)
     response_correlations = _channel_correlations(before, after, responses)
-    names = [raw_after_asr.ch_names[i] for i in picks]
     emg_ratios = []
     for artifact in truth["artifacts"]:
         if artifact["kind"] != "emg":
@@ -234,4 +235,41 @@ def score_cleaning(qc: dict, ica: mne.preprocessing.ICA, raw_before_asr: mne.io.
                      "response_correlation_min": min(response_correlations) if response_correlations else None,
                      "emg_rms_ratio": emg_ratios,
                      "share_changed": qc["asr"]["share_changed"]}
+    return scores
+
+
+def run_score_stage(qc_json: str | PathLike, ica_fif: str | PathLike, filt_fif: str | PathLike,
+                    asr_fif: str | PathLike, truth_json: str | PathLike, out_json: str | PathLike) -> dict:
+    """The Snakemake stage after ``clean`` on simulated data: score one cleaned recording against its truth.
+
+    Parameters
+    ----------
+    qc_json : path-like
+        The cleaning stage's QC record.
+    ica_fif, filt_fif, asr_fif : path-like
+        Its ICA and the recording before and after ASR
+        (:func:`pipeline.preprocess.chain.save_stages`).
+    truth_json : path-like
+        The simulator's ``…_truth.json``.
+    out_json : path-like
+        Where the scores go, as ``{"validation": scores}`` (:func:`score_cleaning`).
+
+    Returns
+    -------
+    dict
+        The scores.
+    """
+    from pipeline.io.atomic import write_json
+
+    try:
+        qc = json.loads(Path(qc_json).read_text())
+        ica = mne.preprocessing.read_ica(ica_fif, verbose="error")
+        before = mne.io.read_raw_fif(filt_fif, preload=True, verbose="error")
+        after = mne.io.read_raw_fif(asr_fif, preload=True, verbose="error")
+    except (OSError, ValueError, KeyError) as err:
+        raise InputError(qc_json, f"cannot read the cleaning stage's outputs: {err}") from err
+    after.info["bads"] = []  # its bad channels are removed; the good ones are scored
+    truth, sources = load_truth(truth_json)
+    scores = score_cleaning(qc, ica, before, after, truth, sources)
+    write_json(out_json, {"validation": scores})
     return scores

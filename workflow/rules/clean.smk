@@ -35,9 +35,10 @@ rule clean:
         fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
         clean=recording_output(MANIFEST, "desc-clean_eeg.fif"),
         ica=recording_output(MANIFEST, "ica.fif"),
+        filt=recording_output(MANIFEST, "desc-filt_eeg.fif"),
+        asr=recording_output(MANIFEST, "desc-asr_eeg.fif"),
         # In a tuple: Snakemake records (to compare) only params of built-in types, by their repr.
         override=lambda wildcards: (ica_override(wildcards.participant, wildcards.role),),
-        truth=lambda wildcards: simulation_truth(MANIFEST, wildcards.participant, wildcards.role),
     resources:
         mem_mb=3000,
         runtime=30,
@@ -49,6 +50,35 @@ rule clean:
         run_recording_stage(
             "clean", output.qc,
             lambda record: run_clean_stage(params.fif, params.clean, params.ica, record, params.stage,
-                                           ica_override=params.override[0], truth=params.truth),
+                                           ica_override=params.override[0], filt_fif=params.filt,
+                                           asr_fif=params.asr),
             upstream=[input.imported, input.screened], inputs=[params.fif],
-            outputs=[params.clean, params.ica], params=params.stage)
+            outputs=[params.clean, params.ica, params.filt, params.asr], params=params.stage)
+
+
+if MANIFEST.simulate is not None:
+
+    # Scoring a cleaned recording against the simulator's truth: its own stage, after cleaning, so that
+    # the QC record of a simulated recording has the same shape as a lab's.
+    rule score:
+        input:
+            qc=recording_output(MANIFEST, "qc.json"),
+        output:
+            record=recording_output(MANIFEST, "score.json"),
+        params:
+            ica=recording_output(MANIFEST, "ica.fif"),
+            filt=recording_output(MANIFEST, "desc-filt_eeg.fif"),
+            asr=recording_output(MANIFEST, "desc-asr_eeg.fif"),
+            truth=lambda wildcards: simulation_truth(MANIFEST, wildcards.participant, wildcards.role),
+        resources:
+            mem_mb=3000,
+            runtime=10,
+        benchmark:
+            benchmark("score")
+        run:
+            from pipeline.preprocess.validation import run_score_stage
+
+            run_recording_stage(
+                "score", output.record,
+                lambda record: run_score_stage(input.qc, params.ica, params.filt, params.asr, params.truth, record),
+                upstream=[input.qc], inputs=[params.ica, params.filt, params.asr])
