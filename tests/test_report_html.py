@@ -1,4 +1,4 @@
-"""The HTML report from QC records, an ICA, statistics, figures, exclusions and validation scores."""
+"""The HTML report: its first screen, statistics from JSON, every ICA component, formatted numbers."""
 
 from __future__ import annotations
 
@@ -6,6 +6,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import base64  # noqa: E402
+import io  # noqa: E402
 import re  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -13,11 +15,18 @@ import pandas as pd  # noqa: E402
 import pytest  # noqa: E402
 from figures_sim import fitted_ica, simulated_raw  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from PIL import Image  # noqa: E402
 
 from figures.output import save_figure  # noqa: E402
-from figures.report import build_report, markdown_to_html, qc_html  # noqa: E402
+from figures.report import build_report, figure_caption  # noqa: E402
+from figures.report_format import number, percent, table  # noqa: E402
+from figures.report_recording import agreement, qc_facts_html  # noqa: E402
+from figures.report_summary import describe_run, verdict_lines  # noqa: E402
 from pipeline.errors import InputError  # noqa: E402
 from pipeline.io.atomic import write_json, write_tsv  # noqa: E402
+from pipeline.parameters import Parameters  # noqa: E402
+
+N_COMPONENTS = 5
 
 
 def _qc_record(n_components: int, rejected: dict[int, tuple[str, str]]) -> dict:
@@ -27,66 +36,179 @@ def _qc_record(n_components: int, rejected: dict[int, tuple[str, str]]) -> dict:
                    "iclabel_label": rejected[k][0] if k in rejected else "brain",
                    "rejected": k in rejected, "rule": rejected[k][1] if k in rejected else None}
                   for k in range(n_components)]
-    return {"input": {"path": "sub-01_task-singularity_acq-openloop_eeg.vhdr", "sfreq": 1000.0,
-                      "n_channels": 32, "n_samples": 60000},
-            "stages": {"resample": {"seconds": 0.4}},
+    return {"status": "ok", "input": {"path": "sub-01_task-singularity_acq-openloop_eeg.vhdr", "sfreq": 1000.0,
+                                      "n_channels": 32, "n_samples": 60000},
+            "stages": {"resample": {"seconds": 0.4123}},
             "bad_channels": {"T7": "flat", "P8": "noisy"},
-            "asr": {"share_changed": 0.0625, "cutoff": 20.0},
+            "asr": {"share_changed": 0.06279780931878642, "share_rejected": 0.01, "cutoff": 20.0, "skipped": None},
             "ica": {"n_components": n_components, "method": "picard", "components": components,
                     "thresholds": {"TK": 0.5}, "variance_removed": 0.31},
-            "override": None,
-            "validation": {"bad_channels": {"recall": 1.0, "precision": 0.5}, "blink_rejected": True}}
+            "override": None}
 
 
-def test_qc_section_names_the_override_entry_applied():
-    record = _qc_record(5, {2: ("brain", "override")})
-    assert "override applied" not in qc_html(record)
-    record["override"] = {"file": "/data/sub-01/ica.yaml", "role": "openloop", "reject": [2], "keep": [0]}
-    assert ("Manual ICA override applied: the openloop entry of /data/sub-01/ica.yaml (reject [2], keep [0])"
-            in qc_html(record))
+VALIDATION = {
+    "screening": {"recordings": 15, "corrupted": 1, "excluded": 1, "true_positives": 1, "passed": True},
+    "cleaning": {"bad_channels": {"planted": 6, "found": 9, "true_positives": 6, "recall": 1.0, "precision": 6 / 9,
+                                  "passed": False},
+                 "blink": {"recordings": 8, "removed": 8, "removed_by_asr": 8, "passed": True},
+                 "conflict_component": {"recordings": 8, "kept": 8, "passed": True},
+                 "asr": {"clean_correlation_min": 0.9951234, "response_correlation_min": 0.6,
+                         "emg_rms_ratio_median": 0.41, "passed": True}},
+    "dipoles": {"components": [{"participant": "02", "condition": "openloop", "ic": 4, "map_abs_r": 0.95,
+                                "matched": True, "distance_mm": 11.234, "in_acc": False, "rv": 0.05, "localised": False},
+                               {"participant": "04", "condition": "closedloop", "ic": 7, "map_abs_r": 0.5,
+                                "matched": False, "distance_mm": 30.0, "in_acc": False, "rv": 0.2, "localised": False}],
+                "n": 8, "matched": 3, "matched_localised": 1, "all_localised": 1, "max_distance_mm": 15.0,
+                "match_min_map_abs_r": 0.9, "passed": False},
+    "effects": {"bands": {"closedloop_delta": {"tested": True, "change_db": -1.2, "p_lsd": 0.03, "fell": True}},
+                "statement": "The simulated closed loop does not show the planted fall of delta and theta at Fz "
+                             "from T1 to T3; the open loop shows no such fall.", "passed": False},
+}
 
 
 @pytest.fixture(scope="module")
-def small_ica():
+def recording():
+    """A small raw recording and its fitted ICA."""
     raw, _ = simulated_raw(np.random.default_rng(5), duration_s=20.0)
-    return fitted_ica(raw, n_components=5)
+    return raw, fitted_ica(raw, n_components=N_COMPONENTS)
 
 
 @pytest.fixture
-def inputs(tmp_path, small_ica):
+def inputs(tmp_path, recording):
+    raw, ica = recording
     eeg = tmp_path / "neuroadapt" / "sub-01" / "eeg"
+    eeg.mkdir(parents=True)
     qc = eeg / "sub-01_acq-openloop_qc.json"
-    write_json(qc, _qc_record(5, {1: ("eye blink", "adjust:blink"), 3: ("muscle artifact", "iclabel:muscle")}))
-    small_ica.save(eeg / "sub-01_acq-openloop_ica.fif", verbose=False)
+    write_json(qc, _qc_record(N_COMPONENTS, {1: ("eye blink", "ADJUST: blink"), 3: ("brain", "ADJUST: blink")}))
+    ica.save(eeg / "sub-01_acq-openloop_ica.fif", verbose=False)
+    for desc in ("import", "asr", "clean"):
+        raw.save(eeg / f"sub-01_acq-openloop_desc-{desc}_eeg.fif", verbose="error")
+    write_json(eeg / "sub-01_acq-openloop_epochs.json", {
+        "status": "ok", "alignment": {"offset_s": 12.3456789, "spread_s": 0.0012, "n_matched": 96},
+        "n_epochs": 60, "n_dropped": 4, "drop_reasons": {"BAD_ASR_burst": 4}, "n_markers_outside_span": 0,
+        "counts": {"S1/T1": 10, "S1/T2": 10, "S1/T3": 10, "S2/T1": 10, "S2/T2": 10, "S2/T3": 10}})
     stats = tmp_path / "neuroadapt" / "group" / "stats"
     stats.mkdir(parents=True)
-    (stats / "summary.md").write_text("# Closed loop, Fz\n\nThere was a significant difference in PSD between "
-                                      "time-segments (F (2, 20) = 4.431, p = .026).\n\n- T1 to T2 (p = .043)\n")
-    write_tsv(stats / "anova_fz.tsv", pd.DataFrame({"effect": ["segment"], "F": [4.431], "p": [0.0263]}))
+    write_json(stats / "summary.json", {
+        "channel": "Fz", "alpha": 0.05, "segments": ["T1", "T2", "T3"],
+        "participants": {"eeg": {"closedloop": ["01", "02", "04"]}, "behaviour": {"closedloop": ["01", "02", "03"]}},
+        "excluded": [{"participant": "03", "condition": "all", "reason": "corrupted"}],
+        "analyses": [{"section": "channel", "analysis": "channel", "condition": "closedloop", "target": "Fz",
+                      "tested": True, "effects": "A repeated-measures ANOVA compared 4 x 3 at Fz. There was a "
+                                                 "significant difference between time-segments (F (2, 20) = 4.431, "
+                                                 "p = .026).",
+                      "posthoc": "LSD post-hoc tests on time-segments revealed T1 to T2 (p = .043).", "anova": []}],
+        "changes": [{"condition": "closedloop", "band": "delta", "first": "T1", "last": "T3", "mean_first": 1.0,
+                     "mean_last": -0.5, "change_db": -1.5, "p_lsd": 0.012, "significant": True}]})
+    write_tsv(stats / "anova.tsv", pd.DataFrame({"participant": ["01"], "effect": ["segment"], "F": [4.4312345],
+                                                 "p": [0.0263], "np2": [0.06279780931878642]}))
     figure = Figure()
     figure.subplots().plot([0, 1], [1, 0])
-    figures = save_figure(figure, tmp_path / "neuroadapt" / "figures" / "fig5", dpi=40)
-    exclusions = stats / "exclusions.tsv"
-    write_tsv(exclusions, pd.DataFrame({"participant": ["05"], "reason": ["corrupted EEG: flat for 80 % of the session"]}))
-    validation = tmp_path / "validation_dipoles.json"
-    write_json(validation, {"acc_distance_mm": 7.5, "in_acc": True})
+    figures = save_figure(figure, tmp_path / "neuroadapt" / "figures" / "fig5", dpi=40,
+                          caption="Figure 5. Force per third; n = 4.")
+    exclusions = tmp_path / "exclusions.tsv"
+    write_tsv(exclusions, pd.DataFrame({"participant": ["03"], "condition": ["all"], "scope": ["eeg"],
+                                        "stage": ["screen"], "status": ["unusable"],
+                                        "reason": ["corrupted recording: flat for 80 % of the session"]}))
+    validation = tmp_path / "validation.json"
+    write_json(validation, VALIDATION)
+    run = describe_run(manifest=tmp_path / "data_manifest.yaml", params=Parameters(channel="Cz"),
+                       command=["snakemake", "--cores", "2"])
     return {"qc_files": [qc], "stats_dir": stats, "figure_files": [figures[0]], "exclusions": exclusions,
-            "validation_files": [validation]}
+            "validation_files": [validation], "run": run}
 
 
-def test_report_holds_qc_statistics_figures_exclusions_and_validation(tmp_path, inputs):
-    out = build_report(tmp_path / "report.html", **inputs)
-    text = out.read_text()
-    for expected in ("T7", "flat", "P8", "noisy", "6.2 % of the samples changed",
-                     "IC 1", "eye blink", "adjust:blink", "IC 3", "iclabel:muscle",
-                     "F (2, 20) = 4.431, p = .026", "T1 to T2 (p = .043)", "4.431",
-                     "corrupted EEG: flat for 80 % of the session",
-                     "acc_distance_mm", "7.5", "bad_channels.recall", "blink_rejected"):
+def test_numbers_are_formatted_for_people():
+    assert number(0.06279780931878642) == "0.0628"
+    assert number(True) == "yes" and number(False) == "no" and number(None) == "n/a"
+    assert number(float("nan")) == "n/a" and number(12.0) == "12" and number(1234) == "1,234"
+    assert number(123.456) == "123" and number(1.23456) == "1.23" and number([]) == "none"
+    assert percent(0.06279780931878642) == "6.3 %"
+    html = table(pd.DataFrame({"participant": ["01"], "x": [0.06279780931878642], "ok": [True]}))
+    assert "<td>01</td>" in html and "<td>0.0628</td>" in html and "<td>yes</td>" in html
+    assert 'class="na-table"' in html  # scrolls sideways instead of being clipped
+
+
+def test_verdicts_carry_their_figures():
+    lines = {name: (passed, text) for name, passed, text in verdict_lines(VALIDATION)}
+    assert lines["Dipoles"][0] is False
+    assert "1 of 3 matched components localised" in lines["Dipoles"][1]
+    assert "3 of 8 components matched" in lines["Dipoles"][1]
+    assert "sub-02 open loop 11.2 mm" in lines["Dipoles"][1] and "30" not in lines["Dipoles"][1]
+    assert lines["Bad channels"] == (False, "6 of 6 planted found (recall 100 %); 9 flagged (precision 67 %); "
+                                            "both must be ≥ 90 %")
+    assert lines["Screening"][0] is True and lines["Planted effect"][0] is False
+
+
+def test_adjust_and_iclabel_agreement():
+    assert agreement({"adjust_labels": ["blink"], "iclabel_label": "eye blink"}) is True
+    assert agreement({"adjust_labels": [], "iclabel_label": "brain"}) is True
+    assert agreement({"adjust_labels": ["blink"], "iclabel_label": "brain"}) is False
+    assert agreement({"adjust_labels": [], "iclabel_label": "muscle artifact"}) is False
+    assert agreement({"adjust_labels": [], "iclabel_label": None}) is None
+
+
+def test_qc_facts_name_the_override_entry_applied():
+    record = _qc_record(5, {2: ("brain", "override")})
+    assert "override applied" not in qc_facts_html(record)
+    record["override"] = {"file": "/data/sub-01/ica.yaml", "role": "openloop", "reject": [2], "keep": [0]}
+    assert ("Manual ICA override applied: the openloop entry of /data/sub-01/ica.yaml (reject 2, keep 0)"
+            in qc_facts_html(record))
+
+
+def _embedded_images(text: str) -> list[tuple[str, tuple[int, int]]]:
+    """(format, size) of every image embedded in the page."""
+    images = []
+    for kind, data in re.findall(r'src="data:image/(\w+);base64,([^"]+)"', text):
+        with Image.open(io.BytesIO(base64.b64decode(data))) as image:
+            images.append((kind, image.size))
+    return images
+
+
+def test_report_first_screen_statistics_components_and_figures(tmp_path, inputs):
+    text = build_report(tmp_path / "report.html", **inputs).read_text()
+    summary = text[text.index('id="na-summary"'):]
+    summary = summary[:summary.index("Group statistics")]
+    # The first screen: every verdict in plain sight, then results, participants and the run.
+    assert summary.index("Validation against") < summary.index("Headline results") < summary.index("What was run")
+    assert summary.count('data-verdict="PASSED"') == 4 and summary.count('data-verdict="FAILED"') == 3
+    assert "significant difference between time-segments (F (2, 20) = 4.431, p = .026)" in summary
+    assert "closed loop delta -1.50 dB (p = .012)" in summary
+    assert "EEG, closed loop: 3 participants (01, 02, 04)" in summary
+    assert "sub-03 all recordings (eeg), at screen: corrupted recording" in summary
+    assert "channel = &#x27;Cz&#x27; (study: &#x27;Fz&#x27;)" in summary and "snakemake --cores 2" in summary
+    assert "neuroadapt" in summary and "data_manifest.yaml" in summary
+    # Statistics from JSON and tables, numbers formatted.
+    assert "LSD post-hoc tests on time-segments revealed T1 to T2 (p = .043)." in text
+    assert "<td>4.43</td>" in text and "<td>.026</td>" in text and "0.06279780931878642" not in text
+    assert "<td>01</td>" in text
+    # Every component, kept or not, with both labels side by side and their agreement.
+    for index in range(N_COMPONENTS):
+        assert f"<td>IC {index}</td>" in text
+    assert "<td>blink</td><td>eye blink 0.90</td><td>yes</td><td>removed (ADJUST: blink)</td>" in text
+    assert "<td>blink</td><td>brain 0.10</td><td>no</td><td>removed (ADJUST: blink)</td>" in text
+    assert "<td>none</td><td>brain 0.90</td><td>yes</td><td>kept</td>" in text
+    assert "ADJUST and ICLabel disagree on 1" in text
+    # Per recording: bad channels and why, ASR's share, epochs, the EEG-robot offset, the spectra.
+    for expected in ("T7", "flat", "P8", "noisy", "changed 6.3 % of the samples", "12.3 s", "60 kept, 4 dropped",
+                     "BAD_ASR_burst: 4", "spectrum before and after cleaning", "Figure 5. Force per third; n = 4."):
         assert expected in text, expected
-    # Two images embedded: the rejected components and figure 5; nothing loaded from elsewhere.
-    assert len(re.findall(r'src="data:image/', text)) >= 2
+    images = _embedded_images(text)
+    assert sum(kind == "webp" for kind, _ in images) >= N_COMPONENTS + 1  # the components, the spectra
+    assert all(width > 0 and height > 0 for _, (width, height) in images)
     assert not re.search(r'<(script|link|img)[^>]+(src|href)="https?://', text)
+    # Tags that filter: per participant, condition and kind of content.
+    for tag in ("summary", "statistics", "figures", "validation", "sub-01", "openloop", "ica", "psd", "epochs"):
+        assert f'data-mne-tag="{tag}"' in text, tag
     assert "Every input was given" in text
+
+
+def test_figure_caption_is_read_from_the_png(tmp_path):
+    figure = Figure()
+    figure.subplots().plot([0, 1])
+    png, pdf = save_figure(figure, tmp_path / "fig4", dpi=30, caption="Figure 4. Ratings (1-5); n = 4.")
+    assert figure_caption(png) == "Figure 4. Ratings (1-5); n = 4."
+    assert pdf.is_file()
 
 
 def test_report_tolerates_absent_inputs_and_says_so(tmp_path):
@@ -94,14 +216,15 @@ def test_report_tolerates_absent_inputs_and_says_so(tmp_path):
                        stats_dir=tmp_path / "nostats", figure_files=[tmp_path / "fig4.png"])
     text = out.read_text()
     assert "does not exist" in text
-    assert "No table of exclusions was given" in text
-    assert "No validation scores" in text
-    for item in ("sub-02_acq-closedloop_qc.json", "group statistics", "fig4.png"):
+    assert "No validation against a ground truth" in text
+    assert "The run&#x27;s facts" in text
+    for item in ("sub-02_acq-closedloop_qc.json", "group statistics", "fig4.png", "exclusions"):
         assert item in text
 
 
-def test_report_without_ica_file_notes_it(tmp_path, inputs):
-    (inputs["qc_files"][0].with_name("sub-01_acq-openloop_ica.fif")).unlink()
+def test_report_without_files_beside_the_record_notes_it(tmp_path, inputs):
+    for path in inputs["qc_files"][0].parent.glob("*.fif"):
+        path.unlink()
     text = build_report(tmp_path / "report.html", qc_files=inputs["qc_files"]).read_text()
     assert "No ICA file beside the record" in text and "T7" in text
 
@@ -112,10 +235,3 @@ def test_report_names_a_broken_qc_record(tmp_path):
     with pytest.raises(InputError, match="sub-01_acq-openloop_qc.json.*cannot read the QC record"):
         build_report(tmp_path / "report.html", qc_files=[broken])
     assert not (tmp_path / "report.html").exists()
-
-
-def test_markdown_subset():
-    out = markdown_to_html("## Force\n\nF (2, 9154) = 77.938, p = .000\n\n| a | b |\n|---|---|\n| T1 | <T2> |\n")
-    assert "<h4>Force</h4>" in out and "<p>F (2, 9154) = 77.938, p = .000</p>" in out
-    assert "<td>T1</td><td>&lt;T2&gt;</td>" in out
-

@@ -42,7 +42,7 @@ def describe_manifest(manifest: Manifest) -> str:
                      + (f" ({len(mappings)} mappings: participants override some roles)" if len(mappings) > 1 else ""))
     if manifest.robot != RobotSource():
         lines.append(f"Robot logs:    {manifest.robot}")
-    overrides = _parameter_overrides(manifest.parameters)
+    overrides = parameter_overrides(manifest.parameters)
     lines.append("Parameters:    the study's defaults" if not overrides else
                  "Parameters:    the study's defaults, except " + "; ".join(overrides))
     missing_files = manifest.missing_files()
@@ -70,7 +70,7 @@ def _whose(manifest: Manifest, files: list[Path]) -> str:
     return " and ".join(parts)
 
 
-def _parameter_overrides(params: Parameters) -> list[str]:
+def parameter_overrides(params: Parameters) -> list[str]:
     """``section.field = value (default …)`` for every parameter that differs from the study's value."""
     defaults, changes = Parameters(), []
     for section in fields(Parameters):

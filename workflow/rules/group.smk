@@ -92,6 +92,7 @@ rule group_stats:
         exclusions=rules.exclusions.output.table,
     output:
         summary=group_output(MANIFEST, "group/stats/summary.md"),
+        summary_json=group_output(MANIFEST, "group/stats/summary.json"),
         anova=group_output(MANIFEST, "group/stats/anova.tsv"),
         posthoc=group_output(MANIFEST, "group/stats/posthoc.tsv"),
         descriptives=group_output(MANIFEST, "group/stats/descriptives.tsv"),
@@ -140,7 +141,7 @@ if MANIFEST.simulate is not None:
 
     rule validation:
         input:
-            qc=records("qc.json", TASK_UNITS),
+            scores=records("score.json", TASK_UNITS),
             screens=records("screen.json", EEG_INPUTS),
             dipoles=rules.dipoles.output.table,
             posthoc=rules.group_stats.output.posthoc,
@@ -155,14 +156,15 @@ if MANIFEST.simulate is not None:
             from pipeline.validation import run_validation
 
             screened = [path for path in input.screens if read_record(path)["status"] in ("ok", "unusable")]
-            run_validation(MANIFEST, usable("qc.json", TASK_UNITS, "qc.json"), screened, input.dipoles,
+            run_validation(MANIFEST, usable("score.json", TASK_UNITS, "score.json"), screened, input.dipoles,
                            input.posthoc, output.record, params.stage)
 
 
 rule report:
     input:
         qc=records("qc.json", CLEAN_UNITS),
-        stats=rules.group_stats.output.summary,
+        epochs=records("epochs.json", TASK_UNITS),
+        stats=rules.group_stats.output.summary_json,
         figures=rules.figures.output,
         exclusions=rules.exclusions.output.table,
         validation=[group_output(MANIFEST, "group/validation.json")] if MANIFEST.simulate is not None else [],
@@ -174,7 +176,10 @@ rule report:
         benchmark("report", per_recording=False)
     run:
         from figures.report import build_report
+        from figures.report_summary import describe_run
 
+        run = describe_run(manifest=config.get("manifest", "data_manifest.yaml"), params=PARAMS,
+                           project_dir=workflow.basedir, benchmarks_dir=group_output(MANIFEST, "benchmarks"))
         build_report(output.html, qc_files=[path for path in input.qc if is_ok(path)], stats_dir=Path(input.stats).parent,
                      figure_files=[f for f in input.figures if f.endswith(".png")], exclusions=input.exclusions,
-                     validation_files=input.validation)
+                     validation_files=input.validation, run=run)
