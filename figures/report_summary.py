@@ -215,8 +215,8 @@ def verdict_lines(validation: dict[str, Any]) -> list[tuple[str, bool | None, st
                       f"(|r| ≥ {number(dipoles['match_min_map_abs_r'])}); distances: {_distances(dipoles['components'])}"))
     effects = validation.get("effects")
     if effects:
-        bands = [f"{key.replace('_', ' ')} {number(b['change_db'])} dB, p = {p_value(b['p_lsd'])}"
-                 for key, b in effects.get("bands", {}).items() if b.get("tested")]
+        bands = [f"{condition_words(key.split('_')[0])} {key.split('_', 1)[-1]} {number(b['change_db'])} dB, "
+                 f"p = {p_value(b['p_lsd'])}" for key, b in effects.get("bands", {}).items() if b.get("tested")]
         lines.append(("Planted effect", effects.get("passed"), f"{effects.get('statement', '')} ({'; '.join(bands)})"))
     return lines
 

@@ -88,8 +88,11 @@ def test_cleaning_is_scored_against_the_ground_truth(quick_run):
     assert 0.0 < cleaning["asr"]["response_correlation_min"] <= 1.0
     cleaned = [qc for qc in out.glob("sub-*/eeg/*_qc.json") if json.loads(qc.read_text())["status"] == "ok"]
     assert len(cleaned) >= 8
-    for qc in cleaned:
-        assert "validation" in json.loads(qc.read_text()), qc
+    for qc in cleaned:  # a simulated recording's QC record has a lab's shape; its scores are the score stage's
+        assert "validation" not in json.loads(qc.read_text()), qc
+        assert qc.with_name(qc.name.replace("_qc.json", "_desc-asr_eeg.fif")).is_file()
+    scored = [path for path in out.glob("sub-*/eeg/*_score.json") if json.loads(path.read_text())["status"] == "ok"]
+    assert len(scored) >= 8 and all("validation" in json.loads(path.read_text()) for path in scored)
 
 
 @pytest.mark.xfail(strict=True, reason="clean_channels' noise criterion (45-50 Hz counted as noise) also flags "
@@ -119,7 +122,7 @@ def test_the_cingulate_component_is_localised_in_the_anterior_cingulate(quick_ru
 def test_the_report_states_whether_the_planted_effect_is_seen(quick_run):
     _, _, _, manifest = quick_run
     html = (outputs(manifest) / "report.html").read_text()
-    assert "The simulated closed loop" in html and "Verdicts" in html
+    assert "The simulated closed loop" in html and 'data-verdict="' in html
 
 
 def test_rerun_does_nothing(quick_run):
