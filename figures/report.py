@@ -86,8 +86,14 @@ def figure_caption(png: PathLike) -> str | None:
         return image.info.get(CAPTION_METADATA[".png"])
 
 
-#: How the statistics tables' columns are shown.
-_STATS_FORMATS = {"p": p_value, "p_gg": p_value, "p_lsd": p_value, "p_holm": p_value}
+def _three_decimals(value: float) -> str:
+    """F, ε and η² as the study prints them (``4.431``)."""
+    return "n/a" if value is None or value != value else f"{float(value):.3f}"
+
+
+#: How the statistics tables' columns are shown (p in the study's style, F and its companions to three decimals).
+_STATS_FORMATS = {"p": p_value, "p_gg": p_value, "p_lsd": p_value, "p_holm": p_value, "F": _three_decimals,
+                  "eps_gg": _three_decimals, "np2": _three_decimals, "t": _three_decimals}
 
 
 def statistics_items(stats_dir: Path) -> list[tuple[str, str]]:

@@ -180,7 +180,8 @@ def test_report_first_screen_statistics_components_and_figures(tmp_path, inputs)
     assert "neuroadapt" in summary and "data_manifest.yaml" in summary
     # Statistics from JSON and tables, numbers formatted.
     assert "LSD post-hoc tests on time-segments revealed T1 to T2 (p = .043)." in text
-    assert "<td>4.43</td>" in text and "<td>.026</td>" in text and "0.06279780931878642" not in text
+    assert "<td>4.431</td>" in text and "<td>.026</td>" in text and "<td>0.063</td>" in text
+    assert "0.06279780931878642" not in text
     assert "<td>01</td>" in text
     # Every component, kept or not, with both labels side by side and their agreement.
     for index in range(N_COMPONENTS):
