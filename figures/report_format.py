@@ -35,6 +35,8 @@ REPORT_CSS = """
 .na-summary dt { float: left; clear: left; width: 8.5rem; font-weight: 600; }
 .na-summary dd { margin-left: 8.5rem; margin-bottom: 0; overflow-wrap: anywhere; }
 .na-ic-rejected { background: #fde2e1 !important; }
+.na-ic td { white-space: normal; vertical-align: middle; }
+.na-ic img { max-width: 100%; height: auto; }
 """
 
 

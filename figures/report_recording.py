@@ -137,7 +137,7 @@ def _iclabel_text(component: dict[str, Any]) -> str:
 def component_strip(ica: mne.preprocessing.ICA, info: mne.Info, index: int, sources: np.ndarray | None,
                     sfreq: float) -> Figure:
     """One component as MNE's ICA report draws it: scalp map, spectrum (dB) and time course."""
-    figure = Figure(figsize=(7.2, 1.45), layout="constrained")
+    figure = Figure(figsize=(6.6, 1.45), layout="constrained")
     ratios = [1.0, 1.6, 3.2] if sources is not None else [1.0]
     axes = figure.subplots(1, len(ratios), gridspec_kw={"width_ratios": ratios})
     axes = np.atleast_1d(axes)
@@ -205,7 +205,7 @@ def components_html(record: dict[str, Any], ica: mne.preprocessing.ICA, raw: mne
              f"{disagreements} (ICLabel's most probable class; {' and '.join(ICLABEL_KEEP)} count as not an "
              "artifact). Spectra and time courses are of the activations on the data ICA was learned from."
              + ("" if sources is not None else " That data is not beside the record: scalp maps only.") + "</p>")
-    return (intro + '<div class="na-table"><table class="table table-sm"><thead><tr><th>IC</th>'
+    return (intro + '<div class="na-table na-ic"><table class="table table-sm"><thead><tr><th>IC</th>'
             "<th>scalp map · spectrum · time course</th><th>ADJUST</th><th>ICLabel (p)</th><th>agree</th>"
             f"<th>decision</th></tr></thead><tbody>{''.join(rows)}</tbody></table></div>")
 

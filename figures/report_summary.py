@@ -42,6 +42,34 @@ def git_commit(folder: PathLike) -> str | None:
     return f"{commit}+changes" if dirty else commit
 
 
+#: Programs whose command line is the one a user typed to start the run.
+_PROGRAMS = ("snakemake", "neuroadapt")
+
+
+def invoking_command() -> list[str]:
+    """The command a user ran: this process's, or, in a job Snakemake started (``--target-jobs``), that of
+    the outermost ``snakemake`` or ``neuroadapt`` process above it (read from ``/proc`` where there is one)."""
+    command = [Path(sys.argv[0]).name, *sys.argv[1:]]
+    if "--target-jobs" not in command:
+        return command
+    pid, found = os.getppid(), None
+    for _ in range(8):  # a few generations: the job, Snakemake, `neuroadapt run`, the shell
+        try:
+            parts = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace").split("\0")
+            status = Path(f"/proc/{pid}/status").read_text()
+        except OSError:
+            break
+        parts = [part for part in parts if part]
+        if parts and (Path(parts[0]).name in _PROGRAMS or (len(parts) > 2 and parts[1] == "-m"
+                                                            and parts[2] in _PROGRAMS)):
+            found = [Path(parts[0]).name, *parts[1:]]
+        ppid = next((int(line.split()[1]) for line in status.splitlines() if line.startswith("PPid:")), 0)
+        if ppid <= 1:
+            break
+        pid = ppid
+    return found or command
+
+
 def job_times(benchmarks_dir: PathLike | None) -> dict[str, Any] | None:
     """The run's jobs from Snakemake's benchmark records: how many, their time summed, first to last.
 
@@ -82,7 +110,7 @@ def describe_run(*, manifest: PathLike | None, params: Parameters, project_dir: 
     project_dir : path-like | None
         The neuroadapt source folder (its git commit is reported).
     command : sequence of str | None
-        The command that ran (default: this process's).
+        The command that ran (default: :func:`invoking_command`).
     benchmarks_dir : path-like | None
         Snakemake's benchmark records of the run (job times).
 
@@ -92,7 +120,7 @@ def describe_run(*, manifest: PathLike | None, params: Parameters, project_dir: 
         ``version, commit, command, manifest, parameters (list of changes), machine, date, jobs``.
     """
     return {"version": __version__, "commit": None if project_dir is None else git_commit(project_dir),
-            "command": " ".join(command if command is not None else [Path(sys.argv[0]).name, *sys.argv[1:]]),
+            "command": " ".join(command if command is not None else invoking_command()),
             "manifest": None if manifest is None else str(Path(manifest).resolve()),
             "parameters": parameter_overrides(params),
             "machine": f"{platform.node()} ({platform.system()} {platform.machine()}, {os.cpu_count()} CPUs, "
@@ -204,7 +232,7 @@ def verdict_lines(validation: dict[str, Any]) -> list[tuple[str, bool | None, st
     if "asr" in cleaning:
         asr = cleaning["asr"]
         lines.append(("ASR", asr.get("passed"),
-                      f"clean stretches r ≥ {number(asr['clean_correlation_min'])} (must be ≥ 0.99); EMG RMS ratio "
+                      f"clean stretches r ≥ {number(asr['clean_correlation_min'], 4)} (must be ≥ 0.99); EMG RMS ratio "
                       f"median {number(asr['emg_rms_ratio_median'])} (must be < 1)"))
     dipoles = validation.get("dipoles")
     if dipoles:

@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 import base64  # noqa: E402
 import io  # noqa: E402
 import re  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
@@ -138,6 +139,31 @@ def test_verdicts_carry_their_figures():
     assert lines["Bad channels"] == (False, "6 of 6 planted found (recall 100 %); 9 flagged (precision 67 %); "
                                             "both must be ≥ 90 %")
     assert lines["Screening"][0] is True and lines["Planted effect"][0] is False
+
+
+def test_the_run_is_described_with_the_command_that_started_it(tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    from figures.report_summary import invoking_command, job_times
+
+    monkeypatch.setattr(sys, "argv", ["/usr/bin/neuroadapt", "run", "m.yaml"])
+    assert invoking_command() == ["neuroadapt", "run", "m.yaml"]
+    # A Snakemake job (``--target-jobs``) names the command above it: here a parent whose argv[0] is snakemake.
+    script = ("import sys; sys.argv = ['x', '--target-jobs', 'report:']; "
+              "from figures.report_summary import invoking_command; print(' '.join(invoking_command()))")
+    parent = f"import subprocess; subprocess.run([{sys.executable!r}, '-c', {script!r}])"
+    out = subprocess.run(["snakemake", "-c", parent, "--cores", "2"], executable=sys.executable, capture_output=True,
+                         text=True, check=True, cwd=str(Path(__file__).resolve().parents[1])).stdout
+    assert out.startswith("snakemake -c ") and out.strip().endswith("--cores 2"), out
+    bench = tmp_path / "benchmarks" / "clean"
+    bench.mkdir(parents=True)
+    (bench / "a.tsv").write_text("s\th:m:s\n12.5\t0:00:12\n")
+    (bench / "b.tsv").write_text("s\th:m:s\n7.5\t0:00:07\n")
+    times = job_times(tmp_path / "benchmarks")
+    assert times["jobs"] == 2 and times["seconds_summed"] == pytest.approx(20.0) and times["span_seconds"] >= 12.5
+    run = describe_run(manifest=None, params=Parameters(), project_dir=Path(__file__).resolve().parents[1])
+    assert run["parameters"] == [] and run["version"] and run["date"].endswith("UTC")
 
 
 def test_adjust_and_iclabel_agreement():
