@@ -35,6 +35,8 @@ ICLABEL_KEEP = ("brain", "other")
 SPECTRUM_HZ = (1.0, 45.0)
 #: Points of a component's time course (min/max envelope bins over the whole recording).
 COURSE_BINS = 600
+#: Where a component strip's scalp map, spectrum and time course sit (figure fractions: left, bottom, width, height).
+STRIP_AXES = ((0.0, 0.0, 0.17, 0.84), (0.24, 0.22, 0.22, 0.62), (0.52, 0.22, 0.47, 0.62))
 #: Pixels per inch of the per-component strips and quality of their (lossy WebP) encoding.
 STRIP_DPI = 72
 STRIP_QUALITY = 80
@@ -137,10 +139,10 @@ def _iclabel_text(component: dict[str, Any]) -> str:
 def component_strip(ica: mne.preprocessing.ICA, info: mne.Info, index: int, sources: np.ndarray | None,
                     sfreq: float) -> Figure:
     """One component as MNE's ICA report draws it: scalp map, spectrum (dB) and time course."""
-    figure = Figure(figsize=(6.6, 1.45), layout="constrained")
-    ratios = [1.0, 1.6, 3.2] if sources is not None else [1.0]
-    axes = figure.subplots(1, len(ratios), gridspec_kw={"width_ratios": ratios})
-    axes = np.atleast_1d(axes)
+    # Fixed places (a layout engine would double the time of the report's ~30 strips per recording).
+    figure = Figure(figsize=(6.6, 1.45))
+    places = STRIP_AXES if sources is not None else STRIP_AXES[:1]
+    axes = [figure.add_axes(place) for place in places]
     plot_values_topomap(ica.get_components()[:, index], axes[0], info=info)
     axes[0].set_title(f"IC {index}", fontsize=8, pad=2)
     if sources is not None:
@@ -179,7 +181,7 @@ def ica_sources(ica: mne.preprocessing.ICA, raw: mne.io.BaseRaw | None) -> np.nd
     if raw is None:
         return None
     fitted = raw.copy().pick(ica.ch_names).set_eeg_reference("average", projection=False, verbose="error")
-    return ica.get_sources(fitted).get_data(reject_by_annotation="omit")
+    return ica.get_sources(fitted).get_data(reject_by_annotation="omit", verbose="error")
 
 
 def components_html(record: dict[str, Any], ica: mne.preprocessing.ICA, raw: mne.io.BaseRaw | None) -> str:
