@@ -116,8 +116,7 @@ def test_fig6_marks_points_ticks_and_the_channel(rng):
         # a dot per participant over each box, at the participant's value
         points = [c for c in ax.collections if isinstance(c, PathCollection)]
         assert len(points) == 3 * 4 and all(len(c.get_offsets()) == len(tables.PARTICIPANTS) for c in points)
-    condition = "closedloop"
-    values = drawn.data["boxes"].query("condition == @condition and segment == 'T1' and band == 'delta'")
+    values = drawn.data["boxes"].query("condition == 'closedloop' and segment == 'T1' and band == 'delta'")
     first_points = [c for c in box_axes[1].collections if c.get_gid() == "points T1"][0]
     assert np.sort(np.asarray(first_points.get_offsets())[:, 1]).tolist() == pytest.approx(
         np.sort(values["power_db"].to_numpy(float)).tolist())
