@@ -31,10 +31,10 @@ sys.path.insert(0, workflow.basedir)
 
 from threadpoolctl import threadpool_limits
 
-from pipeline.io.atomic import write_tsv
 from pipeline.manifest import ROLES, load_manifest
-from pipeline.workflow import (failures, group_output, is_ok, read_record, recording_files, recording_output,
-                               run_recording_stage, simulation_truth)
+from pipeline.tables import sidecar_path
+from pipeline.workflow import (benchmark_output, failures, group_output, is_ok, read_record, recording_files,
+                               recording_output, recording_tasks, run_recording_stage, simulation_truth)
 
 # Jobs with a `run:` block share this process; one BLAS/OpenMP thread each keeps two of
 # them on two cores from oversubscribing the machine.
@@ -54,13 +54,16 @@ EEG_INPUTS = {(participant.id, recording.role): str(recording.eeg)
 #: Robot log of every task recording, by (participant, role).
 ROBOT_INPUTS = {(participant.id, recording.role): str(recording.robot)
                 for participant, recording in MANIFEST.recordings() if recording.robot is not None}
-#: Task recordings with both EEG and a robot log: the units of the EEG analysis.
-TASK_UNITS = [key for key in ROBOT_INPUTS if key in EEG_INPUTS]
+#: Task recordings with EEG: the units of the EEG analysis (epoched from the EEG's markers, aligned to
+#: the robot log where there is one).
+TASK_UNITS = [key for key in EEG_INPUTS if key[1] in TASK_ROLES]
+#: Task recordings with EEG and no robot log: no behaviour (group/exclusions.tsv says so).
+NO_ROBOT = [key for key in TASK_UNITS if key not in ROBOT_INPUTS]
 #: Participants the manifest excludes, with the reason.
 EXCLUDED = {participant.id: participant.exclude for participant in MANIFEST.participants if participant.exclude}
 #: Every file of every EEG recording (the inputs of its import), by (participant, role).
 #: (A recording still to be simulated has an events.tsv when it has markers: the task recordings.)
-EEG_FILES = {key: recording_files(path, with_events=key in ROBOT_INPUTS) for key, path in EEG_INPUTS.items()}
+EEG_FILES = {key: recording_files(path, with_events=key[1] in TASK_ROLES) for key, path in EEG_INPUTS.items()}
 #: Recordings that are cleaned: the task recordings and their participants' eyes-open baselines.
 CLEAN_UNITS = [key for key in EEG_INPUTS
                if key in TASK_UNITS or (key[1] == "eyesopen" and any(p == key[0] for p, _ in TASK_UNITS))]
@@ -75,9 +78,9 @@ OVERRIDES = {(participant.id, recording.role): recording.ica_override
 
 
 def benchmark(rule_name, per_recording=True):
-    """Where Snakemake records a job's wall time and peak memory (benchmarks/bench_workflow.py reads them)."""
-    name = "sub-{participant}_acq-{role}.tsv" if per_recording else "group.tsv"
-    return group_output(MANIFEST, f"benchmarks/{rule_name}/{name}")
+    """Where Snakemake records a job's wall time and peak memory (benchmarks/bench_workflow.py reads them):
+    beside the derivative dataset, not in it."""
+    return benchmark_output(MANIFEST, rule_name, per_recording)
 
 
 def stage_params(*sections):
@@ -88,6 +91,12 @@ def stage_params(*sections):
 def records(what, units, datatype="eeg"):
     """The records of one per-recording stage for the given (participant, role) pairs."""
     return [recording_output(MANIFEST, what, p, role, datatype) for p, role in units]
+
+
+def robot_log(wildcards):
+    """A task recording's robot log, in a list: empty when the manifest lists none."""
+    key = (wildcards.participant, wildcards.role)
+    return [ROBOT_INPUTS[key]] if key in ROBOT_INPUTS else []
 
 
 def usable(what, units, record, datatype="eeg"):
@@ -111,18 +120,21 @@ def ica_override(participant, role):
     return OVERRIDES.get((participant, role))
 
 wildcard_constraints:
-    participant="|".join(sorted({participant for participant, _ in EEG_INPUTS})) or "(?!)",
+    participant="|".join(sorted({participant for participant, _ in EEG_INPUTS} | {p for p, _ in ROBOT_INPUTS}))
+                or "(?!)",
+    task="|".join(sorted(recording_tasks(MANIFEST))) or "(?!)",
     role="|".join(ROLES),
 
 
 # Cheap bookkeeping rules run where Snakemake runs, not as cluster jobs.
-localrules: all, exclusions, rl_table
+localrules: all, exclusions, rl_table, bids_description
 
 
 rule all:
     default_target: True
     input:
         group_output(MANIFEST, "report.html"),
+        group_output(MANIFEST, "dataset_description.json"),
 
 
 include: "workflow/rules/simulate.smk"
@@ -136,7 +148,7 @@ onsuccess:
     outputs = MANIFEST.derivatives / "neuroadapt"
     print("\nneuroadapt: done. Outputs:")
     for what in ("report.html", "group/stats/summary.md", "group/bandpower.tsv", "group/behaviour.tsv",
-                 "group/dipoles.tsv", "group/exclusions.tsv", "figures/"):
+                 "group/dipoles.tsv", "group/exclusions.tsv", "figures/", "dataset_description.json"):
         print(f"  {outputs / what}")
     failed = failures(MANIFEST)
     if failed:

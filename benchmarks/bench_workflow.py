@@ -41,9 +41,10 @@ def write_manifest(out: Path, preset: str, seed: int) -> Path:
 def rule_table(out: Path) -> pd.DataFrame:
     """Per rule: jobs, total and longest wall time (s), largest peak RSS (MB), from the benchmark records."""
     rows = []
-    for record in out.rglob("benchmarks/**/*.tsv"):
+    folders = ("benchmarks", "neuroadapt-benchmarks")  # the simulation's, beside the dataset; the workflow's
+    for record in (path for folder in folders for path in out.rglob(f"{folder}/**/*.tsv")):
         frame = pd.read_csv(record, sep="\t")
-        rows.append({"rule": record.parent.name if record.parent.name != "benchmarks" else record.stem,
+        rows.append({"rule": record.parent.name if record.parent.name not in folders else record.stem,
                      "s": float(frame["s"].iloc[0]), "max_rss_mb": float(frame["max_rss"].iloc[0])})
     table = pd.DataFrame(rows).groupby("rule").agg(jobs=("s", "size"), total_s=("s", "sum"), max_s=("s", "max"),
                                                    peak_rss_mb=("max_rss_mb", "max"))

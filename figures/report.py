@@ -4,8 +4,9 @@ One self-contained ``report.html`` (an :class:`mne.Report`; images are
 embedded). Every input but the output path is optional: what was not given,
 or does not exist, is said in the report instead of stopping it. What it reads:
 
-- the QC records of the cleaning chain (``…_qc.json``, layout in
-  ``docs/contracts.md``) and, beside each, the ICA (``…_ica.fif``) whose
+- the QC records of the cleaning chain (the workflow's ``…_desc-clean_eeg.json``, ``neuroadapt
+  clean``'s ``…_qc.json``; layout in ``docs/contracts.md``) and, beside each, the ICA
+  (``…_desc-clean_ica.fif``, ``…_ica.fif``) whose
   rejected components are drawn as scalp maps with their labels;
 - the statistics folder (``group/stats``): ``summary.md`` and every ``*.tsv``;
 - the figures (PNG files);
@@ -53,7 +54,8 @@ def _outcome_note(exclusions: pd.DataFrame) -> str:
     if not {"status", "stage", "participant", "condition"} <= set(exclusions.columns):
         return ""
     labels = {"failed": "Failed (a stage refused its input)", "unusable": "Unusable",
-              "excluded": "Excluded by the manifest"}
+              "excluded": "Excluded by the manifest",
+              "missing": "No robot log (EEG analysed, no behaviour)"}
     lines = []
     for status in sorted(set(exclusions["status"]), key=lambda s: (s != "failed", s)):
         rows = exclusions[exclusions["status"] == status]
@@ -140,9 +142,10 @@ def recording_name(path: PathLike) -> tuple[str, str]:
 
 
 def ica_beside(qc_path: PathLike) -> Path:
-    """The ICA file the cleaning chain writes beside a QC record (``…_qc.json`` → ``…_ica.fif``)."""
+    """The ICA file the cleaning chain writes beside a QC record: the workflow's ``…_desc-clean_eeg.json``
+    → ``…_desc-clean_ica.fif``, ``neuroadapt clean``'s ``…_qc.json`` → ``…_ica.fif``."""
     qc_path = Path(qc_path)
-    return qc_path.with_name(re.sub(r"_qc\.json$", "_ica.fif", qc_path.name))
+    return qc_path.with_name(re.sub(r"_(?:eeg|qc)\.json$", "_ica.fif", qc_path.name))
 
 
 def qc_html(record: dict[str, Any]) -> str:

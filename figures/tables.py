@@ -9,11 +9,12 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.errors import InputError
+from pipeline.tables import BANDPOWER, DIPOLES
 
 #: Columns each input table must have.
-BANDPOWER_COLUMNS = ("participant", "condition", "segment", "band", "channel", "power_db")
+BANDPOWER_COLUMNS = BANDPOWER.names
 BEHAVIOUR_COLUMNS = ("participant", "condition", "segment", "measure", "value")
-DIPOLE_COLUMNS = ("participant", "condition", "ic", "x", "y", "z", "tal_x", "tal_y", "tal_z", "rv", "in_acc")
+DIPOLE_COLUMNS = DIPOLES.names
 POSTHOC_COLUMNS = ("analysis", "condition", "target", "A", "B", "p_lsd")
 RL_COLUMNS = ("participant", "trial", "action", "actor_loss", "critic_loss")
 QUESTIONNAIRE_COLUMNS = ("participant_id", "q1_used_robot_arm", "q2_knows_robot_arms", "q3_knows_singularity")

@@ -17,21 +17,21 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import InputError
-from pipeline.io.atomic import write_tsv
 from pipeline.io.robot_source import RobotSource
 from pipeline.markers import MarkerMapping
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
 from pipeline.preprocess.segments import assign_segments, segment_edges, segment_names
+from pipeline.tables import BEHAVIOUR, BEHAVIOUR_SAMPLES, write_table
 
 logger = logging.getLogger(__name__)
 
 #: The measures and the state columns they are the magnitude of.
 MEASURES: dict[str, tuple[str, str, str]] = {"force": ("fx", "fy", "fz"), "acceleration": ("ax", "ay", "az")}
 #: Columns of the per-third table (``group/behaviour.tsv``).
-BEHAVIOUR_COLUMNS = ("participant", "condition", "segment", "measure", "value", "n_samples")
+BEHAVIOUR_COLUMNS = BEHAVIOUR.names
 #: Columns of the per-sample table.
-SAMPLE_COLUMNS = ("participant", "condition", "segment", "t", *MEASURES)
+SAMPLE_COLUMNS = BEHAVIOUR_SAMPLES.names
 
 
 def behaviour_samples(state: pd.DataFrame, markers: pd.DataFrame, params: Parameters) -> pd.DataFrame:
@@ -110,7 +110,7 @@ def run_behaviour(robot_mcap: str | PathLike, behaviour_out: str | PathLike, sam
         raise InputError(robot_mcap, "NaN force or acceleration samples inside the session's span")
     keys = {"participant": participant, "condition": condition}
     table = behaviour_by_segment(samples).assign(**keys)
-    write_tsv(behaviour_out, table[list(BEHAVIOUR_COLUMNS)])
-    write_tsv(samples_out, samples.assign(**keys)[list(SAMPLE_COLUMNS)])
+    write_table(behaviour_out, table, BEHAVIOUR)
+    write_table(samples_out, samples.assign(**keys), BEHAVIOUR_SAMPLES)
     logger.info("%s: %d samples in %d segments", robot_mcap, len(samples), samples["segment"].nunique())
     return {"behaviour": Path(behaviour_out), "samples": Path(samples_out)}

@@ -45,16 +45,14 @@ from numpy.typing import NDArray
 
 from pipeline.errors import InputError
 from pipeline.naming import names_from_path
-from pipeline.io.atomic import write_tsv
 from pipeline.parameters import DipoleParams
+from pipeline.tables import DIPOLES, write_table
 from pipeline.talairach import in_anterior_cingulate, mni_to_talairach
 
 logger = logging.getLogger(__name__)
 
 #: Columns of ``group/dipoles.tsv`` (DESIGN §3).
-DIPOLE_COLUMNS: tuple[str, ...] = (
-    "participant", "condition", "ic", "x", "y", "z", "tal_x", "tal_y", "tal_z", "rv", "in_acc",
-)
+DIPOLE_COLUMNS: tuple[str, ...] = DIPOLES.names
 
 #: Columns of :func:`fit_map_dipoles`.
 FIT_COLUMNS: tuple[str, ...] = (
@@ -200,5 +198,5 @@ def run_dipoles(ica_files: Iterable[str | os.PathLike], out_tsv: str | os.PathLi
         frames.append(fits)
     table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=list(DIPOLE_COLUMNS))
     table = table[list(DIPOLE_COLUMNS)]
-    write_tsv(out_tsv, table)
+    write_table(out_tsv, table, DIPOLES)
     return table

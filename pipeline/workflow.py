@@ -39,6 +39,7 @@ from pipeline.errors import InputError
 from pipeline.io.atomic import write_json
 from pipeline.io.eeg import bids_events_path
 from pipeline.manifest import Manifest, load_manifest
+from pipeline.naming import recording_entities, task_label
 from pipeline.parameters import ParameterSlice
 from pipeline.preprocess.import_raw import sha256_file
 
@@ -48,6 +49,20 @@ logger = logging.getLogger(__name__)
 SNAKEFILE = Path(__file__).resolve().parents[1] / "Snakefile"
 
 
+def recording_task(manifest: Manifest, participant: str, role: str) -> str:
+    """The BIDS ``task-`` label a recording's derivatives keep (:func:`pipeline.naming.task_label`)."""
+    recording = next((rec for p, rec in manifest.recordings(include_excluded=True)
+                      if p.id == participant and rec.role == role), None)
+    if recording is None:
+        raise KeyError(f"the manifest has no {role} recording of participant {participant}")
+    return task_label(recording.eeg if recording.eeg is not None else recording.robot, role)
+
+
+def recording_tasks(manifest: Manifest) -> set[str]:
+    """Every task label of the manifest's recordings (the ``task`` wildcard's values)."""
+    return {recording_task(manifest, p.id, rec.role) for p, rec in manifest.recordings(include_excluded=True)}
+
+
 def recording_output(manifest: Manifest, what: str, participant: str = "{participant}",
                      role: str = "{role}", datatype: str = "eeg") -> str:
     """The path of one derivative of a recording, or its Snakemake pattern.
@@ -55,27 +70,40 @@ def recording_output(manifest: Manifest, what: str, participant: str = "{partici
     Parameters
     ----------
     manifest : Manifest
-        Gives the derivatives folder.
+        Gives the derivatives folder, and the recording's task label.
     what : str
-        The end of the name, e.g. ``"desc-import_eeg.fif"``.
+        The end of the name, ``[desc-<label>_]<suffix>.<extension>``, e.g. ``"desc-clean_eeg.fif"``.
     participant, role : str
         The participant id and recording role; by default the wildcards ``{participant}``
-        and ``{role}``.
+        and ``{role}``, and the task is then the wildcard ``{task}``.
     datatype : str
         The BIDS data type folder: ``eeg``, or ``beh`` for what comes from the robot log.
 
     Returns
     -------
     str
-        ``<derivatives>/neuroadapt/sub-<id>/<datatype>/sub-<id>_acq-<role>_<what>``.
+        ``<derivatives>/neuroadapt/sub-<id>/<datatype>/sub-<id>_task-<task>_acq-<role>_<what>``: the
+        source recording's entities (:func:`pipeline.naming.recording_entities`), then ``what``.
     """
+    wildcard = participant.startswith("{") or role.startswith("{")
+    task = "{task}" if wildcard else recording_task(manifest, participant, role)
     folder = manifest.derivatives / "neuroadapt" / f"sub-{participant}" / datatype
-    return str(folder / f"sub-{participant}_acq-{role}_{what}")
+    return str(folder / f"{recording_entities(participant, task, role)}_{what}")
 
 
 def group_output(manifest: Manifest, what: str) -> str:
     """The path of a group output: ``<derivatives>/neuroadapt/<what>`` (e.g. ``group/bandpower.tsv``)."""
     return str(manifest.derivatives / "neuroadapt" / what)
+
+
+def benchmark_output(manifest: Manifest, rule: str, per_recording: bool = True) -> str:
+    """Where Snakemake records a job's wall time and peak memory: beside the derivative dataset, not in it.
+
+    ``<derivatives>/neuroadapt-benchmarks/<rule>/`` holds ``sub-{participant}_task-{task}_acq-{role}.tsv``
+    (a pattern) for a per-recording rule, ``group.tsv`` for a group rule.
+    """
+    name = f"{recording_entities('{participant}', '{task}', '{role}')}.tsv" if per_recording else "group.tsv"
+    return str(manifest.derivatives / "neuroadapt-benchmarks" / rule / name)
 
 
 def simulation_truth(manifest: Manifest, participant: str, role: str) -> str | None:

@@ -32,8 +32,10 @@ import numpy as np
 import pandas as pd
 import pingouin as pg
 
+from pipeline.tables import ANOVA, STATS_KEYS
+
 #: Columns of every ANOVA table.
-ANOVA_COLUMNS = ("effect", "df1", "df2", "F", "p", "eps_gg", "p_gg", "np2", "n_units")
+ANOVA_COLUMNS = tuple(name for name in ANOVA.names if name not in {key.name for key in STATS_KEYS})
 
 
 def rm_anova(frame: pd.DataFrame, dv: str, within: Sequence[str], subject: str) -> pd.DataFrame:

@@ -19,16 +19,17 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import InputError
+from pipeline.tables import BANDPOWER, BEHAVIOUR_SAMPLES
 
 #: Level and value columns of ``group/bandpower.tsv``.
-BANDPOWER_LEVELS = ("participant", "condition", "segment", "band", "channel")
-BANDPOWER_VALUES = ("power_db",)
+BANDPOWER_LEVELS = BANDPOWER.level_names
+BANDPOWER_VALUES = BANDPOWER.value_names
 #: Level and value columns of ``group/behaviour.tsv``.
 BEHAVIOUR_LEVELS = ("participant", "condition", "segment", "measure")
 BEHAVIOUR_VALUES = ("value",)
 #: Level and value columns of the per-sample behaviour table.
-SAMPLE_LEVELS = ("participant", "condition", "segment")
-SAMPLE_VALUES = ("t", "force", "acceleration")
+SAMPLE_LEVELS = BEHAVIOUR_SAMPLES.level_names
+SAMPLE_VALUES = BEHAVIOUR_SAMPLES.value_names
 
 _MISSING = "n/a"
 

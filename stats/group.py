@@ -29,10 +29,11 @@ import numpy as np
 import pandas as pd
 
 from pipeline.behaviour import MEASURES
-from pipeline.io.atomic import atomic_path, write_tsv
+from pipeline.io.atomic import atomic_path
 from pipeline.parameters import Parameters
 from pipeline.preprocess.psd import SPECTRA_COLUMNS, band_power
 from pipeline.preprocess.segments import segment_names
+from pipeline.tables import ANOVA, BANDPOWER, DESCRIPTIVES, POSTHOC, STATS_EXCLUDED, STATS_KEYS, write_table
 from stats.anova import (ANOVA_COLUMNS, behaviour_anova, channel_anova, channel_means, paired_samples, rm_anova,
                          topography_anova)
 from stats.checks import (BANDPOWER_LEVELS, BANDPOWER_VALUES, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES, SAMPLE_LEVELS,
@@ -43,8 +44,8 @@ from stats.report import anova_paragraph, format_p
 logger = logging.getLogger(__name__)
 
 #: Columns of ``group/bandpower.tsv`` (DESIGN §3).
-BANDPOWER_COLUMNS = ("participant", "condition", "segment", "band", "channel", "power_db")
-_KEYS = ("analysis", "condition", "target")
+BANDPOWER_COLUMNS = BANDPOWER.names
+_KEYS = tuple(key.name for key in STATS_KEYS)
 _BAND_EFFECTS = {"band": "difference between power bands", "segment": "difference between time-segments",
                  "band * segment": "interaction of power bands and time-segments"}
 _SEGMENT_EFFECT = {"segment": "difference between the time-segments"}
@@ -136,7 +137,7 @@ def _describe(frame: pd.DataFrame, analysis: str, target_column: str, dv: str, u
     table = grouped.agg(mean="mean", sd="std", n="count").reset_index()
     table["sem"] = table["sd"] / np.sqrt(table["n"])
     return table.rename(columns={target_column: "target"}).assign(analysis=analysis, unit=unit)[
-        ["analysis", "condition", "target", "segment", "mean", "sem", "n", "unit"]]
+        list(DESCRIPTIVES.names)]
 
 
 def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike, out_dir: str | PathLike,
@@ -252,13 +253,13 @@ def run_group_stats(bandpower_tsv: str | PathLike, behaviour_tsv: str | PathLike
     ], ignore_index=True)
     excluded_table = pd.DataFrame([{"participant": p, "condition": "all" if c == "*" else c, "reason": r}
                                    for (p, c), r in sorted(excluded.items())],
-                                  columns=["participant", "condition", "reason"])
+                                  columns=list(STATS_EXCLUDED.names))
     out_dir = Path(out_dir)
     outputs = {name: out_dir / f"{name}.tsv" for name in ("anova", "posthoc", "descriptives", "excluded")}
-    write_tsv(outputs["anova"], anova_table)
-    write_tsv(outputs["posthoc"], posthoc_table)
-    write_tsv(outputs["descriptives"], descriptives)
-    write_tsv(outputs["excluded"], excluded_table)
+    write_table(outputs["anova"], anova_table, ANOVA)
+    write_table(outputs["posthoc"], posthoc_table, POSTHOC)
+    write_table(outputs["descriptives"], descriptives, DESCRIPTIVES)
+    write_table(outputs["excluded"], excluded_table, STATS_EXCLUDED)
     outputs["summary"] = out_dir / "summary.md"
     summary = _summary(bandpower, excluded_table, descriptives, posthoc_table, paragraphs, params, samples is not None)
     with atomic_path(outputs["summary"]) as tmp:

@@ -18,9 +18,10 @@ import pandas as pd
 import pingouin as pg
 from scipy import stats as sps
 
+from pipeline.tables import POSTHOC, STATS_KEYS
+
 #: Columns of every post-hoc table (``by`` holds the level of the ``by`` factor, or "all").
-POSTHOC_COLUMNS = ("by", "A", "B", "n", "mean_A", "mean_B", "mean_diff", "se", "t", "df",
-                   "p_lsd", "p_holm", "ci_low", "ci_high")
+POSTHOC_COLUMNS = tuple(name for name in POSTHOC.names if name not in {key.name for key in STATS_KEYS})
 
 
 def marginal_means(frame: pd.DataFrame, dv: str, factor: str, subject: str) -> pd.DataFrame:

@@ -13,19 +13,24 @@ from os import PathLike
 
 import pandas as pd
 
-from pipeline.io.atomic import write_tsv
 from pipeline.io.robot import RL_TOPIC, read_robot_log
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
+from pipeline.tables import BANDPOWER, BEHAVIOUR, BEHAVIOUR_SAMPLES, EXCLUSIONS, RL_TRIALS, write_table
 from pipeline.workflow import read_record
 from stats.group import collect_bandpower, collect_behaviour, collect_behaviour_samples
 
-EXCLUSION_COLUMNS = ("participant", "condition", "scope", "stage", "status", "reason")
+EXCLUSION_COLUMNS = EXCLUSIONS.names
 """``scope`` is ``all`` (excluded in the manifest), ``eeg`` (a recording left out of the EEG
 analyses) or ``behaviour`` (a robot log left out of the behaviour); ``stage`` is where it
 happened (``manifest`` for the manifest's exclusions); ``status`` is ``excluded`` (by the
-manifest), ``failed`` (the stage refused an input) or ``unusable`` (screening, or an
-eyes-open baseline that is either)."""
+manifest), ``failed`` (the stage refused an input), ``unusable`` (screening, or an
+eyes-open baseline that is either) or ``missing`` (a task recording without a robot log: no
+behaviour). Described, with units, in :data:`pipeline.tables.EXCLUSIONS`."""
+
+#: Why a task recording without a robot log has no behaviour rows (its ``exclusions.tsv`` reason).
+NO_ROBOT_LOG_REASON = ("the manifest lists no robot log for this task recording: its EEG is epoched from its "
+                       "own markers alone, and it has no force or acceleration")
 
 
 def write_group_tables(psd_tsvs: Iterable[str | PathLike], behaviour_tsvs: Iterable[str | PathLike],
@@ -42,12 +47,18 @@ def write_group_tables(psd_tsvs: Iterable[str | PathLike], behaviour_tsvs: Itera
     params : Parameters
         ``params.bands`` sets the bands, ``params.psd.band_average`` how a band's bins are averaged.
     """
-    write_tsv(bandpower_out, collect_bandpower(psd_tsvs, params.bands, average=params.psd.band_average))
-    write_tsv(behaviour_out, collect_behaviour(behaviour_tsvs))
-    write_tsv(samples_out, collect_behaviour_samples(sample_tsvs))
+    write_table(bandpower_out, collect_bandpower(psd_tsvs, params.bands, average=params.psd.band_average), BANDPOWER)
+    write_table(behaviour_out, _or_empty(collect_behaviour(behaviour_tsvs), BEHAVIOUR), BEHAVIOUR)
+    write_table(samples_out, _or_empty(collect_behaviour_samples(sample_tsvs), BEHAVIOUR_SAMPLES), BEHAVIOUR_SAMPLES)
 
 
-def exclusions_table(manifest_exclusions: Mapping[str, str], records: Iterable[str | PathLike]) -> pd.DataFrame:
+def _or_empty(frame: pd.DataFrame, table) -> pd.DataFrame:
+    """``frame``, or the table's columns without rows when nothing was gathered."""
+    return table.empty() if frame.empty and not len(frame.columns) else frame
+
+
+def exclusions_table(manifest_exclusions: Mapping[str, str], records: Iterable[str | PathLike],
+                     no_robot_log: Iterable[tuple[str, str]] = ()) -> pd.DataFrame:
     """Who is left out of what, and why: the manifest's exclusions, then every recording that is not ``ok``.
 
     Parameters
@@ -55,11 +66,14 @@ def exclusions_table(manifest_exclusions: Mapping[str, str], records: Iterable[s
     manifest_exclusions : mapping
         ``{participant: reason}`` from the manifest.
     records : iterable of path-like
-        The per-recording stages' records (``…_desc-import_record.json``, ``…_screen.json``,
-        ``…_qc.json``, ``…_epochs.json``, ``…_psd.json``, ``…_behaviour.json``), earlier
-        stages first: a recording gets one row, from the first of its records that is not
-        ``ok`` (what follows it is skipped for the same reason), in the ``eeg`` or, for its
-        robot log's behaviour, the ``behaviour`` scope.
+        The per-recording stages' records (``…_desc-import_eeg.json``, ``…_desc-screen_eeg.json``,
+        ``…_desc-clean_eeg.json``, ``…_desc-epochs_eeg.json``, ``…_desc-psd_eeg.json``,
+        ``beh/…_desc-behaviour_beh.json``), earlier stages first: a recording gets one row, from
+        the first of its records that is not ``ok`` (what follows it is skipped for the same
+        reason), in the ``eeg`` or, for its robot log's behaviour (a ``…_beh.json`` record), the
+        ``behaviour`` scope.
+    no_robot_log : iterable of (participant, condition)
+        Task recordings the manifest gives no robot log: a ``behaviour`` row each, status ``missing``.
 
     Returns
     -------
@@ -77,13 +91,15 @@ def exclusions_table(manifest_exclusions: Mapping[str, str], records: Iterable[s
     for path in records:
         record = read_record(path)
         participant, condition = names_from_path(path)
-        scope = "behaviour" if str(path).endswith("_behaviour.json") else "eeg"
+        scope = "behaviour" if str(path).endswith("_beh.json") else "eeg"
         if record["status"] == "ok" or (participant, condition, scope) in listed:
             continue
         listed.add((participant, condition, scope))
         problem = record["problem"]
         rows.append({"participant": participant, "condition": condition, "scope": scope, "stage": problem["stage"],
                      "status": problem["status"], "reason": problem["reason"]})
+    rows += [{"participant": participant, "condition": condition, "scope": "behaviour", "stage": "behaviour",
+              "status": "missing", "reason": NO_ROBOT_LOG_REASON} for participant, condition in no_robot_log]
     return pd.DataFrame(rows, columns=list(EXCLUSION_COLUMNS))
 
 
@@ -104,6 +120,6 @@ def rl_trials_table(robot_logs: Mapping[str, str | PathLike]) -> pd.DataFrame:
               for participant, path in sorted(robot_logs.items())]
     frames = [frame for frame in frames if not frame.empty]
     if not frames:
-        return pd.DataFrame(columns=["participant", "trial", "action", "actor_loss", "critic_loss"])
+        return RL_TRIALS.empty()
     table = pd.concat(frames, ignore_index=True)
     return table[["participant", *[c for c in table.columns if c != "participant"]]]

@@ -140,20 +140,21 @@ def test_epochs_and_alignment_read_the_mapped_roles():
 def test_import_relabels_the_annotations(real_data, tmp_path):
     import json
 
-    from pipeline.preprocess.import_raw import run_import
+    from pipeline.preprocess.import_raw import read_recording, run_import
 
     mapping = MarkerMapping((MarkerRule("trial_start", ("254",)), MarkerRule("trial_end", ("255",))))
-    record = run_import(real_data / "test.bdf", tmp_path / "x_eeg.fif", tmp_path / "x.json", markers=mapping)
+    record = run_import(real_data / "test.bdf", tmp_path / "x.json", markers=mapping)
     assert record["marker_roles"]["trial_start"] == 40 and record["marker_roles"]["trial_end"] == 40
     assert record["marker_counts"] == {"trial_end": 40, "trial_start": 40}
     assert json.loads((tmp_path / "x.json").read_text())["marker_mapping"]["trial_start"]["labels"] == ["254"]
-    fif = mne.io.read_raw_fif(tmp_path / "x_eeg.fif", verbose="error")
-    assert set(fif.annotations.description) == {"trial_start", "trial_end"}
+    # every stage reads the recording as the import did: with the roles
+    assert set(read_recording(real_data / "test.bdf", mapping).annotations.description) == {"trial_start",
+                                                                                               "trial_end"}
     raw = read_raw(real_data / "test.bdf", preload=False)
     assert map_annotations(raw, mapping) == 80
     ambiguous = MarkerMapping((MarkerRule("trial_start", patterns=("25",)), MarkerRule("trial_end", ("255",))))
     with pytest.raises(InputError, match="'255' is matched by the rules of trial_start and trial_end"):
-        run_import(real_data / "test.bdf", tmp_path / "y_eeg.fif", tmp_path / "y.json", markers=ambiguous)
+        run_import(real_data / "test.bdf", tmp_path / "y.json", markers=ambiguous)
 
 
 def test_a_lab_recording_and_its_ros2_bag_through_import_epochs_and_behaviour(real_data, tmp_path):
@@ -162,7 +163,7 @@ def test_a_lab_recording_and_its_ros2_bag_through_import_epochs_and_behaviour(re
     from pipeline.behaviour import run_behaviour
     from pipeline.io.robot_source import RobotSource
     from pipeline.preprocess.epochs import run_epochs
-    from pipeline.preprocess.import_raw import run_import
+    from pipeline.preprocess.import_raw import read_recording, run_import
     from ros2_bags import reach_trajectory, write_ros2_bag
 
     vhdr = lab_brainvision(real_data, tmp_path / "lab", {1: 11, 2: 12, 3: 13, 4: 14})
@@ -177,7 +178,8 @@ def test_a_lab_recording_and_its_ros2_bag_through_import_epochs_and_behaviour(re
     mapping = MarkerMapping((MarkerRule("sigma_q", patterns=("S 14$",)), MarkerRule("sigma_half", patterns=("S 12$",)),
                              MarkerRule("sigma_quarter", patterns=("S 13$",)),
                              MarkerRule("trial_start", patterns=("S 11$",))))
-    record = run_import(vhdr, tmp_path / "lab_eeg.fif", tmp_path / "lab_import.json", markers=mapping)
+    record = run_import(vhdr, tmp_path / "lab_import.json", markers=mapping)
+    read_recording(vhdr, mapping).save(tmp_path / "lab_eeg.fif", verbose="error")  # a stand-in for the clean one
     assert record["marker_roles"] == {"sigma_q": 12, "sigma_half": 1, "sigma_quarter": 1, "sigma_eighth": 0,
                                       "trial_start": 2, "trial_end": 0}
     source = RobotSource(joint_states="/ur/joint_states")

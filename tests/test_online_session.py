@@ -132,7 +132,7 @@ def test_the_written_files_pass_the_offline_import(session, tmp_path):
 
     out, _ = session
     vhdr = out / "sub-01" / "eeg" / "sub-01_task-singularity_acq-closedloop_eeg.vhdr"
-    record = run_import(vhdr, tmp_path / "x_desc-import_eeg.fif", tmp_path / "x_desc-import_record.json")
+    record = run_import(vhdr, tmp_path / "x_desc-import_eeg.json")
     assert record["n_channels"] == 32 and record["sfreq"] == 1000.0
     assert record["marker_counts"]["trial_start"] == N_TRIALS and record["marker_counts"]["sigma_q"] == N_TRIALS
     mcap = out / "sub-01" / "beh" / "sub-01_task-singularity_acq-closedloop_robot.mcap"

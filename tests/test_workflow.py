@@ -27,7 +27,7 @@ def test_snakemake_dry_run_plans_at_the_repository_root():
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     manifest = load_manifest(PROJECT_ROOT / "data_manifest.yaml")
-    last_import = recording_output(manifest, "desc-import_record.json", "05", "closedloop")
+    last_import = recording_output(manifest, "desc-import_eeg.json", "05", "closedloop")
     if manifest.missing_files():  # a fresh checkout: the bundled dataset is generated first
         assert "rule simulate:" in result.stdout
     if not Path(last_import).exists():
@@ -40,10 +40,27 @@ def test_recording_output_follows_the_contract(tmp_path):
     path.write_text('dataset: {root: ., derivatives: out}\n'
                     'participants: [{id: "07", recordings: {eyesopen: {eeg: eo.vhdr}}}]\n')
     manifest = load_manifest(path)
-    assert recording_output(manifest, "desc-import_eeg.fif", "07", "eyesopen") == str(
-        tmp_path / "out" / "neuroadapt" / "sub-07" / "eeg" / "sub-07_acq-eyesopen_desc-import_eeg.fif")
-    assert recording_output(manifest, "qc.json") == str(
-        tmp_path / "out" / "neuroadapt" / "sub-{participant}" / "eeg" / "sub-{participant}_acq-{role}_qc.json")
+    # a recording whose name has no task- entity gets its role's default task label
+    assert recording_output(manifest, "desc-import_eeg.json", "07", "eyesopen") == str(
+        tmp_path / "out" / "neuroadapt" / "sub-07" / "eeg" / "sub-07_task-rest_acq-eyesopen_desc-import_eeg.json")
+    assert recording_output(manifest, "desc-clean_eeg.json") == str(
+        tmp_path / "out" / "neuroadapt" / "sub-{participant}" / "eeg"
+        / "sub-{participant}_task-{task}_acq-{role}_desc-clean_eeg.json")
+
+
+def test_recording_output_keeps_the_source_recordings_task(tmp_path):
+    (tmp_path / "sub-02_task-singularity_acq-closedloop_eeg.vhdr").write_bytes(b"")
+    (tmp_path / "ol.mcap").write_bytes(b"")
+    path = tmp_path / "m.yaml"
+    path.write_text("dataset: {root: ., derivatives: out}\n"
+                    'participants: [{id: "02", recordings: {closedloop: {eeg: sub-02_task-singularity_acq-closedloop_'
+                    'eeg.vhdr}, openloop: {robot: ol.mcap}}}]\n')
+    manifest = load_manifest(path)
+    folder = tmp_path / "out" / "neuroadapt" / "sub-02"
+    assert recording_output(manifest, "desc-clean_eeg.fif", "02", "closedloop") == str(
+        folder / "eeg" / "sub-02_task-singularity_acq-closedloop_desc-clean_eeg.fif")
+    assert recording_output(manifest, "desc-segments_beh.tsv", "02", "openloop", "beh") == str(
+        folder / "beh" / "sub-02_task-singularity_acq-openloop_desc-segments_beh.tsv")
 
 
 def test_run_workflow_validates_the_manifest_first(tmp_path, monkeypatch):
@@ -85,7 +102,7 @@ def _check_plan(capfd, tmp_path: Path, work: Path) -> None:
     planned = planned.out + planned.err
     assert "simulate" in planned and "import_raw" in planned
     assert str(tmp_path / "study" / "sim" / "derivatives" / "neuroadapt" / "sub-A1" / "eeg"
-               / "sub-A1_acq-openloop_desc-import_record.json") in planned
+               / "sub-A1_task-singularity_acq-openloop_desc-import_eeg.json") in planned
     assert (work / ".snakemake").is_dir()
     assert not (tmp_path / "study" / "sim").exists()  # a dry run writes nothing
 

@@ -123,7 +123,7 @@ def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(mini_d
     # Everyone else is analysed completely; the robot logs of all count for the behaviour.
     bandpower = read_tsv(out / "group" / "bandpower.tsv")
     assert set(zip(bandpower["participant"], bandpower["condition"])) == {("03", "openloop"), ("03", "closedloop")}
-    n_channels = len(read_tsv(next(out.glob("sub-03/eeg/*acq-openloop_psd.tsv")))["channel"].unique())
+    n_channels = len(read_tsv(next(out.glob("sub-03/eeg/*acq-openloop_desc-clean_psd.tsv")))["channel"].unique())
     assert len(bandpower) == 2 * 3 * 4 * n_channels  # conditions × thirds × bands × channels
     behaviour = read_tsv(out / "group" / "behaviour.tsv")
     assert set(zip(behaviour["participant"], behaviour["condition"])) == {
@@ -137,7 +137,7 @@ def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(mini_d
     assert "Failed (a stage refused its input): sub-01 closedloop (import)." in html
     assert "Unusable: sub-02 eyesopen (screen), sub-02 openloop (psd)." in html
     assert "beyond the data" in html and "corrupted recording" in html and "eyes-open baseline" in html
-    assert not (out / "sub-01" / "eeg" / "sub-01_acq-closedloop_desc-import_eeg.fif").exists()
+    assert not list((out / "sub-01" / "eeg").glob("*acq-closedloop*.fif"))  # the failed recording has no data
 
 
 ONE = {"01": ALL_ROLES}

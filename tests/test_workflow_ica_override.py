@@ -31,7 +31,7 @@ def snakemake(folder: Path, targets: list[str], *options: str) -> str:
 
 def planned_clean_jobs(output: str) -> list[str]:
     """The roles of the clean jobs a Snakemake plan lists."""
-    return re.findall(r"rule clean:.*?wildcards: participant=01, role=(\w+)", output, flags=re.S)
+    return re.findall(r"rule clean:.*?wildcards: participant=01, task=\w+, role=(\w+)", output, flags=re.S)
 
 
 def test_an_override_entry_reruns_only_its_recording(tmp_path):
@@ -45,8 +45,8 @@ def test_an_override_entry_reruns_only_its_recording(tmp_path):
         '    recordings: {eyesopen: {eeg: sub-01/eyesopen.vhdr}, closedloop: {eeg: sub-01/closedloop.vhdr}}\n')
     manifest = load_manifest(tmp_path / "m.yaml")
     # Stand-ins for the imports and the cleaning outputs, each newer than what it is made from.
-    for age, names in ((20, ("desc-import_eeg.fif", "desc-import_record.json", "screen.json")),
-                       (10, ("desc-clean_eeg.fif", "ica.fif", "qc.json"))):
+    for age, names in ((20, ("desc-import_eeg.json", "desc-screen_eeg.json")),
+                       (10, ("desc-clean_eeg.fif", "desc-clean_ica.fif", "desc-clean_eeg.json"))):
         for role in ROLES_HERE:
             for name in names:
                 path = Path(recording_output(manifest, name, "01", role))
@@ -56,7 +56,7 @@ def test_an_override_entry_reruns_only_its_recording(tmp_path):
     for role in ROLES_HERE:
         eeg = manifest.participants[0].recordings[role].eeg
         os.utime(eeg, (eeg.stat().st_mtime - 30,) * 2)
-    targets = [recording_output(manifest, "qc.json", "01", role) for role in ROLES_HERE]
+    targets = [recording_output(manifest, "desc-clean_eeg.json", "01", role) for role in ROLES_HERE]
 
     recorded = snakemake(tmp_path, targets, "--touch", "--forcerun", "clean")
     assert sorted(planned_clean_jobs(recorded)) == sorted(ROLES_HERE)

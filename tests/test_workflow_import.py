@@ -18,7 +18,7 @@ from pipeline import __version__
 from pipeline.io.eeg import read_raw
 from pipeline.io.inspect import inspect_file
 from pipeline.manifest import load_manifest
-from pipeline.preprocess.import_raw import run_import
+from pipeline.preprocess.import_raw import read_recording, run_import
 from pipeline.workflow import group_output, recording_output, run_workflow
 
 
@@ -38,8 +38,8 @@ def test_import_brainvision_matches_its_header(real, tmp_path):
     header.read_string(vhdr.read_text(encoding="latin-1").split("\n", 1)[1])
     stimuli = re.findall(r"^Mk\d+=Stimulus,([^,]*),", (real / "testbva.vmrk").read_text(), flags=re.M)
 
-    fif, record_path = tmp_path / "sub-01_acq-eyesopen_desc-import_eeg.fif", tmp_path / "record.json"
-    record = run_import(vhdr, fif, record_path)
+    record_path = tmp_path / "record.json"
+    record = run_import(vhdr, record_path)
 
     assert json.loads(record_path.read_text()) == json.loads(json.dumps(record))
     assert record["source"] == {"path": str(vhdr), "format": "BrainVision", "sha256": sha256(vhdr)}
@@ -53,24 +53,23 @@ def test_import_brainvision_matches_its_header(real, tmp_path):
     assert record["marker_counts"] == {f"Stimulus/{label}": n for label, n in sorted(Counter(stimuli).items())}
     assert record["marker_labels"] == sorted(record["marker_counts"])
     assert record["software"]["neuroadapt"] == __version__
-    assert record["output"] == str(fif)
+    assert "output" not in record  # no copy of the recording: the later stages read the source
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["record.json"]
 
-    # The FIF holds what MNE's own BrainVision reader gives (to float32 precision), montage and markers included.
-    stored = mne.io.read_raw_fif(fif, preload=True, verbose="error")
+    # The stages' reader gives what MNE's own BrainVision reader gives, montage and markers included.
+    stored = read_recording(vhdr)
     reference = mne.io.read_raw_brainvision(vhdr, preload=True, verbose="error")
-    np.testing.assert_allclose(stored.get_data(), reference.get_data(), rtol=1e-6, atol=0)
+    np.testing.assert_array_equal(stored.get_data(), reference.get_data())
     assert list(stored.annotations.description) == list(reference.annotations.description)
     assert stored.get_montage() is not None
-    assert not list(tmp_path.glob(".tmp-*"))  # nothing half-written left behind
 
 
 @pytest.mark.parametrize("name", ["test.edf", "test.bdf", "test.xdf", "xdf-examples/clock_resets.xdf"])
 def test_import_keeps_what_the_reader_gives(real, tmp_path, name):
     source = real / name
-    fif = tmp_path / "sub-01_acq-openloop_desc-import_eeg.fif"
-    record = run_import(source, fif, tmp_path / "record.json")
+    record = run_import(source, tmp_path / "record.json")
     raw = read_raw(source)
-    stored = mne.io.read_raw_fif(fif, preload=True, verbose="error")
+    stored = read_recording(source)
     assert record["source"]["sha256"] == sha256(source)
     assert record["data_files"] == []
     assert (record["n_channels"], record["sfreq"], record["n_samples"]) == (
@@ -81,7 +80,7 @@ def test_import_keeps_what_the_reader_gives(real, tmp_path, name):
     summary = inspect_file(source)  # what `neuroadapt inspect` reports of the same file
     assert (record["n_markers"], record["marker_labels"]) == (summary["n_markers"], summary["marker_labels"])
     assert record["n_markers"] + record["n_boundary_annotations"] == len(raw.annotations)
-    np.testing.assert_allclose(stored.get_data(), raw.get_data(), rtol=1e-6, atol=0)
+    np.testing.assert_array_equal(stored.get_data(), raw.get_data())
 
 
 def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_path, monkeypatch, capfd):
@@ -95,11 +94,11 @@ def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_p
           - id: "01"
             recordings:
               eyesopen: {{eeg: testbva.vhdr}}
-              openloop: {{eeg: test.xdf}}
+              eyesclosed: {{eeg: test.xdf}}
           - id: "02"
             recordings:
-              eyesclosed: {{eeg: test.edf}}
-              closedloop: {{eeg: test.bdf}}
+              eyesopen: {{eeg: test.edf}}
+              eyesclosed: {{eeg: test.bdf}}
           - id: "03"
             recordings:
               eyesopen: {{eeg: {broken}}}
@@ -115,16 +114,16 @@ def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_p
     captured = capfd.readouterr()
     log = captured.err + captured.out
     assert status == 1  # the jobs ran; a recording failed
-    done = {("01", "eyesopen"): "testbva.vhdr", ("01", "openloop"): "test.xdf",
-            ("02", "eyesclosed"): "test.edf", ("02", "closedloop"): "test.bdf"}
+    done = {("01", "eyesopen"): "testbva.vhdr", ("01", "eyesclosed"): "test.xdf",
+            ("02", "eyesopen"): "test.edf", ("02", "eyesclosed"): "test.bdf"}
     for (participant, role), name in done.items():
-        record = json.loads(Path(recording_output(manifest, "desc-import_record.json", participant, role)).read_text())
+        record = json.loads(Path(recording_output(manifest, "desc-import_eeg.json", participant, role)).read_text())
         assert record["source"]["path"] == str(real / name)
         assert record["source"]["sha256"] == sha256(real / name)
-        assert Path(record["output"]) == Path(recording_output(manifest, "desc-import_eeg.fif", participant, role))
-        assert Path(record["output"]).is_file()
-    assert not Path(recording_output(manifest, "desc-import_eeg.fif", "03", "eyesopen")).exists()
-    failed = json.loads(Path(recording_output(manifest, "desc-import_record.json", "03", "eyesopen")).read_text())
+    # no copy of any recording: the only FIF recordings are the cleaned ones
+    assert all(path.name.endswith(("_desc-clean_eeg.fif", "_desc-clean_ica.fif"))
+               for path in derivatives.rglob("*.fif"))
+    failed = json.loads(Path(recording_output(manifest, "desc-import_eeg.json", "03", "eyesopen")).read_text())
     assert failed["status"] == "failed" and failed["problem"]["stage"] == "import"
     assert failed["problem"]["reason"].startswith(str(broken))
     assert f"  sub-03 eyesopen, import: {broken}" in log  # the run names the input and says it failed

@@ -22,7 +22,7 @@ import pytest
 from pipeline.errors import InputError
 from pipeline.parameters import Parameters, UndeclaredParameterError
 from pipeline.workflow import SNAKEFILE, read_record, recording_files, run_recording_stage
-from stats.tables import exclusions_table
+from stats.tables import NO_ROBOT_LOG_REASON, exclusions_table
 
 PARTICIPANTS = ("01", "02")
 ROLES_HERE = ("eyesopen", "openloop")
@@ -71,7 +71,7 @@ def planned(output: str) -> set[tuple[str, str | None, str | None]]:
     """The jobs a dry run plans: (rule, participant, role), None for a group job."""
     jobs = set()
     for job in re.finditer(r"^(?:local)?rule (\w+):((?:\n    .*)*)", output, flags=re.M):
-        wildcards = re.search(r"wildcards: participant=(\w+), role=(\w+)", job[2])
+        wildcards = re.search(r"wildcards: participant=(\w+), task=\w+, role=(\w+)", job[2])
         jobs.add((job[1], *(wildcards.groups() if wildcards else (None, None))))
     return jobs
 
@@ -209,20 +209,24 @@ def test_a_stage_record_holds_its_provenance_or_its_failure(tmp_path):
 
 def test_exclusions_list_each_recording_once_with_its_stage_and_reason(tmp_path):
     def record(participant, role, what, status, problem=None):
-        path = tmp_path / f"sub-{participant}_acq-{role}_{what}"
+        path = tmp_path / f"sub-{participant}_task-x_acq-{role}_{what}"
         path.write_text(json.dumps({"status": status, **({"problem": problem} if problem else {})}))
         return path
 
     cut = {"stage": "import", "status": "failed", "reason": "x.eeg: truncated"}
     base = {"stage": "psd", "status": "unusable", "reason": "the eyes-open baseline (...): screen: corrupted"}
-    records = [record("01", "openloop", "desc-import_record.json", "failed", cut),
-               record("02", "openloop", "desc-import_record.json", "ok"),
-               record("01", "openloop", "screen.json", "skipped", cut),
-               record("02", "openloop", "psd.json", "skipped", base),
-               record("01", "openloop", "behaviour.json", "ok")]
-    table = exclusions_table({"09": "withdrew"}, records)
+    records = [record("01", "openloop", "desc-import_eeg.json", "failed", cut),
+               record("02", "openloop", "desc-import_eeg.json", "ok"),
+               record("01", "openloop", "desc-screen_eeg.json", "skipped", cut),
+               record("02", "openloop", "desc-psd_eeg.json", "skipped", base),
+               record("01", "openloop", "desc-behaviour_beh.json", "ok"),
+               record("02", "openloop", "desc-behaviour_beh.json", "failed", cut)]
+    table = exclusions_table({"09": "withdrew"}, records, no_robot_log=[("03", "closedloop")])
     assert table.to_dict("records") == [
         {"participant": "09", "condition": "all", "scope": "all", "stage": "manifest", "status": "excluded",
          "reason": "withdrew"},
         {"participant": "01", "condition": "openloop", "scope": "eeg", **cut},
-        {"participant": "02", "condition": "openloop", "scope": "eeg", **base}]
+        {"participant": "02", "condition": "openloop", "scope": "eeg", **base},
+        {"participant": "02", "condition": "openloop", "scope": "behaviour", **cut},
+        {"participant": "03", "condition": "closedloop", "scope": "behaviour", "stage": "behaviour",
+         "status": "missing", "reason": NO_ROBOT_LOG_REASON}]

@@ -121,7 +121,7 @@ def test_no_job_exceeds_the_resources_the_profile_asks_for(slurm_run):
     cluster has no accounting database, so neither ``sacct`` nor ``seff`` can tell)."""
     manifest, _, _, _, _ = slurm_run
     profile = yaml.safe_load((PROFILE / "config.yaml").read_text())
-    records = sorted((manifest.derivatives / "neuroadapt" / "benchmarks").glob("*/*.tsv"))
+    records = sorted((manifest.derivatives / "neuroadapt-benchmarks").glob("*/*.tsv"))
     assert records
     for record in records:
         rule = record.parent.name

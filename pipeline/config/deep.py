@@ -5,7 +5,8 @@ pipeline's own readers (:func:`pipeline.io.eeg.read_raw` without preloading,
 :func:`pipeline.io.robot.read_robot_log`), so a damaged file is reported with the
 message its stage would give, and then checks what the stages will ask of it: a
 rate the chain accepts, the analysis channel, enough EEG channels and seconds,
-the σ-threshold markers and a robot log with state and markers for a task recording.
+the σ-threshold markers, and state and markers in a task recording's robot log (a task
+recording without one is epoched from its EEG markers alone, and has no behaviour).
 """
 
 from __future__ import annotations
@@ -87,9 +88,6 @@ def _recording_problems(recording: Recording, manifest: Manifest) -> Iterator[tu
                                                                   recording.markers))
     if recording.robot is not None:
         yield from (("robot", message) for message in _robot_problems(recording.robot, manifest, recording.markers))
-    elif recording.role in TASK_ROLES and recording.eeg is not None:
-        yield "eeg", (f"{recording.eeg}: a task recording without a robot log: its markers cannot be aligned "
-                      "and the epochs stage will fail (give robot: …)")
 
 
 def deep_problems(manifest: Manifest) -> list[str]:

@@ -42,12 +42,14 @@ from tqdm.auto import tqdm
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json
 from pipeline.manifest import ComponentOverride
+from pipeline.markers import MarkerMapping
 from pipeline.parameters import Parameters
 from pipeline.preprocess.adjust import AdjustResult, run_adjust
 from pipeline.preprocess.asr import asr_raw
 from pipeline.preprocess.bad_channels import find_bad_channels
 from pipeline.preprocess.bandpass import bandpass_raw
 from pipeline.preprocess.ica import fit_ica
+from pipeline.preprocess.import_raw import read_recording
 from pipeline.preprocess.iclabel import ICLABEL_CLASSES, iclabel_probabilities
 from pipeline.preprocess.recording import channel_positions, source_of
 from pipeline.preprocess.resample import resample_raw
@@ -263,15 +265,17 @@ def _score(result: CleanResult, truth_json: str | PathLike) -> dict:
     return score_cleaning(result.qc, result.ica, result.raw_before_asr, result.raw_after_asr, truth, sources)
 
 
-def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_fif: str | PathLike,
+def run_clean_stage(source: str | PathLike, clean_fif: str | PathLike, ica_fif: str | PathLike,
                     qc_json: str | PathLike, params: Parameters, ica_override: ComponentOverride | None = None,
-                    truth: str | PathLike | None = None) -> dict[str, Path]:
-    """The Snakemake stage: clean an imported FIF and write the cleaned FIF, the ICA and the QC record.
+                    truth: str | PathLike | None = None, markers: MarkerMapping | None = None) -> dict[str, Path]:
+    """The Snakemake stage: clean a recording and write the cleaned FIF, the ICA and the QC record.
 
     Parameters
     ----------
-    import_fif : path-like
-        The import stage's ``…_desc-import_eeg.fif``.
+    source : path-like
+        The recording as the manifest lists it (any format the reader reads), read as the
+        import read it (:func:`pipeline.preprocess.import_raw.read_recording`): no copy of it
+        is made first.
     clean_fif, ica_fif, qc_json : path-like
         Outputs, written atomically.
     params : Parameters
@@ -279,17 +283,15 @@ def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_f
         This recording's entry of the manifest's ICA override file (``Recording.ica_override``).
     truth : path-like | None
         The simulator's ``…_truth.json`` (simulated data only): its scores go to ``qc["validation"]``.
+    markers : MarkerMapping | None
+        The lab's marker labels (``Recording.markers``): the cleaned recording's annotations carry the roles.
 
     Returns
     -------
     dict
         ``{"clean": …, "ica": …, "qc": …}`` paths.
     """
-    import_fif = Path(import_fif)
-    if not import_fif.is_file():
-        raise InputError(import_fif, "no such file")
-    raw = mne.io.read_raw_fif(import_fif, preload=True, verbose="error")
-    result = run_clean(raw, params, ica_override=ica_override)
+    result = run_clean(read_recording(source, markers), params, ica_override=ica_override)
     if truth is not None:
         result.qc["validation"] = _score(result, truth)
     outputs = {"clean": Path(clean_fif), "ica": Path(ica_fif), "qc": Path(qc_json)}

@@ -10,6 +10,8 @@ matching equal labels whose time differences agree (:func:`align_markers`; a
 marker lost from one stream does not shift the rest) and taking the median of
 the differences of the matched pairs; the spread is the scaled median absolute
 deviation. The offset maps EEG time to robot time: ``t_robot = t_eeg + offset``.
+A task recording without a robot log is epoched from its EEG markers alone:
+no alignment (``t_robot`` is NaN), the session's span from its own trial markers.
 """
 
 from __future__ import annotations
@@ -141,7 +143,7 @@ def align_markers(eeg_markers: pd.DataFrame, robot_markers: pd.DataFrame, tolera
                      max_abs_residual_s=float(residuals.max()))
 
 
-def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parameters,
+def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame | None, params: Parameters,
                 path: str | PathLike | None = None, markers: MarkerMapping | None = None) -> tuple[mne.Epochs, dict]:
     """Epochs after every σ-threshold marker, each labelled with its third.
 
@@ -149,8 +151,9 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
     ----------
     raw : mne.io.Raw
         A clean, preloaded recording whose annotations hold the markers.
-    robot_markers : DataFrame
-        The robot log's markers (``t``, ``label``), for the alignment.
+    robot_markers : DataFrame | None
+        The robot log's markers (``t``, ``label``), for the alignment; None for a recording
+        without a robot log (no alignment, ``t_robot`` NaN, the span from the EEG's markers).
     params : Parameters
         ``params.epochs`` gives the window, the number of segments and the span.
     path : path-like | None
@@ -163,7 +166,8 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
     epochs : mne.Epochs
         With metadata columns ``label``, ``trial``, ``t_eeg``, ``t_robot``, ``segment``.
     record : dict
-        The alignment, the segment edges, counts per label and segment, drops.
+        The alignment (None without a robot log), the segment edges, counts per label and
+        segment, drops.
     """
     p = params.epochs
     sfreq = raw.info["sfreq"]
@@ -175,9 +179,12 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
     if sigma.empty:
         seen = sorted(set(raw.annotations.description))
         raise InputError(path, f"no σ-threshold markers {SIGMA_MARKERS} in the annotations (found {seen})")
-    alignment = align_markers(markers, robot_markers, p.alignment_tolerance_s, path)
+    alignment = None if robot_markers is None else align_markers(markers, robot_markers, p.alignment_tolerance_s,
+                                                                 path)
+    offset = np.nan if alignment is None else alignment.offset_s
     span_markers = markers
-    if p.segment_span == "trials" and not markers["label"].isin([TRIAL_START]).any():
+    if (alignment is not None and p.segment_span == "trials"
+            and not markers["label"].isin([TRIAL_START]).any()):
         span_markers = robot_markers.assign(t=robot_markers["t"] - alignment.offset_s)
         logger.info("%s: no trial markers in the EEG, the session span comes from the robot log", path)
     try:
@@ -193,7 +200,7 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
         "label": sigma["label"],
         "trial": np.searchsorted(starts, sigma["t"].to_numpy(), side="right"),
         "t_eeg": sigma["t"],
-        "t_robot": sigma["t"] + alignment.offset_s,
+        "t_robot": sigma["t"] + offset,
         "segment": names[index[inside]],
     })
     event_id = {label: code for code, label in enumerate(SIGMA_MARKERS, start=1)}
@@ -211,7 +218,7 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
         "sfreq": sfreq,
         "window_s": [p.tmin, p.tmin + n_times / sfreq],
         "n_times": n_times,
-        "alignment": asdict(alignment),
+        "alignment": None if alignment is None else asdict(alignment),
         "segment_span": p.segment_span,
         "segment_edges_s": edges.tolist(),
         "n_markers_outside_span": int(np.sum(~inside)),
@@ -220,8 +227,11 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame, params: Parame
         "drop_reasons": {reason: dropped.count(reason) for reason in sorted(set(dropped))},
         "counts": {f"{label}/{segment}": int(n) for (label, segment), n in counts.items()},
     }
-    logger.info("%s: %d epochs, robot offset %.4f s (spread %.4f s, %d pairs)", path, len(epochs),
-                alignment.offset_s, alignment.spread_s, alignment.n_matched)
+    if alignment is None:
+        logger.info("%s: %d epochs, from the EEG's markers alone (no robot log)", path, len(epochs))
+    else:
+        logger.info("%s: %d epochs, robot offset %.4f s (spread %.4f s, %d pairs)", path, len(epochs),
+                    alignment.offset_s, alignment.spread_s, alignment.n_matched)
     return epochs, record
 
 
@@ -233,7 +243,7 @@ def read_clean_raw(path: str | PathLike) -> mne.io.Raw:
         raise InputError(path, f"cannot read the recording as FIF: {err!r}") from None
 
 
-def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: str | PathLike,
+def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike | None, epo_out: str | PathLike,
                record_out: str | PathLike, params: Parameters, *, markers: MarkerMapping | None = None,
                robot_source: RobotSource | None = None) -> dict[str, Path]:
     """The epochs stage: clean recording + robot log → ``…_epo.fif`` and ``…_epochs.json``.
@@ -242,8 +252,9 @@ def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: s
     ----------
     clean_fif : path-like
         The cleaned recording (``…_desc-clean_eeg.fif``), markers in its annotations.
-    robot_mcap : path-like
-        The robot log of the same session (``…_robot.mcap``).
+    robot_mcap : path-like | None
+        The robot log of the same session (``…_robot.mcap``); None when the manifest lists none
+        (epochs from the EEG's markers alone).
     epo_out, record_out : path-like
         Where the epochs (FIF, ending ``_epo.fif``) and the record (JSON) go.
     params : Parameters
@@ -263,9 +274,12 @@ def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike, epo_out: s
 
     clean_fif = Path(clean_fif)
     raw = read_clean_raw(clean_fif)
-    robot = read_robot_log(robot_mcap, source=robot_source, markers=markers, params=params.robot_log)
-    epochs, record = make_epochs(raw, robot.markers, params, path=clean_fif, markers=markers)
-    record = {"input": {"eeg": str(clean_fif), "robot": str(robot_mcap)}, **record,
+    robot_markers = None
+    if robot_mcap is not None:
+        robot_markers = read_robot_log(robot_mcap, source=robot_source, markers=markers,
+                                       params=params.robot_log).markers
+    epochs, record = make_epochs(raw, robot_markers, params, path=clean_fif, markers=markers)
+    record = {"input": {"eeg": str(clean_fif), "robot": None if robot_mcap is None else str(robot_mcap)}, **record,
               "parameters": params.to_dict()["epochs"]}
     with atomic_path(epo_out) as tmp:
         epochs.save(tmp, overwrite=True, verbose="error")

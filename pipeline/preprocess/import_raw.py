@@ -1,9 +1,11 @@
-"""Import: read a recording in its own format and store it as FIF with a record of what was read.
+"""Import: read a recording in its own format and record what was read.
 
-The first stage of the chain. Everything after it reads the FIF, so the
-format-specific reading (``pipeline.io.eeg.read_raw``: montage, markers as
-annotations) happens once, and the record pins down exactly which input file
-the derivatives came from (its SHA-256) and what it held.
+The first stage of the chain. Its record pins down exactly which input files
+the derivatives came from (their SHA-256) and what they held. No copy of the
+recording is made: screening and cleaning read the source recording through
+the same reader, :func:`read_recording` (``pipeline.io.eeg.read_raw``:
+montage, markers as annotations, then the lab's marker mapping), so each
+stage sees what the import recorded.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import mne
 
 from pipeline import __version__
 from pipeline.errors import InputError
-from pipeline.io.atomic import atomic_path, write_json
+from pipeline.io.atomic import write_json
 from pipeline.io.eeg import read_raw, recording_format
 from pipeline.io.xdf import BOUNDARY_LABELS
 from pipeline.markers import MarkerMapping, map_annotations, role_counts
@@ -61,25 +63,51 @@ def describe_raw(raw: mne.io.BaseRaw) -> dict[str, Any]:
     }
 
 
-def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str | PathLike, *,
+def read_recording(source: str | PathLike, markers: MarkerMapping | None = None, *,
+                   preload: bool = True) -> mne.io.BaseRaw:
+    """A recording as every stage of the chain reads it: ``read_raw``, then the lab's marker roles.
+
+    Parameters
+    ----------
+    source : path-like
+        An EEG recording in any format :func:`pipeline.io.eeg.read_raw` reads. Opened read-only.
+    markers : MarkerMapping | None
+        The lab's marker labels (``Recording.markers``): the annotations carry the roles instead
+        (:func:`pipeline.markers.map_annotations`).
+    preload : bool
+        Whether the samples are read into memory.
+
+    Raises
+    ------
+    InputError
+        When the recording cannot be read, or a marker matches two roles of the mapping.
+    """
+    source = Path(source)
+    raw = read_raw(source, preload=preload)
+    try:
+        n_mapped = map_annotations(raw, markers)
+    except ValueError as err:
+        raise InputError(source, f"{err} (markers:)") from None
+    if n_mapped:
+        logger.info("%s: %d markers relabelled with their roles", source, n_mapped)
+    return raw
+
+
+def run_import(source: str | PathLike, record_out: str | PathLike, *,
                markers: MarkerMapping | None = None) -> dict[str, Any]:
-    """Read ``source`` and write it as FIF, with a JSON record beside it.
+    """Read ``source`` and write a JSON record of what it holds.
 
     Parameters
     ----------
     source : path-like
         An EEG recording in any format ``pipeline.io.eeg.read_raw`` reads. Opened read-only.
-    fif_out : path-like
-        The FIF to write (``…_desc-import_eeg.fif``), in 32-bit floats (MNE's default: 24 bits
-        of precision, as many as the finest EEG amplifier's converter).
     record_out : path-like
-        The JSON record to write (``…_desc-import_record.json``): the source path and the
+        The JSON record to write (``…_desc-import_eeg.json``): the source path and the
         SHA-256 of it and of any data file it refers to, channels, sampling rate, number of
         samples, the markers (count and labels, after the mapping), the count of each marker role
         (``marker_roles``), the mapping (``marker_mapping``) and the software versions.
     markers : MarkerMapping | None
-        The lab's marker labels (``Recording.markers``): the FIF's annotations carry the roles
-        instead (:func:`pipeline.markers.map_annotations`), so every later stage reads them.
+        The lab's marker labels (``Recording.markers``), as :func:`read_recording` applies them.
 
     Returns
     -------
@@ -92,13 +120,7 @@ def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str 
         When the recording cannot be read (raised by the reader, naming the file).
     """
     source = Path(source).resolve()
-    raw = read_raw(source)
-    try:
-        n_mapped = map_annotations(raw, markers)
-    except ValueError as err:
-        raise InputError(source, f"{err} (markers:)") from None
-    if n_mapped:
-        logger.info("%s: %d markers relabelled with their roles", source, n_mapped)
+    raw = read_recording(source, markers)
     data_files = [Path(name).resolve() for name in raw.filenames if name is not None]
     record = {
         "source": {"path": str(source), "format": recording_format(source), "sha256": sha256_file(source)},
@@ -107,11 +129,8 @@ def run_import(source: str | PathLike, fif_out: str | PathLike, record_out: str 
         **describe_raw(raw),
         "marker_roles": role_counts(raw.annotations, None),
         "marker_mapping": None if markers is None else markers.as_dict(),
-        "output": str(Path(fif_out).resolve()),
         "software": {"neuroadapt": __version__, "mne": mne.__version__},
     }
-    with atomic_path(fif_out) as tmp:
-        raw.save(tmp, overwrite=True, verbose="warning")
     write_json(record_out, record)
     logger.info("imported %s: %d channels, %d samples at %g Hz, %d markers", source, record["n_channels"],
                 record["n_samples"], record["sfreq"], record["n_markers"])

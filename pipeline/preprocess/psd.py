@@ -39,17 +39,16 @@ from scipy.signal import welch
 from scipy.signal.windows import hamming
 
 from pipeline.errors import InputError
-from pipeline.io.atomic import write_tsv
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters, PSDParams
 from pipeline.preprocess.epochs import read_clean_raw
 from pipeline.preprocess.segments import segment_names
+from pipeline.tables import SPECTRA, write_table
 
 logger = logging.getLogger(__name__)
 
 #: Columns of a recording's ``…_psd.tsv``: spectra per third, before and after normalisation.
-SPECTRA_COLUMNS = ("participant", "condition", "segment", "channel", "freq", "n_epochs",
-                   "psd", "baseline_psd", "power_db")
+SPECTRA_COLUMNS = SPECTRA.names
 
 #: ``method`` values of :class:`~pipeline.parameters.PSDParams`.
 PSD_METHODS = ("spectopo", "spectopo_spec", "welch_padded", "multitaper")
@@ -258,7 +257,7 @@ def band_power(spectra: pd.DataFrame, bands: dict[str, tuple[float, float]],
     average = PSDParams().band_average if average is None else average
     if average not in ("db", "power"):
         raise ValueError(f"band average must be 'db' or 'power', not {average!r}")
-    keys = [c for c in spectra.columns if c not in ("freq", "n_epochs", "psd", "baseline_psd", "power_db")]
+    keys = [c for c in spectra.columns if c not in ("freq", *SPECTRA.value_names)]
     freqs = spectra["freq"].to_numpy()
     top = max(high for _, high in bands.values())
     frames = []
@@ -315,6 +314,6 @@ def run_psd(epo_fif: str | PathLike, baseline_fif: str | PathLike, psd_out: str 
         raise InputError(epo_fif, str(err)) from None
     spectra.insert(0, "condition", condition)
     spectra.insert(0, "participant", participant)
-    write_tsv(psd_out, spectra[list(SPECTRA_COLUMNS)])
+    write_table(psd_out, spectra, SPECTRA)
     logger.info("%s: spectra of %d epochs, %d baseline windows", psd_out, len(epochs), len(base))
     return Path(psd_out)

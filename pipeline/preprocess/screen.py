@@ -23,7 +23,9 @@ from scipy.signal import detrend
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_json
+from pipeline.markers import MarkerMapping
 from pipeline.parameters import Parameters, ScreenParams
+from pipeline.preprocess.import_raw import read_recording
 
 logger = logging.getLogger(__name__)
 
@@ -78,22 +80,23 @@ def screen_recording(raw: mne.io.BaseRaw, params: ScreenParams = ScreenParams())
             "max_bad_share": params.max_bad_share}
 
 
-def run_screen(import_fif: str | PathLike, screen_json: str | PathLike, params: Parameters) -> dict:
-    """The screening stage: an imported FIF → ``…_screen.json`` (usable or not, and why).
+def run_screen(source: str | PathLike, screen_json: str | PathLike, params: Parameters, *,
+               markers: MarkerMapping | None = None) -> dict:
+    """The screening stage: a recording → ``…_desc-screen_eeg.json`` (usable or not, and why).
 
     Parameters
     ----------
-    import_fif : path-like
-        The import stage's ``…_desc-import_eeg.fif``.
+    source : path-like
+        The recording as the manifest lists it, read as the import read it
+        (:func:`pipeline.preprocess.import_raw.read_recording`).
     screen_json : path-like
         The record to write, atomically.
     params : Parameters
         The manifest's parameters (section ``screen``).
+    markers : MarkerMapping | None
+        The lab's marker labels (``Recording.markers``).
     """
-    import_fif = Path(import_fif)
-    if not import_fif.is_file():
-        raise InputError(import_fif, "no such file")
-    raw = mne.io.read_raw_fif(import_fif, preload=False, verbose="error")
-    record = {"input": str(import_fif), **screen_recording(raw, params.screen)}
+    raw = read_recording(source, markers)
+    record = {"input": str(source), **screen_recording(raw, params.screen)}
     write_json(screen_json, record)
     return record

@@ -42,6 +42,7 @@ from pipeline.channels import CH_NAMES_32
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, current_umask, write_json, write_tsv
 from pipeline.io.robot import write_robot_log
+from pipeline.naming import DEFAULT_TASKS
 from pipeline.simulate.agent import CCDDPGPolicy
 from pipeline.simulate.closed_loop import make_closed_loop_hook
 from pipeline.simulate.conflict_net import ConflictClassifier, load_conflict_net
@@ -60,7 +61,7 @@ _T = TypeVar("_T")
 ROLES = ("eyesopen", "eyesclosed", "openloop", "closedloop")
 """Recording roles, in the order of the session."""
 
-_TASKS = {"eyesopen": "rest", "eyesclosed": "rest", "openloop": "singularity", "closedloop": "singularity"}
+_TASKS = DEFAULT_TASKS
 
 
 SESSION_CLOCK_START_S = 5000.0
@@ -69,6 +70,10 @@ GAP_S = 30.0
 """Time between two recordings of a session (instructions, cap check), s."""
 EEG_MARGIN_S = 3.0
 """The EEG of a condition starts this long before its robot log and stops this long after it, s."""
+
+BIDS_IGNORE = ("data_manifest.yaml", "*_robot.mcap")
+"""The dataset's ``.bidsignore``: what BIDS has no place for (the workflow's manifest, the robot logs,
+rosbag-style MCAP files of no BIDS datatype), so the BIDS validator passes the rest."""
 
 
 def participant_ids(preset: Preset) -> list[str]:
@@ -404,6 +409,8 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
         with atomic_path(manifest) as tmp:
             tmp.write_text(f"# Simulated by `neuroadapt simulate --preset {preset} --seed {seed}`.\n"
                            + yaml.safe_dump(dataset_manifest(spec, seed), sort_keys=False))
+        with atomic_path(work / ".bidsignore") as tmp:
+            tmp.write_text("".join(f"{pattern}\n" for pattern in BIDS_IGNORE))
         work.chmod(0o777 & ~current_umask())  # mkdtemp made it private
         if out.exists():
             shutil.rmtree(out)

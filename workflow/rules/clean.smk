@@ -1,4 +1,4 @@
-# Screening and cleaning, per EEG recording.
+# Screening and cleaning, per EEG recording, each reading the source recording as the import read it.
 #
 # Screening says whether a recording holds usable EEG at all (the study excluded
 # two participants for corrupted data): its record is `unusable` when not, and
@@ -6,12 +6,13 @@
 
 rule screen:
     input:
-        imported=recording_output(MANIFEST, "desc-import_record.json"),
+        imported=recording_output(MANIFEST, "desc-import_eeg.json"),
+        files=lambda wildcards: EEG_FILES[(wildcards.participant, wildcards.role)],
     output:
-        record=recording_output(MANIFEST, "screen.json"),
+        record=recording_output(MANIFEST, "desc-screen_eeg.json"),
     params:
         stage=stage_params("screen"),
-        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
+        markers=markers,
     resources:
         mem_mb=2000,
         runtime=10,
@@ -20,21 +21,23 @@ rule screen:
     run:
         from pipeline.preprocess.screen import run_screen
 
-        run_recording_stage("screen", output.record, lambda record: run_screen(params.fif, record, params.stage),
-                            upstream=[input.imported], inputs=[params.fif], params=params.stage)
+        run_recording_stage("screen", output.record,
+                            lambda record: run_screen(input.files[0], record, params.stage, markers=params.markers[0]),
+                            upstream=[input.imported], inputs=input.files, params=params.stage)
 
 
 rule clean:
     input:
-        imported=recording_output(MANIFEST, "desc-import_record.json"),
-        screened=recording_output(MANIFEST, "screen.json"),
+        imported=recording_output(MANIFEST, "desc-import_eeg.json"),
+        screened=recording_output(MANIFEST, "desc-screen_eeg.json"),
+        files=lambda wildcards: EEG_FILES[(wildcards.participant, wildcards.role)],
     output:
-        qc=recording_output(MANIFEST, "qc.json"),
+        record=recording_output(MANIFEST, "desc-clean_eeg.json"),
     params:
         stage=stage_params("resample", "bandpass", "bad_channels", "asr", "ica", "adjust"),
-        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
+        markers=markers,
         clean=recording_output(MANIFEST, "desc-clean_eeg.fif"),
-        ica=recording_output(MANIFEST, "ica.fif"),
+        ica=recording_output(MANIFEST, "desc-clean_ica.fif"),
         # In a tuple: Snakemake records (to compare) only params of built-in types, by their repr.
         override=lambda wildcards: (ica_override(wildcards.participant, wildcards.role),),
         truth=lambda wildcards: simulation_truth(MANIFEST, wildcards.participant, wildcards.role),
@@ -47,8 +50,9 @@ rule clean:
         from pipeline.preprocess.chain import run_clean_stage
 
         run_recording_stage(
-            "clean", output.qc,
-            lambda record: run_clean_stage(params.fif, params.clean, params.ica, record, params.stage,
-                                           ica_override=params.override[0], truth=params.truth),
-            upstream=[input.imported, input.screened], inputs=[params.fif],
+            "clean", output.record,
+            lambda record: run_clean_stage(input.files[0], params.clean, params.ica, record, params.stage,
+                                           ica_override=params.override[0], truth=params.truth,
+                                           markers=params.markers[0]),
+            upstream=[input.imported, input.screened], inputs=input.files,
             outputs=[params.clean, params.ica], params=params.stage)

@@ -6,12 +6,12 @@
 
 #: Every per-recording record, in chain order per recording: what the exclusions table reads.
 ALL_RECORDS = [
-    *records("desc-import_record.json", EEG_INPUTS),
-    *records("screen.json", EEG_INPUTS),
-    *records("qc.json", CLEAN_UNITS),
-    *records("epochs.json", TASK_UNITS),
-    *records("psd.json", TASK_UNITS),
-    *records("behaviour.json", ROBOT_INPUTS, datatype="beh"),
+    *records("desc-import_eeg.json", EEG_INPUTS),
+    *records("desc-screen_eeg.json", EEG_INPUTS),
+    *records("desc-clean_eeg.json", CLEAN_UNITS),
+    *records("desc-epochs_eeg.json", TASK_UNITS),
+    *records("desc-psd_eeg.json", TASK_UNITS),
+    *records("desc-behaviour_beh.json", ROBOT_INPUTS, datatype="beh"),
 ]
 
 
@@ -23,15 +23,16 @@ rule exclusions:
     benchmark:
         benchmark("exclusions", per_recording=False)
     run:
+        from pipeline.tables import EXCLUSIONS, write_table
         from stats.tables import exclusions_table
 
-        write_tsv(output.table, exclusions_table(EXCLUDED, input.records))
+        write_table(output.table, exclusions_table(EXCLUDED, input.records, no_robot_log=NO_ROBOT), EXCLUSIONS)
 
 
 rule group_tables:
     input:
-        psd=records("psd.json", TASK_UNITS),
-        behaviour=records("behaviour.json", ROBOT_INPUTS, datatype="beh"),
+        psd=records("desc-psd_eeg.json", TASK_UNITS),
+        behaviour=records("desc-behaviour_beh.json", ROBOT_INPUTS, datatype="beh"),
     output:
         bandpower=group_output(MANIFEST, "group/bandpower.tsv"),
         behaviour=group_output(MANIFEST, "group/behaviour.tsv"),
@@ -45,9 +46,9 @@ rule group_tables:
     run:
         from stats.tables import write_group_tables
 
-        write_group_tables(usable("psd.tsv", TASK_UNITS, "psd.json"),
-                           usable("behaviour.tsv", ROBOT_INPUTS, "behaviour.json", "beh"),
-                           usable("behaviour-samples.tsv.gz", ROBOT_INPUTS, "behaviour.json", "beh"),
+        write_group_tables(usable("desc-clean_psd.tsv", TASK_UNITS, "desc-psd_eeg.json"),
+                           usable("desc-segments_beh.tsv", ROBOT_INPUTS, "desc-behaviour_beh.json", "beh"),
+                           usable("desc-samples_beh.tsv.gz", ROBOT_INPUTS, "desc-behaviour_beh.json", "beh"),
                            bandpower_out=output.bandpower,
                            behaviour_out=output.behaviour, samples_out=output.samples, params=params.stage)
 
@@ -60,15 +61,16 @@ rule rl_table:
     benchmark:
         benchmark("rl_table", per_recording=False)
     run:
+        from pipeline.tables import RL_TRIALS, write_table
         from stats.tables import rl_trials_table
 
         participants = [p for p, role in ROBOT_INPUTS if role == "closedloop"]
-        write_tsv(output.table, rl_trials_table(dict(zip(participants, input.robot))))
+        write_table(output.table, rl_trials_table(dict(zip(participants, input.robot))), RL_TRIALS)
 
 
 rule dipoles:
     input:
-        cleaned=records("qc.json", TASK_UNITS),
+        cleaned=records("desc-clean_eeg.json", TASK_UNITS),
     output:
         table=group_output(MANIFEST, "group/dipoles.tsv"),
     params:
@@ -81,7 +83,8 @@ rule dipoles:
     run:
         from pipeline.dipoles import run_dipoles
 
-        run_dipoles(usable("ica.fif", TASK_UNITS, "qc.json"), output.table, params.stage.dipoles)
+        run_dipoles(usable("desc-clean_ica.fif", TASK_UNITS, "desc-clean_eeg.json"), output.table,
+                    params.stage.dipoles)
 
 
 rule group_stats:
@@ -140,8 +143,8 @@ if MANIFEST.simulate is not None:
 
     rule validation:
         input:
-            qc=records("qc.json", TASK_UNITS),
-            screens=records("screen.json", EEG_INPUTS),
+            qc=records("desc-clean_eeg.json", TASK_UNITS),
+            screens=records("desc-screen_eeg.json", EEG_INPUTS),
             dipoles=rules.dipoles.output.table,
             posthoc=rules.group_stats.output.posthoc,
             bandpower=rules.group_tables.output.bandpower,
@@ -155,13 +158,14 @@ if MANIFEST.simulate is not None:
             from pipeline.validation import run_validation
 
             screened = [path for path in input.screens if read_record(path)["status"] in ("ok", "unusable")]
-            run_validation(MANIFEST, usable("qc.json", TASK_UNITS, "qc.json"), screened, input.dipoles,
+            run_validation(MANIFEST, usable("desc-clean_eeg.json", TASK_UNITS, "desc-clean_eeg.json"), screened,
+                           input.dipoles,
                            input.posthoc, output.record, params.stage)
 
 
 rule report:
     input:
-        qc=records("qc.json", CLEAN_UNITS),
+        qc=records("desc-clean_eeg.json", CLEAN_UNITS),
         stats=rules.group_stats.output.summary,
         figures=rules.figures.output,
         exclusions=rules.exclusions.output.table,
@@ -178,3 +182,16 @@ rule report:
         build_report(output.html, qc_files=[path for path in input.qc if is_ok(path)], stats_dir=Path(input.stats).parent,
                      figure_files=[f for f in input.figures if f.endswith(".png")], exclusions=input.exclusions,
                      validation_files=input.validation)
+
+
+rule bids_description:
+    output:
+        description=group_output(MANIFEST, "dataset_description.json"),
+        descriptions=group_output(MANIFEST, "descriptions.tsv"),
+        ignore=group_output(MANIFEST, ".bidsignore"),
+    params:
+        source=str(MANIFEST.root),
+    run:
+        from pipeline.derivatives import write_dataset_description
+
+        write_dataset_description(Path(output.description).parent, params.source)
