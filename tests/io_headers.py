@@ -75,3 +75,27 @@ def xdf_without_streams(data: bytes, stream_ids: set[int]) -> bytes:
         length = len(content) + 2
         out.append(bytes([4]) + length.to_bytes(4, "little") + tag.to_bytes(2, "little") + content)
     return b"".join(out)
+
+
+def xdf_with_channel_labels(data: bytes, stream_id: int, labels: list[str], unit: str = "microvolts") -> bytes:
+    """An XDF file whose stream ``stream_id`` header names its channels (``<desc><channels>``), as a lab's
+    LabRecorder file does when its amplifier's app sends the cap's labels; every other byte as it was."""
+    import xml.etree.ElementTree as ElementTree
+
+    out = [data[:4]]
+    for tag, content in xdf_chunks(data):
+        if tag == 2 and int.from_bytes(content[:4], "little") == stream_id:
+            header = ElementTree.fromstring(content[4:].decode("utf-8"))
+            desc = header.find("desc")
+            if desc is None:
+                desc = ElementTree.SubElement(header, "desc")
+            desc.clear()
+            channels = ElementTree.SubElement(desc, "channels")
+            for label in labels:
+                channel = ElementTree.SubElement(channels, "channel")
+                for key, value in (("label", label), ("type", "EEG"), ("unit", unit)):
+                    ElementTree.SubElement(channel, key).text = value
+            content = content[:4] + b'<?xml version="1.0"?>' + ElementTree.tostring(header)
+        length = len(content) + 2
+        out.append(bytes([4]) + length.to_bytes(4, "little") + tag.to_bytes(2, "little") + content)
+    return b"".join(out)

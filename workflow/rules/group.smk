@@ -136,7 +136,7 @@ rule figures:
 
         run_figures(Path(output[0]).parent, questionnaire=input.questionnaire[0] if input.questionnaire else None,
                     behaviour=input.behaviour, posthoc=input.posthoc, bandpower=input.bandpower,
-                    dipoles=input.dipoles, rl=input.rl, params=params.stage)
+                    dipoles=input.dipoles, rl=input.rl if "fig8" in FIGURES else None, params=params.stage)
 
 
 if MANIFEST.simulate is not None:
