@@ -75,6 +75,21 @@ def test_run_epochs_writes_epochs_and_the_offset(files):
     assert epochs.get_data().shape == (48, 3, 100)
 
 
+def test_run_epochs_without_a_robot_log_epochs_from_the_eeg_markers_alone(files):
+    """A task recording the manifest gives no robot log: the same epochs, thirds from its own trial markers,
+    no alignment and no robot time."""
+    fif, mcap, folder = files
+    aligned = run_epochs(fif, mcap, folder / "a_epo.fif", folder / "a.json", Parameters())
+    alone = run_epochs(fif, None, folder / "b_epo.fif", folder / "b.json", Parameters())
+    record, reference = (json.loads(out["record"].read_text()) for out in (alone, aligned))
+    assert record["alignment"] is None and record["input"]["robot"] is None
+    assert record["counts"] == reference["counts"] and record["n_epochs"] == 48
+    assert record["segment_edges_s"] == reference["segment_edges_s"]
+    epochs = mne.read_epochs(alone["epochs"], verbose="error")
+    assert epochs.metadata["t_robot"].isna().all()
+    np.testing.assert_array_equal(epochs.get_data(), mne.read_epochs(aligned["epochs"], verbose="error").get_data())
+
+
 def test_run_epochs_names_a_bad_recording(files, tmp_path):
     _, mcap, folder = files
     bad = folder / "broken_eeg.fif"

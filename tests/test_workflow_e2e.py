@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from bids_names import derivative_problems
 from conftest import SNAKEFILE, snakemake
 
 
@@ -56,6 +57,17 @@ def test_every_output_is_written(quick_run):
     assert re.search(r"F \(\d+, \d+\) = \d+\.\d{3}, p [=<] \.\d{3}", summary)
 
 
+def test_the_derivatives_are_a_bids_derivative_dataset(quick_run):
+    """Every file name, the description and each TSV's sidecar under BIDS's rules (tests/bids_names.py); no
+    copy of a raw recording and no benchmark record in the tree."""
+    _, _, _, manifest = quick_run
+    out = outputs(manifest)
+    assert derivative_problems(out) == []
+    assert not list(out.rglob("*desc-import*.fif")) and not (out / "benchmarks").exists()
+    assert len(list((out.parent / "neuroadapt-benchmarks" / "clean").glob("sub-*_task-*_acq-*.tsv"))) >= 10
+    assert len(list(out.glob("sub-*/eeg/sub-*_task-singularity_acq-closedloop_desc-clean_eeg.fif"))) >= 4
+
+
 def test_the_corrupted_participant_is_left_out_with_the_reason(quick_run):
     _, _, _, manifest = quick_run
     out = outputs(manifest)
@@ -86,7 +98,7 @@ def test_cleaning_is_scored_against_the_ground_truth(quick_run):
     assert cleaning["asr"]["clean_correlation_min"] >= 0.99 and cleaning["asr"]["emg_rms_ratio_median"] < 1.0
     # reported, not judged: ASR at cutoff 20 edits some of the simulator's large conflict responses
     assert 0.0 < cleaning["asr"]["response_correlation_min"] <= 1.0
-    cleaned = [qc for qc in out.glob("sub-*/eeg/*_qc.json") if json.loads(qc.read_text())["status"] == "ok"]
+    cleaned = [qc for qc in out.glob("sub-*/eeg/*_desc-clean_eeg.json") if json.loads(qc.read_text())["status"] == "ok"]
     assert len(cleaned) >= 8
     for qc in cleaned:
         assert "validation" in json.loads(qc.read_text()), qc
@@ -138,10 +150,11 @@ def test_a_killed_run_is_completed_by_running_again(quick_run):
     the cleaned files may already be back; what follows them is not, until the second run."""
     workdir, path, _, manifest = quick_run
     out = outputs(manifest)
-    stem = next(qc for qc in sorted(out.glob("sub-*/eeg/*_acq-closedloop_qc.json"))
-                if json.loads(qc.read_text())["status"] == "ok").name.removesuffix("_qc.json")
+    stem = next(qc for qc in sorted(out.glob("sub-*/eeg/*_acq-closedloop_desc-clean_eeg.json"))
+                if json.loads(qc.read_text())["status"] == "ok").name.removesuffix("_desc-clean_eeg.json")
     lost = [out.glob(f"sub-*/eeg/{stem}_{what}") for what in
-            ("desc-clean_eeg.fif", "ica.fif", "qc.json", "epo.fif", "epochs.json", "psd.tsv", "psd.json")]
+            ("desc-clean_eeg.fif", "desc-clean_ica.fif", "desc-clean_eeg.json", "desc-clean_epo.fif",
+             "desc-epochs_eeg.json", "desc-clean_psd.tsv", "desc-clean_psd.json", "desc-psd_eeg.json")]
     lost = [next(found) for found in lost]
     for file in lost:
         file.unlink()
