@@ -57,9 +57,10 @@ ROBOT_INPUTS = {(participant.id, recording.role): str(recording.robot)
 TASK_UNITS = [key for key in EEG_INPUTS if key[1] in TASK_ROLES]
 #: Task recordings with EEG and no robot log: no behaviour (group/exclusions.tsv says so).
 NO_ROBOT = [key for key in TASK_UNITS if key not in ROBOT_INPUTS]
-#: The study's figures; figure 8 (the agent's learning) where a closed-loop recording has a robot log.
-FIGURES = ("fig4", "fig5", "fig6", "fig7", *(("fig8",) if any(role == "closedloop" for _, role in ROBOT_INPUTS)
-                                             else ()))
+#: The study's figures: figure 4 (the questionnaire) where the manifest names one, figure 8 (the agent's
+#: learning) where a closed-loop recording has a robot log.
+FIGURES = (*(("fig4",) if MANIFEST.questionnaire else ()), "fig5", "fig6", "fig7",
+           *(("fig8",) if any(role == "closedloop" for _, role in ROBOT_INPUTS) else ()))
 #: Participants the manifest excludes, with the reason.
 EXCLUDED = {participant.id: participant.exclude for participant in MANIFEST.participants if participant.exclude}
 #: Every file of every EEG recording (the inputs of its import), by (participant, role).

@@ -16,7 +16,7 @@ import pandas as pd
 from pipeline.io.robot import RL_TOPIC, read_robot_log
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
-from pipeline.tables import BANDPOWER, BEHAVIOUR, BEHAVIOUR_SAMPLES, EXCLUSIONS, RL_TRIALS, write_table
+from pipeline.tables import BANDPOWER, BEHAVIOUR, BEHAVIOUR_SAMPLES, EXCLUSIONS, RL_TRIALS, Table, write_table
 from pipeline.workflow import read_record
 from stats.group import collect_bandpower, collect_behaviour, collect_behaviour_samples
 
@@ -52,7 +52,7 @@ def write_group_tables(psd_tsvs: Iterable[str | PathLike], behaviour_tsvs: Itera
     write_table(samples_out, _or_empty(collect_behaviour_samples(sample_tsvs), BEHAVIOUR_SAMPLES), BEHAVIOUR_SAMPLES)
 
 
-def _or_empty(frame: pd.DataFrame, table) -> pd.DataFrame:
+def _or_empty(frame: pd.DataFrame, table: Table) -> pd.DataFrame:
     """``frame``, or the table's columns without rows when nothing was gathered."""
     return table.empty() if frame.empty and not len(frame.columns) else frame
 

@@ -55,8 +55,11 @@ LAB_MARKERS = textwrap.dedent("""\
 """)
 #: clock_resets.xdf's EEG stream, and the labels of its 8 channels (a lab's own choice of sites).
 XDF_EEG_STREAM, XDF_CHANNELS = 2, ("Fz", "Cz", "Pz", "F3", "F4", "C3", "C4", "Oz")
-#: The force every bag logs (N): |(3, 0, 4)| = 5.
-FORCE = (3.0, 0.0, 4.0)
+
+
+def force(t: np.ndarray) -> np.ndarray:
+    """The human's force the bags' wrench sensor logs (N), varying as a hand's does."""
+    return np.column_stack([3.0 + np.sin(t), np.zeros(len(t)), 4.0 + np.cos(0.7 * t)])
 
 
 def neuroadapt(*args: str, cwd: Path, timeout: float) -> tuple[int, str]:
@@ -77,7 +80,7 @@ def bag_for(eeg: Path, bag: Path, participant: str) -> Path:
     markers = [(float(onset) + lead, label.removeprefix("Stimulus/"))
                for onset, label in zip(raw.annotations.onset, raw.annotations.description)
                if not label.endswith("boundary")]
-    return write_ros2_bag(bag, t, q, np.tile(FORCE, (len(t), 1)), markers)
+    return write_ros2_bag(bag, t, q, force(t), markers)
 
 
 def build_lab_dataset(real: Path, root: Path) -> Path:
@@ -163,9 +166,13 @@ def test_neuroadapt_run_analyses_the_lab_dataset(lab):
     assert {key: record["status"] for key, record in records.items()} == dict.fromkeys(records, "ok")
     for participant in ("01", "02", "03"):
         alignment = records[participant, "openloop"]["alignment"]
-        assert alignment["offset_s"] == pytest.approx(ROBOT_LEAD_S[participant], abs=1e-6)
-    assert records["03", "closedloop"]["alignment"] is None and records["03", "closedloop"]["n_epochs"] > 0
-    assert records["02", "openloop"]["n_epochs"] == 80
+        # to half a sample of the slowest recording (XDF, 100 Hz): an EEG marker counts from its sample
+        assert alignment["offset_s"] == pytest.approx(ROBOT_LEAD_S[participant], abs=5e-3)
+    assert records["03", "closedloop"]["alignment"] is None
+    # one epoch per σ-role marker (sub-02's last ends past the recording: MNE drops it as too short)
+    assert records["01", "openloop"]["n_epochs"] == 12 + 1 + 1
+    assert records["02", "openloop"]["n_epochs"] + records["02", "openloop"]["n_dropped"] == 40 + 40
+    assert records["03", "openloop"]["n_epochs"] == records["03", "closedloop"]["n_epochs"] == 27 + 90
 
     # Behaviour from the ROS 2 bags: σ from the joint angles equals the arm model's; force and acceleration
     # as the log gives them; none for the recording without a log.
@@ -173,7 +180,8 @@ def test_neuroadapt_run_analyses_the_lab_dataset(lab):
     assert set(zip(behaviour["participant"], behaviour["condition"])) == {
         ("01", "openloop"), ("02", "openloop"), ("03", "openloop")}
     samples = pd.read_csv(out / "group" / "behaviour-samples.tsv.gz", sep="\t", dtype={"participant": str})
-    np.testing.assert_allclose(samples["force"], np.linalg.norm(FORCE), rtol=1e-12)
+    # the bags' times count from their first message, the joint state at t = 0 of force()
+    np.testing.assert_allclose(samples["force"], np.linalg.norm(force(samples["t"].to_numpy()), axis=1), rtol=1e-9)
     for participant in ("01", "02", "03"):
         bag = folder / "lab" / f"sub-{participant}" / "beh" / "openloop.mcap"
         log = read_robot_log(bag, source=RobotSource(), params=Parameters().robot_log)

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import logging
 from os import PathLike
-from pathlib import Path
 
 import mne
 import numpy as np
