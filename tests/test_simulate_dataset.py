@@ -59,7 +59,9 @@ def test_dataset_bytes_do_not_depend_on_n_jobs(tiny, conflict_net, tmp_path):
             assert set(paths.values()) <= files
         assert f"derivatives/simulation/sub-{participant}/sub-{participant}_traits.json" in files
     assert {"participants.tsv", "phenotype/questionnaire.tsv", "README", "dataset_description.json"} <= files
-    assert not [f for f in files if f.startswith(".")], "a participant's own folder was left in the dataset"
+    assert ".bidsignore" in files  # what BIDS has no place for: the manifest, the robot logs
+    assert not [f for f in files if f.startswith(".") and f != ".bidsignore"], \
+        "a participant's own folder was left in the dataset"
     assert hashes[1] == hashes[2]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["jobs-1", "jobs-2"]  # no partial folder left
 
