@@ -37,6 +37,7 @@ from figures.report_recording import recording_items, recording_title
 from figures.report_summary import summary_html
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path
+from pipeline.logs import LoggedWarning, logged_warnings
 
 logger = logging.getLogger(__name__)
 
@@ -158,10 +159,18 @@ def validation_items(block: dict[str, Any]) -> list[tuple[str, str]]:
     return items
 
 
+def warnings_table(warned: Sequence[LoggedWarning]) -> str:
+    """The warnings of the job logs as a table: the job (rule and recording), level, logger, message."""
+    rows = pd.DataFrame([{"job": f"{w.log.parent.name}: {w.log.stem}", "level": w.level, "logger": w.logger,
+                          "message": w.message if len(w.message) <= 300 else w.message[:299] + "…"}
+                         for w in warned])
+    return table(rows)
+
+
 def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats_dir: PathLike | None = None,
                  figure_files: Sequence[PathLike] = (), exclusions: PathLike | None = None,
                  validation_files: Sequence[PathLike] = (), run: dict[str, Any] | None = None,
-                 title: str = "neuroadapt report") -> Path:
+                 log_files: Sequence[PathLike] = (), title: str = "neuroadapt report") -> Path:
     """Write the HTML report.
 
     Parameters
@@ -169,7 +178,8 @@ def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats
     out_html : path-like
         ``report.html`` to write (atomically).
     qc_files : sequence of path-like
-        QC records (``…_qc.json``) of the cleaned recordings; the files beside each
+        QC records (``…_desc-clean_eeg.json``, or ``neuroadapt clean``'s ``…_qc.json``) of the cleaned
+        recordings; the files beside each
         (:mod:`figures.report_recording`) are read when present.
     stats_dir : path-like | None
         The statistics folder with ``summary.json`` and ``*.tsv``.
@@ -181,6 +191,8 @@ def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats
         Validation JSON files (``group/validation.json``: scores against the simulator's truth).
     run : dict | None
         The run's facts (:func:`figures.report_summary.describe_run`).
+    log_files : sequence of path-like
+        The workflow jobs' logs (``pipeline.logs.job_log``): their warnings are listed.
     title : str
         The report's title.
 
@@ -236,6 +248,11 @@ def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats
     if excluded is not None:
         report.add_html(table(excluded) if len(excluded) else note("Nobody was left out."), "Who was left out",
                         tags=("exclusions",), section="Exclusions")
+    if log_files:
+        warned = logged_warnings([Path(path) for path in log_files])
+        report.add_html(warnings_table(warned) if warned else note(f"No job logged a warning ({len(log_files)} "
+                                                                   "job logs read)."),
+                        f"Warnings logged by the jobs: {len(warned)}", tags=("warnings",), section="Warnings")
     if validation:
         for heading, body in validation_items(validation):
             report.add_html(body, heading, tags=("validation",), section="Validation")

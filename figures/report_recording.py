@@ -5,9 +5,9 @@ spectrum before and after cleaning; every ICA component (scalp map, spectrum, ti
 ICA report shows them) with its ADJUST and ICLabel labels side by side and whether they agree; for
 a task recording, its epochs (counts per third and label, drop reasons) and the EEG–robot offset.
 
-The files are found beside the QC record, as the cleaning and epoching stages name them:
-``…_qc.json`` → ``…_ica.fif``, ``…_desc-import_eeg.fif`` (before), ``…_desc-asr_eeg.fif`` (what ICA
-was learned from), ``…_desc-clean_eeg.fif`` (after) and ``…_epochs.json``.
+The files are found beside the QC record, as the cleaning and epoching stages name them
+(:func:`beside`): the ICA, ``…_desc-filt_eeg.fif`` (before ASR), ``…_desc-asr_eeg.fif`` (what ICA
+was learned from), ``…_desc-clean_eeg.fif`` (after) and the epochs record.
 """
 
 from __future__ import annotations
@@ -42,10 +42,30 @@ STRIP_DPI = 72
 STRIP_QUALITY = 80
 
 
-def beside(qc_path: str | Path, suffix: str) -> Path:
-    """A file of the same recording beside its QC record: ``…_qc.json`` → ``…<suffix>``."""
+#: A QC record's name ending, and the ICA's beside it: the workflow's, then ``neuroadapt clean``'s.
+_QC_AND_ICA = (("_desc-clean_eeg.json", "_desc-clean_ica.fif"), ("_qc.json", "_ica.fif"))
+#: The other files of a recording beside its QC record, by what they are (the same for both).
+_BESIDE = {"filt": "_desc-filt_eeg.fif", "asr": "_desc-asr_eeg.fif", "clean": "_desc-clean_eeg.fif",
+           "epochs": "_desc-epochs_eeg.json"}
+
+
+def beside(qc_path: str | Path, what: str) -> Path:
+    """A file of the same recording beside its QC record.
+
+    Parameters
+    ----------
+    qc_path : path-like
+        The workflow's ``…_desc-clean_eeg.json`` or ``neuroadapt clean``'s ``…_qc.json``.
+    what : str
+        ``"ica"`` (``…_desc-clean_ica.fif`` or ``…_ica.fif``), ``"filt"``, ``"asr"``, ``"clean"``
+        or ``"epochs"`` (the workflow's epochs record).
+    """
     qc_path = Path(qc_path)
-    return qc_path.with_name(re.sub(r"_qc\.json$", suffix, qc_path.name))
+    for ending, ica in _QC_AND_ICA:
+        if qc_path.name.endswith(ending):
+            stem = qc_path.name.removesuffix(ending)
+            return qc_path.with_name(stem + (ica if what == "ica" else _BESIDE[what]))
+    raise InputError(qc_path, "not a QC record's name (…_desc-clean_eeg.json or …_qc.json)")
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:
@@ -263,22 +283,22 @@ def epochs_html(record: dict[str, Any] | None) -> str:
 def recording_items(qc_path: Path, record: dict[str, Any]) -> list[tuple[str, str, str | Figure]]:
     """The report items of one recording: ``(kind, title suffix, html or figure)``."""
     items: list[tuple[str, str, str | Figure]] = [("qc", "cleaning", qc_facts_html(record))]
-    stages = {name: raw for name, raw in (("imported", read_fif(beside(qc_path, "_desc-import_eeg.fif"))),
-                                          ("before ASR and ICA", read_fif(beside(qc_path, "_desc-filt_eeg.fif"))),
-                                          ("cleaned", read_fif(beside(qc_path, "_desc-clean_eeg.fif"))))
+    # Before: resampled and band-passed, every channel (the pipeline keeps no copy of the raw recording).
+    stages = {name: raw for name, raw in (("before cleaning", read_fif(beside(qc_path, "filt"))),
+                                          ("cleaned", read_fif(beside(qc_path, "clean"))))
               if raw is not None}
     if stages:
         items.append(("psd", "spectrum before and after cleaning", spectra_figure(stages)))
-    ica_path = beside(qc_path, "_ica.fif")
+    ica_path = beside(qc_path, "ica")
     if ica_path.is_file():
         try:
             ica = mne.preprocessing.read_ica(ica_path, verbose=False)
         except (OSError, ValueError, KeyError) as err:
             raise InputError(ica_path, f"cannot read the ICA: {err}") from err
-        items.append(("ica", "ICA components", components_html(record, ica, read_fif(beside(qc_path, "_desc-asr_eeg.fif")))))
+        items.append(("ica", "ICA components", components_html(record, ica, read_fif(beside(qc_path, "asr")))))
     else:
         items.append(("ica", "ICA components", note(f"No ICA file beside the record ({ica_path.name}): no components.")))
-    epochs_path = beside(qc_path, "_epochs.json")
+    epochs_path = beside(qc_path, "epochs")
     if epochs_path.is_file():
         items.append(("epochs", "epochs and alignment", epochs_html(_read_json(epochs_path))))
     return items

@@ -84,7 +84,7 @@ def inputs(tmp_path, recording):
     ica.save(eeg / "sub-01_acq-openloop_ica.fif", verbose=False)
     for desc in ("import", "asr", "clean"):
         raw.save(eeg / f"sub-01_acq-openloop_desc-{desc}_eeg.fif", verbose="error")
-    write_json(eeg / "sub-01_acq-openloop_epochs.json", {
+    write_json(eeg / "sub-01_acq-openloop_desc-epochs_eeg.json", {
         "status": "ok", "alignment": {"offset_s": 12.3456789, "spread_s": 0.0012, "n_matched": 96},
         "n_epochs": 60, "n_dropped": 4, "drop_reasons": {"BAD_ASR_burst": 4}, "n_markers_outside_span": 0,
         "counts": {"S1/T1": 10, "S1/T2": 10, "S1/T3": 10, "S2/T1": 10, "S2/T2": 10, "S2/T3": 10}})

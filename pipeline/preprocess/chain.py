@@ -42,12 +42,14 @@ from tqdm.auto import tqdm
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json
 from pipeline.manifest import ComponentOverride
+from pipeline.markers import MarkerMapping
 from pipeline.parameters import Parameters
 from pipeline.preprocess.adjust import AdjustResult, run_adjust
 from pipeline.preprocess.asr import asr_raw
 from pipeline.preprocess.bad_channels import find_bad_channels
 from pipeline.preprocess.bandpass import bandpass_raw
 from pipeline.preprocess.ica import fit_ica
+from pipeline.preprocess.import_raw import read_recording
 from pipeline.preprocess.iclabel import ICLABEL_CLASSES, iclabel_probabilities
 from pipeline.preprocess.recording import channel_positions, source_of
 from pipeline.preprocess.resample import resample_raw
@@ -265,10 +267,11 @@ def save_stages(result: CleanResult, filt_fif: Path, asr_fif: Path) -> None:
     _save_fif(result.raw_after_asr.copy().drop_channels(result.raw_after_asr.info["bads"]), asr_fif)
 
 
-def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_fif: str | PathLike,
+def run_clean_stage(source: str | PathLike, clean_fif: str | PathLike, ica_fif: str | PathLike,
                     qc_json: str | PathLike, params: Parameters, ica_override: ComponentOverride | None = None, *,
-                    filt_fif: str | PathLike, asr_fif: str | PathLike) -> dict[str, Path]:
-    """The Snakemake stage: clean an imported FIF and write the cleaned FIF, the ICA, the stages before
+                    filt_fif: str | PathLike, asr_fif: str | PathLike,
+                    markers: MarkerMapping | None = None) -> dict[str, Path]:
+    """The Snakemake stage: clean a recording and write the cleaned FIF, the ICA, the stages before
     and after ASR and the QC record.
 
     The record has the same shape for every recording, simulated or not: scoring against the simulator's
@@ -276,8 +279,10 @@ def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_f
 
     Parameters
     ----------
-    import_fif : path-like
-        The import stage's ``…_desc-import_eeg.fif``.
+    source : path-like
+        The recording as the manifest lists it (any format the reader reads), read as the
+        import read it (:func:`pipeline.preprocess.import_raw.read_recording`): no copy of it
+        is made first.
     clean_fif, ica_fif, qc_json : path-like
         Outputs, written atomically.
     params : Parameters
@@ -285,17 +290,15 @@ def run_clean_stage(import_fif: str | PathLike, clean_fif: str | PathLike, ica_f
         This recording's entry of the manifest's ICA override file (``Recording.ica_override``).
     filt_fif, asr_fif : path-like
         Outputs: the recording before and after ASR (:func:`save_stages`).
+    markers : MarkerMapping | None
+        The lab's marker labels (``Recording.markers``): the cleaned recording's annotations carry the roles.
 
     Returns
     -------
     dict
         ``{"clean": …, "ica": …, "qc": …, "filt": …, "asr": …}`` paths.
     """
-    import_fif = Path(import_fif)
-    if not import_fif.is_file():
-        raise InputError(import_fif, "no such file")
-    raw = mne.io.read_raw_fif(import_fif, preload=True, verbose="error")
-    result = run_clean(raw, params, ica_override=ica_override)
+    result = run_clean(read_recording(source, markers), params, ica_override=ica_override)
     outputs = {"clean": Path(clean_fif), "ica": Path(ica_fif), "qc": Path(qc_json), "filt": Path(filt_fif),
                "asr": Path(asr_fif)}
     save_stages(result, outputs["filt"], outputs["asr"])

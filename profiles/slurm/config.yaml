@@ -38,6 +38,7 @@ groups:
   import_raw: recording
   screen: recording
   clean: recording
+  score: recording
   epochs: spectra
   psd: spectra
   group_tables: group

@@ -1,4 +1,4 @@
-# Screening and cleaning, per EEG recording.
+# Screening and cleaning, per EEG recording, each reading the source recording as the import read it.
 #
 # Screening says whether a recording holds usable EEG at all (the study excluded
 # two participants for corrupted data): its record is `unusable` when not, and
@@ -6,35 +6,41 @@
 
 rule screen:
     input:
-        imported=recording_output(MANIFEST, "desc-import_record.json"),
+        imported=recording_output(MANIFEST, "desc-import_eeg.json"),
+        files=lambda wildcards: EEG_FILES[(wildcards.participant, wildcards.role)],
     output:
-        record=recording_output(MANIFEST, "screen.json"),
+        record=recording_output(MANIFEST, "desc-screen_eeg.json"),
     params:
         stage=stage_params("screen"),
-        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
+        markers=markers,
     resources:
         mem_mb=2000,
         runtime=10,
+    log:
+        job_log_file("screen")
     benchmark:
         benchmark("screen")
     run:
-        from pipeline.preprocess.screen import run_screen
+        with job_log(log[0]):
+            from pipeline.preprocess.screen import run_screen
 
-        run_recording_stage("screen", output.record, lambda record: run_screen(params.fif, record, params.stage),
-                            upstream=[input.imported], inputs=[params.fif], params=params.stage)
+            run_recording_stage("screen", output.record,
+                                lambda record: run_screen(input.files[0], record, params.stage, markers=params.markers[0]),
+                                upstream=[input.imported], inputs=input.files, params=params.stage)
 
 
 rule clean:
     input:
-        imported=recording_output(MANIFEST, "desc-import_record.json"),
-        screened=recording_output(MANIFEST, "screen.json"),
+        imported=recording_output(MANIFEST, "desc-import_eeg.json"),
+        screened=recording_output(MANIFEST, "desc-screen_eeg.json"),
+        files=lambda wildcards: EEG_FILES[(wildcards.participant, wildcards.role)],
     output:
-        qc=recording_output(MANIFEST, "qc.json"),
+        record=recording_output(MANIFEST, "desc-clean_eeg.json"),
     params:
         stage=stage_params("resample", "bandpass", "bad_channels", "asr", "ica", "adjust"),
-        fif=recording_output(MANIFEST, "desc-import_eeg.fif"),
+        markers=markers,
         clean=recording_output(MANIFEST, "desc-clean_eeg.fif"),
-        ica=recording_output(MANIFEST, "ica.fif"),
+        ica=recording_output(MANIFEST, "desc-clean_ica.fif"),
         filt=recording_output(MANIFEST, "desc-filt_eeg.fif"),
         asr=recording_output(MANIFEST, "desc-asr_eeg.fif"),
         # In a tuple: Snakemake records (to compare) only params of built-in types, by their repr.
@@ -42,18 +48,21 @@ rule clean:
     resources:
         mem_mb=3000,
         runtime=30,
+    log:
+        job_log_file("clean")
     benchmark:
         benchmark("clean")
     run:
-        from pipeline.preprocess.chain import run_clean_stage
+        with job_log(log[0]):
+            from pipeline.preprocess.chain import run_clean_stage
 
-        run_recording_stage(
-            "clean", output.qc,
-            lambda record: run_clean_stage(params.fif, params.clean, params.ica, record, params.stage,
-                                           ica_override=params.override[0], filt_fif=params.filt,
-                                           asr_fif=params.asr),
-            upstream=[input.imported, input.screened], inputs=[params.fif],
-            outputs=[params.clean, params.ica, params.filt, params.asr], params=params.stage)
+            run_recording_stage(
+                "clean", output.record,
+                lambda record: run_clean_stage(input.files[0], params.clean, params.ica, record, params.stage,
+                                               ica_override=params.override[0], filt_fif=params.filt,
+                                               asr_fif=params.asr, markers=params.markers[0]),
+                upstream=[input.imported, input.screened], inputs=input.files,
+                outputs=[params.clean, params.ica, params.filt, params.asr], params=params.stage)
 
 
 if MANIFEST.simulate is not None:
@@ -62,23 +71,26 @@ if MANIFEST.simulate is not None:
     # the QC record of a simulated recording has the same shape as a lab's.
     rule score:
         input:
-            qc=recording_output(MANIFEST, "qc.json"),
+            qc=recording_output(MANIFEST, "desc-clean_eeg.json"),
         output:
-            record=recording_output(MANIFEST, "score.json"),
+            record=recording_output(MANIFEST, "desc-score_eeg.json"),
         params:
-            ica=recording_output(MANIFEST, "ica.fif"),
+            ica=recording_output(MANIFEST, "desc-clean_ica.fif"),
             filt=recording_output(MANIFEST, "desc-filt_eeg.fif"),
             asr=recording_output(MANIFEST, "desc-asr_eeg.fif"),
             truth=lambda wildcards: simulation_truth(MANIFEST, wildcards.participant, wildcards.role),
         resources:
             mem_mb=3000,
             runtime=10,
+        log:
+            job_log_file("score")
         benchmark:
             benchmark("score")
         run:
-            from pipeline.preprocess.validation import run_score_stage
+            with job_log(log[0]):
+                from pipeline.preprocess.validation import run_score_stage
 
-            run_recording_stage(
-                "score", output.record,
-                lambda record: run_score_stage(input.qc, params.ica, params.filt, params.asr, params.truth, record),
-                upstream=[input.qc], inputs=[params.ica, params.filt, params.asr])
+                run_recording_stage(
+                    "score", output.record,
+                    lambda record: run_score_stage(input.qc, params.ica, params.filt, params.asr, params.truth, record),
+                    upstream=[input.qc], inputs=[params.ica, params.filt, params.asr])

@@ -6,12 +6,12 @@
 
 #: Every per-recording record, in chain order per recording: what the exclusions table reads.
 ALL_RECORDS = [
-    *records("desc-import_record.json", EEG_INPUTS),
-    *records("screen.json", EEG_INPUTS),
-    *records("qc.json", CLEAN_UNITS),
-    *records("epochs.json", TASK_UNITS),
-    *records("psd.json", TASK_UNITS),
-    *records("behaviour.json", ROBOT_INPUTS, datatype="beh"),
+    *records("desc-import_eeg.json", EEG_INPUTS),
+    *records("desc-screen_eeg.json", EEG_INPUTS),
+    *records("desc-clean_eeg.json", CLEAN_UNITS),
+    *records("desc-epochs_eeg.json", TASK_UNITS),
+    *records("desc-psd_eeg.json", TASK_UNITS),
+    *records("desc-behaviour_beh.json", ROBOT_INPUTS, datatype="beh"),
 ]
 
 
@@ -20,18 +20,22 @@ rule exclusions:
         records=ALL_RECORDS,
     output:
         table=group_output(MANIFEST, "group/exclusions.tsv"),
+    log:
+        job_log_file("exclusions", per_recording=False)
     benchmark:
         benchmark("exclusions", per_recording=False)
     run:
-        from stats.tables import exclusions_table
+        with job_log(log[0]):
+            from pipeline.tables import EXCLUSIONS, write_table
+            from stats.tables import exclusions_table
 
-        write_tsv(output.table, exclusions_table(EXCLUDED, input.records))
+            write_table(output.table, exclusions_table(EXCLUDED, input.records, no_robot_log=NO_ROBOT), EXCLUSIONS)
 
 
 rule group_tables:
     input:
-        psd=records("psd.json", TASK_UNITS),
-        behaviour=records("behaviour.json", ROBOT_INPUTS, datatype="beh"),
+        psd=records("desc-psd_eeg.json", TASK_UNITS),
+        behaviour=records("desc-behaviour_beh.json", ROBOT_INPUTS, datatype="beh"),
     output:
         bandpower=group_output(MANIFEST, "group/bandpower.tsv"),
         behaviour=group_output(MANIFEST, "group/behaviour.tsv"),
@@ -40,16 +44,19 @@ rule group_tables:
         mem_mb=4000,
     params:
         stage=stage_params("bands", "psd"),
+    log:
+        job_log_file("group_tables", per_recording=False)
     benchmark:
         benchmark("group_tables", per_recording=False)
     run:
-        from stats.tables import write_group_tables
+        with job_log(log[0]):
+            from stats.tables import write_group_tables
 
-        write_group_tables(usable("psd.tsv", TASK_UNITS, "psd.json"),
-                           usable("behaviour.tsv", ROBOT_INPUTS, "behaviour.json", "beh"),
-                           usable("behaviour-samples.tsv.gz", ROBOT_INPUTS, "behaviour.json", "beh"),
-                           bandpower_out=output.bandpower,
-                           behaviour_out=output.behaviour, samples_out=output.samples, params=params.stage)
+            write_group_tables(usable("desc-clean_psd.tsv", TASK_UNITS, "desc-psd_eeg.json"),
+                               usable("desc-segments_beh.tsv", ROBOT_INPUTS, "desc-behaviour_beh.json", "beh"),
+                               usable("desc-samples_beh.tsv.gz", ROBOT_INPUTS, "desc-behaviour_beh.json", "beh"),
+                               bandpower_out=output.bandpower,
+                               behaviour_out=output.behaviour, samples_out=output.samples, params=params.stage)
 
 
 rule rl_table:
@@ -57,18 +64,22 @@ rule rl_table:
         robot=[ROBOT_INPUTS[(p, "closedloop")] for p, role in ROBOT_INPUTS if role == "closedloop"],
     output:
         table=group_output(MANIFEST, "group/rl.tsv"),
+    log:
+        job_log_file("rl_table", per_recording=False)
     benchmark:
         benchmark("rl_table", per_recording=False)
     run:
-        from stats.tables import rl_trials_table
+        with job_log(log[0]):
+            from pipeline.tables import RL_TRIALS, write_table
+            from stats.tables import rl_trials_table
 
-        participants = [p for p, role in ROBOT_INPUTS if role == "closedloop"]
-        write_tsv(output.table, rl_trials_table(dict(zip(participants, input.robot))))
+            participants = [p for p, role in ROBOT_INPUTS if role == "closedloop"]
+            write_table(output.table, rl_trials_table(dict(zip(participants, input.robot))), RL_TRIALS)
 
 
 rule dipoles:
     input:
-        cleaned=records("qc.json", TASK_UNITS),
+        cleaned=records("desc-clean_eeg.json", TASK_UNITS),
     output:
         table=group_output(MANIFEST, "group/dipoles.tsv"),
     params:
@@ -76,12 +87,16 @@ rule dipoles:
     resources:
         mem_mb=3000,
         runtime=30,
+    log:
+        job_log_file("dipoles", per_recording=False)
     benchmark:
         benchmark("dipoles", per_recording=False)
     run:
-        from pipeline.dipoles import run_dipoles
+        with job_log(log[0]):
+            from pipeline.dipoles import run_dipoles
 
-        run_dipoles(usable("ica.fif", TASK_UNITS, "qc.json"), output.table, params.stage.dipoles)
+            run_dipoles(usable("desc-clean_ica.fif", TASK_UNITS, "desc-clean_eeg.json"), output.table,
+                        params.stage.dipoles)
 
 
 rule group_stats:
@@ -101,16 +116,19 @@ rule group_stats:
         stage=stage_params("channel", "bands", "epochs", "stats"),
     resources:
         mem_mb=4000,
+    log:
+        job_log_file("group_stats", per_recording=False)
     benchmark:
         benchmark("group_stats", per_recording=False)
     run:
-        import pandas as pd
-        from stats.group import run_group_stats
+        with job_log(log[0]):
+            import pandas as pd
+            from stats.group import run_group_stats
 
-        table = pd.read_csv(input.exclusions, sep="\t", dtype=str, keep_default_na=False)
-        eeg = {(r.participant, r.condition): r.reason for r in table.itertuples() if r.scope == "eeg"}
-        run_group_stats(input.bandpower, input.behaviour, Path(output.summary).parent, EXCLUDED, params.stage,
-                        behaviour_samples_tsv=input.samples, eeg_exclusions=eeg)
+            table = pd.read_csv(input.exclusions, sep="\t", dtype=str, keep_default_na=False)
+            eeg = {(r.participant, r.condition): r.reason for r in table.itertuples() if r.scope == "eeg"}
+            run_group_stats(input.bandpower, input.behaviour, Path(output.summary).parent, EXCLUDED, params.stage,
+                            behaviour_samples_tsv=input.samples, eeg_exclusions=eeg)
 
 
 rule figures:
@@ -127,22 +145,25 @@ rule figures:
         stage=stage_params("figures", "bands", "channel", "dipoles"),
     resources:
         mem_mb=3000,
+    log:
+        job_log_file("figures", per_recording=False)
     benchmark:
         benchmark("figures", per_recording=False)
     run:
-        from figures.stage import run_figures
+        with job_log(log[0]):
+            from figures.stage import run_figures
 
-        run_figures(Path(output[0]).parent, questionnaire=input.questionnaire[0] if input.questionnaire else None,
-                    behaviour=input.behaviour, posthoc=input.posthoc, bandpower=input.bandpower,
-                    dipoles=input.dipoles, rl=input.rl, params=params.stage)
+            run_figures(Path(output[0]).parent, questionnaire=input.questionnaire[0] if input.questionnaire else None,
+                        behaviour=input.behaviour, posthoc=input.posthoc, bandpower=input.bandpower,
+                        dipoles=input.dipoles, rl=input.rl if "fig8" in FIGURES else None, params=params.stage)
 
 
 if MANIFEST.simulate is not None:
 
     rule validation:
         input:
-            scores=records("score.json", TASK_UNITS),
-            screens=records("screen.json", EEG_INPUTS),
+            scores=records("desc-score_eeg.json", TASK_UNITS),
+            screens=records("desc-screen_eeg.json", EEG_INPUTS),
             dipoles=rules.dipoles.output.table,
             posthoc=rules.group_stats.output.posthoc,
             bandpower=rules.group_tables.output.bandpower,
@@ -150,20 +171,24 @@ if MANIFEST.simulate is not None:
             record=group_output(MANIFEST, "group/validation.json"),
         params:
             stage=stage_params("epochs", "stats", "channel"),
+        log:
+            job_log_file("validation", per_recording=False)
         benchmark:
             benchmark("validation", per_recording=False)
         run:
-            from pipeline.validation import run_validation
+            with job_log(log[0]):
+                from pipeline.validation import run_validation
 
-            screened = [path for path in input.screens if read_record(path)["status"] in ("ok", "unusable")]
-            run_validation(MANIFEST, usable("score.json", TASK_UNITS, "score.json"), screened, input.dipoles,
-                           input.posthoc, output.record, params.stage)
+                screened = [path for path in input.screens if read_record(path)["status"] in ("ok", "unusable")]
+                run_validation(MANIFEST, usable("desc-score_eeg.json", TASK_UNITS, "desc-score_eeg.json"), screened,
+                               input.dipoles,
+                               input.posthoc, output.record, params.stage)
 
 
 rule report:
     input:
-        qc=records("qc.json", CLEAN_UNITS),
-        epochs=records("epochs.json", TASK_UNITS),
+        qc=records("desc-clean_eeg.json", CLEAN_UNITS),
+        epochs=records("desc-epochs_eeg.json", TASK_UNITS),
         stats=rules.group_stats.output.summary_json,
         figures=rules.figures.output,
         exclusions=rules.exclusions.output.table,
@@ -172,14 +197,36 @@ rule report:
         html=group_output(MANIFEST, "report.html"),
     resources:
         mem_mb=3000,
+    log:
+        job_log_file("report", per_recording=False)
     benchmark:
         benchmark("report", per_recording=False)
     run:
-        from figures.report import build_report
-        from figures.report_summary import describe_run
+        with job_log(log[0]):
+            from figures.report import build_report
+            from figures.report_summary import describe_run
 
-        run = describe_run(manifest=config.get("manifest", "data_manifest.yaml"), params=PARAMS,
-                           project_dir=workflow.basedir, benchmarks_dir=group_output(MANIFEST, "benchmarks"))
-        build_report(output.html, qc_files=[path for path in input.qc if is_ok(path)], stats_dir=Path(input.stats).parent,
-                     figure_files=[f for f in input.figures if f.endswith(".png")], exclusions=input.exclusions,
-                     validation_files=input.validation, run=run)
+            run = describe_run(manifest=config.get("manifest", "data_manifest.yaml"), params=PARAMS,
+                               project_dir=workflow.basedir, benchmarks_dir=str(Path(benchmark("report", False)).parents[1]))
+            build_report(output.html, qc_files=[path for path in input.qc if is_ok(path)], stats_dir=Path(input.stats).parent,
+                         figure_files=[f for f in input.figures if f.endswith(".png")], exclusions=input.exclusions,
+                         validation_files=input.validation, run=run,
+                         # every other job's log (not read as inputs: a log changes only with its job's outputs)
+                         log_files=[path for path in sorted(Path(log[0]).parents[1].rglob("*.log"))
+                                    if path != Path(log[0])])
+
+
+rule bids_description:
+    output:
+        description=group_output(MANIFEST, "dataset_description.json"),
+        descriptions=group_output(MANIFEST, "descriptions.tsv"),
+        ignore=group_output(MANIFEST, ".bidsignore"),
+    params:
+        source=str(MANIFEST.root),
+    log:
+        job_log_file("bids_description", per_recording=False)
+    run:
+        with job_log(log[0]):
+            from pipeline.derivatives import write_dataset_description
+
+            write_dataset_description(Path(output.description).parent, params.source)

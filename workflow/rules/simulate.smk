@@ -24,13 +24,16 @@ if MANIFEST.simulate is not None:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
         threads: MAX_THREADS
+        log:
+            str(Path(CONFLICT_NET).parent / "logs" / "train_conflict_net.log")
         benchmark:
             str(Path(CONFLICT_NET).parent / "benchmarks" / "train_conflict_net.tsv")
         run:
-            from pipeline.simulate.dataset import train_or_load_conflict_net
-            from pipeline.simulate.presets import PRESETS
+            with job_log(log[0]):
+                from pipeline.simulate.dataset import train_or_load_conflict_net
+                from pipeline.simulate.presets import PRESETS
 
-            train_or_load_conflict_net(output.net, PRESETS[params.preset], params.seed)
+                train_or_load_conflict_net(output.net, PRESETS[params.preset], params.seed)
 
     rule simulate:
         input:
@@ -43,10 +46,13 @@ if MANIFEST.simulate is not None:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
         threads: MAX_THREADS
+        log:
+            str(Path(CONFLICT_NET).parent / "logs" / "simulate.log")
         benchmark:
             str(Path(CONFLICT_NET).parent / "benchmarks" / "simulate.tsv")
         run:
-            from pipeline.simulate.dataset import simulate_dataset
+            with job_log(log[0]):
+                from pipeline.simulate.dataset import simulate_dataset
 
-            simulate_dataset(params.preset, MANIFEST.root, seed=params.seed, conflict_net=input.net,
-                             n_jobs=threads)
+                simulate_dataset(params.preset, MANIFEST.root, seed=params.seed, conflict_net=input.net,
+                                 n_jobs=threads)
