@@ -258,11 +258,11 @@ def verdicts_html(validation: dict[str, Any] | None) -> str:
 
 def summary_html(*, run: dict[str, Any] | None, stats: dict[str, Any] | None, exclusions: pd.DataFrame | None,
                  validation: dict[str, Any] | None) -> str:
-    """The first screen: verdicts across the top, then results and participants beside what was run."""
+    """The first screen: verdicts across the top, then the results beside who was analysed and what was run."""
     return ('<div class="na-summary" id="na-summary">'
             f'<h5>Validation against the simulator\'s truth</h5><div id="na-verdicts">{verdicts_html(validation)}</div>'
             '<div class="row">'
-            f'<div class="col-lg-7"><h5>Headline results</h5><div id="na-headline">{headline_html(stats)}</div>'
-            f'<h5>Participants</h5><div id="na-participants">{participants_html(stats, exclusions)}</div></div>'
-            f'<div class="col-lg-5"><h5>What was run</h5><div id="na-run">{run_html(run)}</div></div>'
+            f'<div class="col-lg-7"><h5>Headline results</h5><div id="na-headline">{headline_html(stats)}</div></div>'
+            f'<div class="col-lg-5"><h5>Participants</h5><div id="na-participants">{participants_html(stats, exclusions)}'
+            f'</div><h5>What was run</h5><div id="na-run">{run_html(run)}</div></div>'
             "</div></div>")

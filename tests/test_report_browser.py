@@ -66,6 +66,7 @@ def open_report(html: Path, screenshot: Path) -> dict:
             "return {load_s: nav.loadEventEnd / 1000, viewport: [window.innerWidth, window.innerHeight],"
             "  summary: summary ? box(summary) : null,"
             "  headline: summary ? box(document.getElementById('na-headline')) : null,"
+            "  participants: summary ? box(document.getElementById('na-participants')) : null,"
             "  verdicts: Array.from(document.querySelectorAll('[data-verdict]')).map(box),"
             "  images: document.images.length,"
             "  broken: Array.from(document.images).filter(i => !(i.complete && i.naturalWidth > 0))"
@@ -93,7 +94,7 @@ def test_summary_and_verdicts_are_on_the_first_screen(browser_view):
     assert width == WINDOW[0] and WINDOW[1] - 200 <= height <= WINDOW[1]  # the window less the browser's bars
     summary = facts["summary"]
     assert summary is not None and 0 <= summary["top"] < height / 3
-    assert facts["headline"]["top"] < height
+    assert facts["headline"]["top"] < height and facts["participants"]["top"] < height
     assert len(facts["verdicts"]) >= 6, facts["verdicts"]  # screening, cleaning (four), dipoles, effect
     for verdict in facts["verdicts"]:
         assert 0 <= verdict["top"] and verdict["bottom"] <= height, verdict

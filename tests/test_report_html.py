@@ -196,7 +196,8 @@ def test_report_first_screen_statistics_components_and_figures(tmp_path, inputs)
     summary = text[text.index('id="na-summary"'):]
     summary = summary[:summary.index("Group statistics")]
     # The first screen: every verdict in plain sight, then results, participants and the run.
-    assert summary.index("Validation against") < summary.index("Headline results") < summary.index("What was run")
+    assert (summary.index("Validation against") < summary.index("Headline results") < summary.index("Participants")
+            < summary.index("What was run"))
     assert summary.count('data-verdict="PASSED"') == 4 and summary.count('data-verdict="FAILED"') == 3
     assert "significant difference between time-segments (F (2, 20) = 4.431, p = .026)" in summary
     assert "closed loop delta -1.50 dB (p = .012)" in summary
