@@ -56,10 +56,11 @@ def test_import_brainvision_matches_its_header(real, tmp_path):
     assert "output" not in record  # no copy of the recording: the later stages read the source
     assert sorted(path.name for path in tmp_path.iterdir()) == ["record.json"]
 
-    # The stages' reader gives what MNE's own BrainVision reader gives, montage and markers included.
+    # The stages' reader gives what MNE's own BrainVision reader gives (to float32 precision, as a FIF copy
+    # would hold it), montage and markers included.
     stored = read_recording(vhdr)
     reference = mne.io.read_raw_brainvision(vhdr, preload=True, verbose="error")
-    np.testing.assert_array_equal(stored.get_data(), reference.get_data())
+    np.testing.assert_allclose(stored.get_data(), reference.get_data(), rtol=1e-6, atol=0)
     assert list(stored.annotations.description) == list(reference.annotations.description)
     assert stored.get_montage() is not None
 
@@ -80,7 +81,11 @@ def test_import_keeps_what_the_reader_gives(real, tmp_path, name):
     summary = inspect_file(source)  # what `neuroadapt inspect` reports of the same file
     assert (record["n_markers"], record["marker_labels"]) == (summary["n_markers"], summary["marker_labels"])
     assert record["n_markers"] + record["n_boundary_annotations"] == len(raw.annotations)
-    np.testing.assert_array_equal(stored.get_data(), raw.get_data())
+    np.testing.assert_allclose(stored.get_data(), raw.get_data(), rtol=1e-6, atol=0)
+    # exactly the samples a FIF copy of the recording holds (what the stages read when the import kept one)
+    raw.save(tmp_path / "copy_eeg.fif", verbose="error")
+    np.testing.assert_array_equal(stored.get_data(),
+                                  mne.io.read_raw_fif(tmp_path / "copy_eeg.fif", preload=True, verbose="error").get_data())
 
 
 def test_import_rule_runs_per_recording_and_a_broken_one_stops_alone(real, tmp_path, monkeypatch, capfd):

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import mne
+import numpy as np
 
 from pipeline import __version__
 from pipeline.errors import InputError
@@ -30,6 +31,13 @@ logger = logging.getLogger(__name__)
 
 #: Bytes read at a time when computing checksums.
 _CHUNK = 1 << 20
+
+#: The precision every stage reads a recording's samples at: FIF's ``fmt="single"`` (each channel's samples
+#: as 32-bit floats in units of its ``cal``), what the stages read when the import still kept a FIF copy of
+#: the recording. Reading the source at that precision keeps every result as it was: ICA's decomposition
+#: moves with input differences of 1e-7 (on the quick preset, one recording's conflict component is
+#: otherwise labelled a discontinuity by ADJUST).
+SAMPLE_DTYPE = np.float32
 
 
 def sha256_file(path: str | PathLike) -> str:
@@ -75,7 +83,7 @@ def read_recording(source: str | PathLike, markers: MarkerMapping | None = None,
         The lab's marker labels (``Recording.markers``): the annotations carry the roles instead
         (:func:`pipeline.markers.map_annotations`).
     preload : bool
-        Whether the samples are read into memory.
+        Whether the samples are read into memory (then at :data:`SAMPLE_DTYPE` precision).
 
     Raises
     ------
@@ -84,6 +92,11 @@ def read_recording(source: str | PathLike, markers: MarkerMapping | None = None,
     """
     source = Path(source)
     raw = read_raw(source, preload=preload)
+    if preload:
+        cals = np.array([channel["cal"] for channel in raw.info["chs"]])[:, np.newaxis]
+        stored = cals.astype(SAMPLE_DTYPE).astype(np.float64)  # FIF keeps each cal in single precision too
+        raw.apply_function(lambda data: (data / cals).astype(SAMPLE_DTYPE) * stored, picks="all",
+                           channel_wise=False)
     try:
         n_mapped = map_annotations(raw, markers)
     except ValueError as err:
