@@ -99,7 +99,7 @@ def test_cleaning_is_scored_against_the_ground_truth(quick_run):
     assert cleaning["bad_channels"]["planted"] >= 2
     assert cleaning["bad_channels"]["recall"] >= 0.9
     assert cleaning["blink"]["recordings"] > 0 and cleaning["blink"]["passed"]
-    assert cleaning["conflict_component"]["recordings"] >= 8
+    assert cleaning["conflict_component"]["passed"]
     assert cleaning["asr"]["clean_correlation_min"] >= 0.99 and cleaning["asr"]["emg_rms_ratio_median"] < 1.0
     # reported, not judged: ASR at cutoff 20 edits some of the simulator's large conflict responses
     assert 0.0 < cleaning["asr"]["response_correlation_min"] <= 1.0
@@ -111,16 +111,6 @@ def test_cleaning_is_scored_against_the_ground_truth(quick_run):
     scored = [path for path in out.glob("sub-*/eeg/*_desc-score_eeg.json")
               if json.loads(path.read_text())["status"] == "ok"]
     assert len(scored) >= 8 and all("validation" in json.loads(path.read_text()) for path in scored)
-
-
-@pytest.mark.xfail(strict=True, reason="ADJUST's generic-discontinuity rule (GDSF and MEV above their EM "
-                                       "thresholds) rejects the cingulate component of sub-05's closed loop "
-                                       "(GDSF 0.421 > 0.400, MEV 2.63 > 1.82): the simulated conflict responses "
-                                       "are large and intermittent (issue 12)")
-def test_the_cingulate_component_is_kept_in_every_recording(quick_run):
-    _, _, _, manifest = quick_run
-    validation = json.loads((outputs(manifest) / "group" / "validation.json").read_text())
-    assert validation["cleaning"]["conflict_component"]["passed"]
 
 
 @pytest.mark.xfail(strict=True, reason="clean_channels' noise criterion (45-50 Hz counted as noise) also flags "

@@ -32,11 +32,11 @@ logger = logging.getLogger(__name__)
 #: Bytes read at a time when computing checksums.
 _CHUNK = 1 << 20
 
-#: The precision every stage reads a recording's samples at: FIF's ``fmt="single"`` (each channel's samples
-#: as 32-bit floats in units of its ``cal``), what the stages read when the import still kept a FIF copy of
-#: the recording. Reading the source at that precision keeps every result as it was: ICA's decomposition
-#: moves with input differences of 1e-7 (on the quick preset, one recording's conflict component is
-#: otherwise labelled a discontinuity by ADJUST).
+#: The precision every stage reads a recording's samples at: single, as EEGLAB holds ``EEG.data`` (its
+#: default ``option_single``) and as FIF's ``fmt="single"`` stores them (each channel's samples as 32-bit
+#: floats in units of its ``cal``), which the stages read when the import still kept a FIF copy. ICA's
+#: decomposition moves with input differences of 1e-7: read in double, the quick preset's results move
+#: (sub-05's closed-loop conflict component is then labelled a discontinuity by ADJUST).
 SAMPLE_DTYPE = np.float32
 
 
