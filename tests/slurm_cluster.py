@@ -66,6 +66,16 @@ def _config(state: Path, cpus: int, memory_mb: int, min_job_age: int) -> str:
     ])
 
 
+def copy_inputs(source: Path, target: Path, derivatives: Path) -> None:
+    """Copy a workflow run's folder without what the workflow wrote (the ``neuroadapt*`` folders in
+    ``derivatives``: the derivative dataset, its benchmark records and logs), so a run of the copy starts
+    from the same inputs."""
+    def outputs(folder: str, names: list[str]) -> list[str]:
+        return [name for name in names if name.startswith("neuroadapt")] if Path(folder) == derivatives else []
+
+    shutil.copytree(source, target, ignore=outputs)
+
+
 def _sbin(name: str) -> str:
     return shutil.which(name) or str(Path("/usr/sbin", name))
 

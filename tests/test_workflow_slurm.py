@@ -26,7 +26,7 @@ import pandas as pd
 import pytest
 import yaml
 from conftest import PROJECT_ROOT
-from slurm_cluster import missing, single_node_cluster
+from slurm_cluster import copy_inputs, missing, single_node_cluster
 
 from pipeline.manifest import load_manifest
 
@@ -71,9 +71,7 @@ class _CancelOneCleanJob(threading.Thread):
 def slurm_run(quick_run, tmp_path_factory):
     local_workdir, _, _, local = quick_run
     workdir = tmp_path_factory.mktemp("slurm")
-    derivatives = local.derivatives / "neuroadapt"
-    shutil.copytree(local_workdir / "data", workdir / "data",
-                    ignore=lambda folder, names: ["neuroadapt"] if Path(folder) == derivatives.parent else [])
+    copy_inputs(local_workdir / "data", workdir / "data", local.derivatives)
     manifest = workdir / "data_manifest.yaml"
     shutil.copy(local.path, manifest)
     command = [*_snakemake_command(), "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
@@ -100,11 +98,10 @@ def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm
     assert {"group_recording_clean_import_raw_screen", "group_spectra_epochs_psd", "rule_behaviour"} <= folders
     assert any(folder.startswith("group_group_") for folder in folders), folders
     # Every rule that ran locally ran through SLURM, once per recording or once for the group.
-    out = manifest.derivatives / "neuroadapt"
-    ours = {path.relative_to(out) for path in (out / "benchmarks").rglob("*.tsv")}
-    theirs = {path.relative_to(local.derivatives / "neuroadapt")
-              for path in (local.derivatives / "neuroadapt" / "benchmarks").rglob("*.tsv")}
+    ours, theirs = ({path.relative_to(run.derivatives)
+                     for path in (run.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")} for run in (manifest, local))
     assert ours == theirs
+    out = manifest.derivatives / "neuroadapt"
     assert (out / "report.html").stat().st_size > 10_000
     for figure in ("fig4", "fig5", "fig6", "fig7", "fig8"):
         assert (out / "figures" / f"{figure}.png").is_file()
