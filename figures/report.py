@@ -159,6 +159,23 @@ def validation_items(block: dict[str, Any]) -> list[tuple[str, str]]:
     return items
 
 
+#: What each status of the exclusions table means, in the sentences above the table.
+OUTCOMES = {"failed": "Failed (a stage refused its input)", "unusable": "Unusable",
+            "excluded": "Excluded by the manifest", "missing": "No robot log (EEG analysed, no behaviour)"}
+
+
+def outcome_note(exclusions: pd.DataFrame) -> str:
+    """One sentence per status of the exclusions table (``failed`` first): who, at which stage."""
+    if not {"status", "stage", "participant", "condition"} <= set(exclusions.columns):
+        return ""
+    lines = []
+    for status in sorted(set(exclusions["status"]), key=lambda s: (s != "failed", s)):
+        rows = exclusions[exclusions["status"] == status]
+        who = ", ".join(f"sub-{r.participant} {r.condition} ({r.stage})" for r in rows.itertuples())
+        lines.append(f"{OUTCOMES.get(status, status)}: {who}.")
+    return "".join(f"<p><strong>{escape(line)}</strong></p>" for line in lines)
+
+
 def warnings_table(warned: Sequence[LoggedWarning]) -> str:
     """The warnings of the job logs as a table: the job (rule and recording), level, logger, message."""
     rows = pd.DataFrame([{"job": f"{w.log.parent.name}: {w.log.stem}", "level": w.level, "logger": w.logger,
@@ -246,7 +263,8 @@ def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats
         missing.append("figures")
 
     if excluded is not None:
-        report.add_html(table(excluded) if len(excluded) else note("Nobody was left out."), "Who was left out",
+        report.add_html(outcome_note(excluded) + table(excluded) if len(excluded) else note("Nobody was left out."),
+                        "Who was left out",
                         tags=("exclusions",), section="Exclusions")
     if log_files:
         warned = logged_warnings([Path(path) for path in log_files])

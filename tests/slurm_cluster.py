@@ -25,8 +25,15 @@ MARK = "# neuroadapt test cluster: written by tests/slurm_cluster.py"
 DAEMONS = ("munged", "slurmctld", "slurmd")
 
 
+#: The environment variable that asks for the SLURM test: the quick preset through SLURM takes 6-10 minutes
+#: on two cores, more than CI's 30 minutes leave beside the rest of the suite (28 min in the last CI run).
+OPT_IN = "NEUROADAPT_SLURM_TEST"
+
+
 def missing() -> str | None:
-    """Why a cluster cannot be started here, or None."""
+    """Why a cluster cannot be started here (or is not asked for), or None."""
+    if os.environ.get(OPT_IN) != "1":
+        return f"the SLURM test runs when {OPT_IN}=1 (6-10 minutes on two cores)"
     if os.geteuid() != 0:
         return "starting SLURM's daemons needs root"
     absent = [name for name in (*DAEMONS, "sbatch", "squeue", "scancel") if shutil.which(name) is None
@@ -59,6 +66,7 @@ def _config(state: Path, cpus: int, memory_mb: int, min_job_age: int) -> str:
         "JobAcctGatherType=jobacct_gather/linux",
         f"MinJobAge={min_job_age}",
         "ReturnToService=2",
+        "SlurmdParameters=config_overrides",  # the node may offer more CPUs than the machine has
         "MpiDefault=none",
         f"NodeName=localhost CPUs={cpus} RealMemory={memory_mb} State=UNKNOWN",
         "PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP",
