@@ -37,8 +37,8 @@ PROFILE = PROJECT_ROOT / "profiles" / "slurm"
 GROUP_TABLES = ("bandpower.tsv", "behaviour.tsv", "dipoles.tsv", "rl.tsv", "exclusions.tsv", "stats/anova.tsv",
                 "stats/posthoc.tsv", "stats/descriptives.tsv", "stats/summary.md")
 #: A submission in Snakemake's log: its job id (a group job's is a UUID), the SLURM job id, the log's folder
-#: (``rule_<rule>`` or ``group_<group>_<its rules>``).
-SUBMITTED = re.compile(r"Job (\S+) has been submitted with SLURM jobid (\d+) \(log: .*/slurm_logs/((?:rule|group)_\w+?)/")
+#: (``rule_<rule>`` or ``group_<group>_<its rules>``, the first five and ``...``).
+SUBMITTED = re.compile(r"Job (\S+) has been submitted with SLURM jobid (\d+) \(log: .*/slurm_logs/((?:rule|group)_[\w.]+?)/")
 
 
 def _snakemake_command() -> list[str]:
@@ -123,7 +123,9 @@ def test_a_cancelled_job_is_retried_to_completion(slurm_run):
     (snakemake_job,) = [job for job, slurm_job, _ in jobs if slurm_job == cancelled]
     attempts = [slurm_job for job, slurm_job, folder in jobs if job == snakemake_job and "clean" in folder]
     assert len(attempts) == 2 and attempts[0] == cancelled, attempts
-    assert re.search(rf"SLURM-job '{cancelled}' failed, SLURM status is: 'CANCELLED", log)
+    # Its failure is reported (with its SLURM log) and the job restarted under the same Snakemake job.
+    assert re.search(rf"slurm_logs/\S+/{cancelled}\.log \(check log file", log)
+    assert f"Trying to restart job {snakemake_job}." in log
 
 
 def test_no_job_exceeds_the_resources_the_profile_asks_for(slurm_run):
