@@ -62,6 +62,24 @@ def test_every_output_is_written(quick_run):
     assert re.search(r"F \(\d+, \d+\) = \d+\.\d{3}, p [=<] \.\d{3}", summary)
 
 
+def test_every_job_logs_and_the_report_lists_the_warnings(quick_run):
+    """Every rule writes its log beside the derivative dataset; the report gathers the jobs' warnings."""
+    _, _, _, manifest = quick_run
+    logs = manifest.derivatives / "neuroadapt-logs"
+    ran = {path.parent.name for path in (manifest.derivatives / "neuroadapt-benchmarks").glob("*/*.tsv")}
+    logged = {path.parent.name for path in logs.glob("*/*.log")}
+    assert ran <= logged and {"import_raw", "clean", "epochs", "psd", "report"} <= logged
+    clean = next(logs.glob("clean/sub-02_*_acq-openloop.log")).read_text()
+    assert "INFO pipeline.preprocess.chain: stage resample" in clean
+    # sub-01's corrupted closed loop: its clean job warns that it was skipped, and the report says so
+    assert "WARNING pipeline.workflow: clean skipped: corrupted recording" in next(
+        logs.glob("clean/sub-01_*_acq-closedloop.log")).read_text()
+    html = (outputs(manifest) / "report.html").read_text()
+    found = re.search(r"Warnings logged by the jobs: (\d+)", html)
+    assert found and int(found[1]) >= 1
+    assert "clean skipped: corrupted recording" in html
+
+
 def test_the_derivatives_are_a_bids_derivative_dataset(quick_run):
     """Every file name, the description and each TSV's sidecar under BIDS's rules (tests/bids_names.py); no
     copy of a raw recording and no benchmark record in the tree."""
