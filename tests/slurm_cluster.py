@@ -25,15 +25,8 @@ MARK = "# neuroadapt test cluster: written by tests/slurm_cluster.py"
 DAEMONS = ("munged", "slurmctld", "slurmd")
 
 
-#: The environment variable that asks for the SLURM test: the quick preset through SLURM takes 6-10 minutes
-#: on two cores, more than CI's 30 minutes leave beside the rest of the suite (28 min in the last CI run).
-OPT_IN = "NEUROADAPT_SLURM_TEST"
-
-
 def missing() -> str | None:
-    """Why a cluster cannot be started here (or is not asked for), or None."""
-    if os.environ.get(OPT_IN) != "1":
-        return f"the SLURM test runs when {OPT_IN}=1 (6-10 minutes on two cores)"
+    """Why a cluster cannot be started here, or None."""
     if os.geteuid() != 0:
         return "starting SLURM's daemons needs root"
     absent = [name for name in (*DAEMONS, "sbatch", "squeue", "scancel") if shutil.which(name) is None
