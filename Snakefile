@@ -15,7 +15,9 @@ is a thin call of its ``run_<stage>`` function, with two kinds of provenance:
   the rule did not declare raises ``UndeclaredParameterError``.
 - every file a recording consists of is an input of the stage that reads it.
 
-Per-recording rules declare one output, the stage's JSON record, and run
+Per-recording rules declare one output, the stage's JSON record, and run a
+script (``workflow/scripts/<rule>.py``: a fresh Python, without Snakemake's
+start-up and the workflow parsed anew, which a ``run:`` block pays in every job)
 through ``pipeline.workflow.run_recording_stage``: a stage that fails writes a
 ``failed`` record (and no data), what depends on it a ``skipped`` one, so one
 bad recording costs only itself and the DAG never depends on the data. The
@@ -23,11 +25,15 @@ group rules read every record and take what is ``ok``; ``group/exclusions.tsv``
 and the report list the rest with their stage and reason.
 """
 
+import os
 import sys
 from pathlib import Path
 
-# The package beside this Snakefile, whether or not it is installed.
+# The package beside this Snakefile, whether or not it is installed: here, and in the interpreters that run
+# the per-recording rules' scripts (workflow/scripts/).
 sys.path.insert(0, workflow.basedir)
+os.environ["PYTHONPATH"] = os.pathsep.join(dict.fromkeys([workflow.basedir,
+                                                         *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]))
 
 from pipeline.threads import single_threaded_numerics
 

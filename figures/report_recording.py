@@ -156,32 +156,53 @@ def _iclabel_text(component: dict[str, Any]) -> str:
     return f"{label} {number(component['iclabel'][label], 2)}"
 
 
-def component_strip(ica: mne.preprocessing.ICA, info: mne.Info, index: int, sources: np.ndarray | None,
-                    sfreq: float) -> Figure:
-    """One component as MNE's ICA report draws it: scalp map, spectrum (dB) and time course."""
-    # Fixed places (a layout engine would double the time of the report's ~30 strips per recording).
-    figure = Figure(figsize=(6.6, 1.45))
-    places = STRIP_AXES if sources is not None else STRIP_AXES[:1]
-    axes = [figure.add_axes(place) for place in places]
-    plot_values_topomap(ica.get_components()[:, index], axes[0], info=info)
-    axes[0].set_title(f"IC {index}", fontsize=8, pad=2)
-    if sources is not None:
-        course = sources[index]
-        freqs, power = _spectrum(course, sfreq)
-        axes[1].plot(freqs, 10 * np.log10(power), color="k", linewidth=0.8)
-        axes[1].set_xlabel("Hz", fontsize=7, labelpad=0)
-        axes[1].set_ylabel("dB", fontsize=7, labelpad=0)
-        axes[1].set_title("spectrum", fontsize=8, pad=2)
-        low, high = _envelope(course)
-        minutes = np.linspace(0, course.size / sfreq / 60, low.size)
-        axes[2].fill_between(minutes, low, high, color="#4c72b0", linewidth=0)
-        axes[2].set_xlim(minutes[0], minutes[-1])
-        axes[2].set_xlabel("min", fontsize=7, labelpad=0)
-        axes[2].set_title("time course (whole recording, a.u.)", fontsize=8, pad=2)
-        axes[2].set_yticks([])
-        for ax in axes[1:]:
-            ax.tick_params(labelsize=6, pad=1, length=2)
-    return figure
+class ComponentStrip:
+    """One figure that draws, in turn, each component as MNE's ICA report does: scalp map, spectrum (dB) and
+    time course.
+
+    The figure and its axes are made once per recording and only their contents change from one component
+    to the next: axes, with their ticks, are most of what a figure costs to make and draw (a new figure per
+    component took twice the time, half of the whole report's). Fixed places, no layout engine, for the
+    same reason.
+    """
+
+    def __init__(self, ica: mne.preprocessing.ICA, info: mne.Info, sources: np.ndarray | None, sfreq: float) -> None:
+        self.maps = ica.get_components()
+        self.info, self.sources, self.sfreq = info, sources, sfreq
+        self.figure = Figure(figsize=(6.6, 1.45))
+        places = STRIP_AXES if sources is not None else STRIP_AXES[:1]
+        self.axes = [self.figure.add_axes(place) for place in places]
+        if sources is not None:
+            spectrum, course = self.axes[1:]
+            spectrum.set_xlabel("Hz", fontsize=7, labelpad=0)
+            spectrum.set_ylabel("dB", fontsize=7, labelpad=0)
+            spectrum.set_title("spectrum", fontsize=8, pad=2)
+            course.set_xlabel("min", fontsize=7, labelpad=0)
+            course.set_title("time course (whole recording, a.u.)", fontsize=8, pad=2)
+            course.set_yticks([])
+            for ax in (spectrum, course):
+                ax.tick_params(labelsize=6, pad=1, length=2)
+
+    def draw(self, index: int) -> Figure:
+        """The figure, showing component ``index`` (until the next call)."""
+        scalp = self.axes[0]
+        scalp.clear()
+        plot_values_topomap(self.maps[:, index], scalp, info=self.info)
+        scalp.set_title(f"IC {index}", fontsize=8, pad=2)
+        if self.sources is not None:
+            spectrum, course = self.axes[1:]
+            for artist in [*spectrum.lines, *course.collections]:
+                artist.remove()
+            freqs, power = _spectrum(self.sources[index], self.sfreq)
+            spectrum.plot(freqs, 10 * np.log10(power), color="k", linewidth=0.8)
+            low, high = _envelope(self.sources[index])
+            minutes = np.linspace(0, self.sources[index].size / self.sfreq / 60, low.size)
+            course.fill_between(minutes, low, high, color="#4c72b0", linewidth=0)
+            for ax in (spectrum, course):
+                ax.relim()
+                ax.autoscale_view()
+            course.set_xlim(minutes[0], minutes[-1])
+        return self.figure
 
 
 def _spectrum(course: np.ndarray, sfreq: float) -> tuple[np.ndarray, np.ndarray]:
@@ -210,11 +231,11 @@ def components_html(record: dict[str, Any], ica: mne.preprocessing.ICA, raw: mne
         {"index": i, "rejected": i in ica.exclude, "rule": "excluded in the ICA file"} for i in range(ica.n_components_)]
     info = mne.pick_info(ica.info, [ica.info["ch_names"].index(name) for name in ica.ch_names])
     sources = ica_sources(ica, raw)
-    sfreq = ica.info["sfreq"]
+    strip = ComponentStrip(ica, info, sources, ica.info["sfreq"])
     rows = []
     for component in components:
         index = int(component["index"])
-        figure = component_strip(ica, info, index, sources, sfreq)
+        figure = strip.draw(index)
         agree = agreement(component)
         adjust = ", ".join(component.get("adjust_labels") or []) or "none"
         klass = ' class="na-ic-rejected"' if component.get("rejected") else ""

@@ -20,13 +20,8 @@ rule screen:
         job_log_file("screen")
     benchmark:
         benchmark("screen")
-    run:
-        with job_log(log[0]):
-            from pipeline.preprocess.screen import run_screen
-
-            run_recording_stage("screen", output.record,
-                                lambda record: run_screen(input.files[0], record, params.stage, markers=params.markers[0]),
-                                upstream=[input.imported], inputs=input.files, params=params.stage)
+    script:
+        "../scripts/screen.py"
 
 
 rule clean:
@@ -52,17 +47,8 @@ rule clean:
         job_log_file("clean")
     benchmark:
         benchmark("clean")
-    run:
-        with job_log(log[0]):
-            from pipeline.preprocess.chain import run_clean_stage
-
-            run_recording_stage(
-                "clean", output.record,
-                lambda record: run_clean_stage(input.files[0], params.clean, params.ica, record, params.stage,
-                                               ica_override=params.override[0], filt_fif=params.filt,
-                                               asr_fif=params.asr, markers=params.markers[0]),
-                upstream=[input.imported, input.screened], inputs=input.files,
-                outputs=[params.clean, params.ica, params.filt, params.asr], params=params.stage)
+    script:
+        "../scripts/clean.py"
 
 
 if MANIFEST.simulate is not None:
@@ -86,11 +72,5 @@ if MANIFEST.simulate is not None:
             job_log_file("score")
         benchmark:
             benchmark("score")
-        run:
-            with job_log(log[0]):
-                from pipeline.preprocess.validation import run_score_stage
-
-                run_recording_stage(
-                    "score", output.record,
-                    lambda record: run_score_stage(input.qc, params.ica, params.filt, params.asr, params.truth, record),
-                    upstream=[input.qc], inputs=[params.ica, params.filt, params.asr])
+        script:
+            "../scripts/score.py"

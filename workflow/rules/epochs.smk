@@ -24,16 +24,8 @@ rule epochs:
         job_log_file("epochs")
     benchmark:
         benchmark("epochs")
-    run:
-        with job_log(log[0]):
-            from pipeline.preprocess.epochs import run_epochs
-
-            robot = input.robot[0] if input.robot else None
-            run_recording_stage("epochs", output.record,
-                                lambda record: run_epochs(params.clean, robot, params.epochs, record, params.stage,
-                                                          markers=params.markers[0], robot_source=params.robot_source[0]),
-                                upstream=[input.cleaned], inputs=[params.clean, *input.robot], outputs=[params.epochs],
-                                params=params.stage)
+    script:
+        "../scripts/epochs.py"
 
 
 def eyesopen_output(what):
@@ -65,22 +57,8 @@ rule psd:
         job_log_file("psd")
     benchmark:
         benchmark("psd")
-    run:
-        with job_log(log[0]):
-            from pipeline.errors import InputError
-            from pipeline.preprocess.psd import run_psd
-
-            def spectra(record):
-                if not input.baseline:
-                    raise InputError(None, "the manifest lists no eyes-open recording to take the baseline from")
-                run_psd(params.epochs, params.baseline[0], params.psd, params.stage,
-                        participant=wildcards.participant, condition=wildcards.role)
-
-            run_recording_stage(
-                "psd", output.record, spectra, upstream=[input.epoched],
-                needs={"the eyes-open baseline": input.baseline[0]} if input.baseline else {},
-                inputs=[params.epochs, *params.baseline], outputs=[params.psd, sidecar_path(params.psd)],
-                params=params.stage)
+    script:
+        "../scripts/psd.py"
 
 
 rule behaviour:
@@ -103,15 +81,5 @@ rule behaviour:
         job_log_file("behaviour")
     benchmark:
         benchmark("behaviour")
-    run:
-        with job_log(log[0]):
-            from pipeline.behaviour import run_behaviour
-
-            run_recording_stage(
-                "behaviour", output.record,
-                lambda record: run_behaviour(input.robot, params.behaviour, params.samples, params.stage,
-                                             participant=wildcards.participant, condition=wildcards.role,
-                                             markers=params.markers[0], robot_source=params.robot_source[0]),
-                inputs=[input.robot],
-                outputs=[params.behaviour, sidecar_path(params.behaviour), params.samples, sidecar_path(params.samples)],
-                params=params.stage)
+    script:
+        "../scripts/behaviour.py"

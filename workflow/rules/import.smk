@@ -14,10 +14,5 @@ rule import_raw:
         job_log_file("import_raw")
     benchmark:
         benchmark("import_raw")
-    run:
-        with job_log(log[0]):
-            from pipeline.preprocess.import_raw import run_import
-
-            run_recording_stage("import", output.record,
-                                lambda record: run_import(input.files[0], record, markers=params.markers[0]),
-                                inputs=input.files)
+    script:
+        "../scripts/import_raw.py"

@@ -7,8 +7,6 @@
 # simulate rule writes as a whole.
 
 if MANIFEST.simulate is not None:
-    import os
-
     from pipeline.simulate.presets import conflict_net_path
 
     # Every CPU of the machine: a local run caps it at --cores; on a cluster the profile's

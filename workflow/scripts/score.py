@@ -1,0 +1,14 @@
+"""Rule ``score``: a cleaned simulated recording scored against the simulator's truth (Snakemake's script)."""
+
+from pipeline.logs import job_log
+from pipeline.preprocess.validation import run_score_stage
+from pipeline.workflow import run_recording_stage
+
+job = snakemake  # noqa: F821 (set by Snakemake's preamble)
+params = job.params
+
+with job_log(job.log[0]):
+    run_recording_stage(
+        "score", job.output.record,
+        lambda record: run_score_stage(job.input.qc, params.ica, params.filt, params.asr, params.truth, record),
+        upstream=[job.input.qc], inputs=[params.ica, params.filt, params.asr])
