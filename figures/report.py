@@ -21,9 +21,11 @@ from __future__ import annotations
 
 import json
 import logging
+import multiprocessing
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -33,11 +35,12 @@ from PIL import Image
 
 from figures.output import CAPTION_METADATA
 from figures.report_format import REPORT_CSS, escape, note, number, p_value, percent, table
-from figures.report_recording import recording_items, recording_title
+from figures.report_recording import ReportItem, recording_items, recording_title
 from figures.report_summary import summary_html
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path
 from pipeline.logs import LoggedWarning, logged_warnings
+from pipeline.threads import single_threaded_numerics
 
 logger = logging.getLogger(__name__)
 
@@ -184,10 +187,25 @@ def warnings_table(warned: Sequence[LoggedWarning]) -> str:
     return table(rows)
 
 
+def _recording_items(qc_path: Path) -> list[ReportItem]:
+    return recording_items(qc_path, read_qc(qc_path))
+
+
+def recordings_items(qc_paths: Sequence[Path], n_jobs: int = 1) -> Iterator[list[ReportItem]]:
+    """Each recording's report items (:func:`~figures.report_recording.recording_items`), in the order given,
+    drawn by ``n_jobs`` processes (the same items whatever ``n_jobs`` is: each recording is drawn alone)."""
+    if n_jobs <= 1 or len(qc_paths) < 2:
+        yield from map(_recording_items, qc_paths)
+        return
+    with ProcessPoolExecutor(min(n_jobs, len(qc_paths)), mp_context=multiprocessing.get_context("spawn"),
+                             initializer=single_threaded_numerics) as pool:
+        yield from pool.map(_recording_items, qc_paths)
+
+
 def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats_dir: PathLike | None = None,
                  figure_files: Sequence[PathLike] = (), exclusions: PathLike | None = None,
                  validation_files: Sequence[PathLike] = (), run: dict[str, Any] | None = None,
-                 log_files: Sequence[PathLike] = (), title: str = "neuroadapt report") -> Path:
+                 log_files: Sequence[PathLike] = (), title: str = "neuroadapt report", n_jobs: int = 1) -> Path:
     """Write the HTML report.
 
     Parameters
@@ -212,6 +230,8 @@ def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats
         The workflow jobs' logs (``pipeline.logs.job_log``): their warnings are listed.
     title : str
         The report's title.
+    n_jobs : int
+        Processes that draw the recordings' sections (their component plots are most of the report's time).
 
     Returns
     -------
@@ -278,16 +298,19 @@ def build_report(out_html: PathLike, *, qc_files: Sequence[PathLike] = (), stats
         report.add_html(note("No validation scores: the data are not simulated, or no scores were given."),
                         "Scores against the ground truth", tags=("validation",), section="Validation")
 
-    for qc_path in sorted(map(Path, qc_files)):
+    qc_paths = sorted(map(Path, qc_files))
+    present = [path for path in qc_paths if path.is_file()]
+    drawn = dict(zip(present, recordings_items(present, n_jobs)))
+    for qc_path in qc_paths:
         participant, condition = recording_name(qc_path)
         name = recording_title(participant, condition)
         tags = (f"sub-{participant}", condition or "recording")
-        if not qc_path.is_file():
+        if qc_path not in drawn:
             missing.append(f"QC record {qc_path}")
             report.add_html(note(f"The QC record {qc_path} does not exist (the recording failed or was not "
                                  "processed)."), f"{name}: QC", tags=(*tags, "qc"), section=name)
             continue
-        for kind, what, body in recording_items(qc_path, read_qc(qc_path)):
+        for kind, what, body in drawn[qc_path]:
             if isinstance(body, str):
                 report.add_html(body, f"{name}: {what}", tags=(*tags, kind), section=name)
             else:

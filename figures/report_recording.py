@@ -40,6 +40,8 @@ STRIP_AXES = ((0.0, 0.0, 0.17, 0.84), (0.24, 0.22, 0.22, 0.62), (0.52, 0.22, 0.4
 #: Pixels per inch of the per-component strips and quality of their (lossy WebP) encoding.
 STRIP_DPI = 72
 STRIP_QUALITY = 80
+#: One item of a recording's report section: its kind (a tag), its title's suffix, and its HTML or figure.
+ReportItem = tuple[str, str, "str | Figure"]
 
 
 #: A QC record's name ending, and the ICA's beside it: the workflow's, then ``neuroadapt clean``'s.
@@ -301,9 +303,9 @@ def epochs_html(record: dict[str, Any] | None) -> str:
     return "\n".join(parts)
 
 
-def recording_items(qc_path: Path, record: dict[str, Any]) -> list[tuple[str, str, str | Figure]]:
+def recording_items(qc_path: Path, record: dict[str, Any]) -> list[ReportItem]:
     """The report items of one recording: ``(kind, title suffix, html or figure)``."""
-    items: list[tuple[str, str, str | Figure]] = [("qc", "cleaning", qc_facts_html(record))]
+    items: list[ReportItem] = [("qc", "cleaning", qc_facts_html(record))]
     # Before: resampled and band-passed, every channel (the pipeline keeps no copy of the raw recording).
     stages = {name: raw for name, raw in (("before cleaning", read_fif(beside(qc_path, "filt"))),
                                           ("cleaned", read_fif(beside(qc_path, "clean"))))

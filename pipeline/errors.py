@@ -28,3 +28,7 @@ class InputError(Exception):
         self.path = None if path is None else str(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}" if self.path else problem)
+
+    def __reduce__(self):
+        # Pickled by its two arguments (not its message), so it crosses from a worker process intact.
+        return type(self), (self.path, self.problem)

@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 import base64  # noqa: E402
 import io  # noqa: E402
 import re  # noqa: E402
+import shutil  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -263,3 +264,21 @@ def test_report_names_a_broken_qc_record(tmp_path):
     with pytest.raises(InputError, match="sub-01_acq-openloop_qc.json.*cannot read the QC record"):
         build_report(tmp_path / "report.html", qc_files=[broken])
     assert not (tmp_path / "report.html").exists()
+
+
+def test_sections_drawn_by_two_processes_equal_one_process(tmp_path, inputs):
+    """Each recording's section is drawn alone, so the processes that draw them change nothing but the
+    report's creation time; a broken record fails the same through a worker."""
+    second = inputs["qc_files"][0].parent.parent.parent / "sub-02" / "eeg"
+    shutil.copytree(inputs["qc_files"][0].parent, second)
+    for path in second.iterdir():
+        path.rename(path.with_name(path.name.replace("sub-01", "sub-02")))
+    qc_files = [*inputs["qc_files"], second / "sub-02_acq-openloop_qc.json"]
+    created = re.compile(r"Created on [\d-]+ [\d:]+")
+    texts = [created.sub("", build_report(tmp_path / f"report-{n}.html", **{**inputs, "qc_files": qc_files},
+                                          n_jobs=n).read_text()) for n in (1, 2)]
+    assert texts[0] == texts[1]
+    assert texts[0].count("data:image/webp;base64,") >= 2 * N_COMPONENTS
+    (second / "sub-02_acq-openloop_qc.json").write_text("[]")
+    with pytest.raises(InputError, match="sub-02_acq-openloop_qc.json: the QC record is not a JSON object"):
+        build_report(tmp_path / "broken.html", qc_files=qc_files, n_jobs=2)

@@ -77,6 +77,8 @@ set-resources:
     mem_mb: 3000
   report:
     mem_mb: 4000
+    cpus_per_task: 2
 set-threads:
   simulate: 2
   train_conflict_net: 2
+  report: 2                    # processes drawing the recordings' sections

@@ -195,6 +195,7 @@ rule report:
         validation=[group_output(MANIFEST, "group/validation.json")] if MANIFEST.simulate is not None else [],
     output:
         html=group_output(MANIFEST, "report.html"),
+    threads: MAX_THREADS
     resources:
         mem_mb=3000,
     log:
@@ -213,7 +214,8 @@ rule report:
                          validation_files=input.validation, run=run,
                          # every other job's log (not read as inputs: a log changes only with its job's outputs)
                          log_files=[path for path in sorted(Path(log[0]).parents[1].rglob("*.log"))
-                                    if path != Path(log[0])])
+                                    if path != Path(log[0])],
+                         n_jobs=threads)
 
 
 rule bids_description:

@@ -9,10 +9,6 @@
 if MANIFEST.simulate is not None:
     from pipeline.simulate.presets import conflict_net_path
 
-    # Every CPU of the machine: a local run caps it at --cores; on a cluster the profile's
-    # set-threads decides (`workflow.cores` is undefined there, and Snakemake refuses to plan).
-    MAX_THREADS = os.cpu_count() or 1
-
     CONFLICT_NET = str(conflict_net_path(MANIFEST.root, MANIFEST.simulate.preset, MANIFEST.simulate.seed))
 
     rule train_conflict_net:
