@@ -26,6 +26,7 @@ The analyses (DESIGN §4):
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 
 import numpy as np
@@ -33,6 +34,8 @@ import pandas as pd
 import pingouin as pg
 
 from pipeline.tables import ANOVA, STATS_KEYS
+
+logger = logging.getLogger(__name__)
 
 #: Columns of every ANOVA table.
 ANOVA_COLUMNS = tuple(name for name in ANOVA.names if name not in {key.name for key in STATS_KEYS})
@@ -59,18 +62,25 @@ def rm_anova(frame: pd.DataFrame, dv: str, within: Sequence[str], subject: str) 
         (named like ``"band * segment"``). ε is 1 and ``p_gg = p`` for a two-level effect.
     """
     within = list(within)
-    result = pg.rm_anova(data=frame, dv=dv, within=within if len(within) > 1 else within[0], subject=subject,
-                         correction=True, effsize="np2", detailed=False)
-    p_gg = result["p_GG_corr"] if "p_GG_corr" in result else result["p_unc"]  # absent for two levels
+    with np.errstate(invalid="ignore", divide="ignore"):
+        result = pg.rm_anova(data=frame, dv=dv, within=within if len(within) > 1 else within[0], subject=subject,
+                             correction=True, effsize="np2", detailed=False)
+
+    def column(name: str) -> pd.Series:
+        # pingouin leaves out a column it could not compute (F, p, ε of a measure without variance)
+        return result[name].astype(float) if name in result else pd.Series(np.nan, index=result.index)
+
+    if "p_unc" not in result:
+        logger.warning("%s: no variance within the units, so no F test (F and p are n/a)", dv)
     table = pd.DataFrame({
         "effect": result["Source"].astype(str),
-        "df1": result["ddof1"].astype(float),
-        "df2": result["ddof2"].astype(float),
-        "F": result["F"].astype(float),
-        "p": result["p_unc"].astype(float),
-        "eps_gg": result["eps"].astype(float),
-        "p_gg": p_gg.astype(float),
-        "np2": result["np2"].astype(float),
+        "df1": column("ddof1"),
+        "df2": column("ddof2"),
+        "F": column("F"),
+        "p": column("p_unc"),
+        "eps_gg": column("eps"),
+        "p_gg": column("p_GG_corr") if "p_GG_corr" in result else column("p_unc"),  # absent for two levels
+        "np2": column("np2"),
         "n_units": frame[subject].nunique(),
     })
     return table[list(ANOVA_COLUMNS)]

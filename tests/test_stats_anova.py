@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pingouin as pg
 import pytest
 from statsmodels.stats.anova import AnovaRM
@@ -74,3 +75,16 @@ def test_behaviour_at_participant_and_sample_level():
     ours = behaviour_sample_anova(short, "openloop", "acceleration").set_index("effect")
     assert ours.loc["segment", "F"] == pytest.approx(theirs.loc["segment", "F Value"], rel=1e-8)
     assert ours.loc["segment", "df2"] == theirs.loc["segment", "Den DF"] == 2 * (40 - 1)
+
+
+def test_a_measure_without_variance_gives_no_f_test_and_says_so(caplog):
+    """A constant measure (a robot log whose force never changes) has no F: the row is there, F and p are NaN
+    (the sentences print "p = n/a"), and a warning names the measure."""
+    frame = pd.DataFrame({"participant": np.repeat(["01", "02", "03", "04"], 3), "segment": ["T1", "T2", "T3"] * 4,
+                          "force": 2.5})
+    with caplog.at_level("WARNING", logger="stats.anova"):
+        table = rm_anova(frame, "force", ["segment"], "participant")
+    assert table["effect"].tolist() == ["segment"] and table["n_units"].tolist() == [4]
+    assert table[["df1", "df2"]].to_numpy().tolist() == [[2.0, 6.0]]
+    assert table[["F", "p", "p_gg", "np2"]].isna().all(axis=None)
+    assert "force: no variance within the units" in caplog.text
