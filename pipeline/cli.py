@@ -185,6 +185,9 @@ def _online_arguments(parser: argparse.ArgumentParser) -> None:
                              "behind, the gradient steps out of the latency path)")
     parser.add_argument("--markers", nargs="+", metavar="LABEL",
                         help="marker labels that arm an epoch (default: the four sigma-threshold markers)")
+    parser.add_argument("--speed", type=float, default=1.0,
+                        help="with --replay: that many times the recording's own rate (the epochs are the same; "
+                             "the latencies are those of the faster stream) (default: %(default)s)")
 
 
 @command("online", "run the closed loop live over Lab Streaming Layer (loopback only) and measure its latency",
@@ -200,6 +203,10 @@ def _online(args: argparse.Namespace) -> int:
     if args.markers is not None:
         loop = replace(loop, epoch_labels=tuple(args.markers))
     level = logging.getLogger("pipeline").getEffectiveLevel()
+    if not args.speed > 0:
+        raise InputError(None, f"--speed must be a positive factor, not {args.speed:g}")
+    if args.simulate and args.speed != 1:
+        raise InputError(None, "--speed applies to --replay: a simulated session runs at its own pace")
     if args.simulate:
         if args.trials < 1:
             raise InputError(None, f"--trials must be at least 1, not {args.trials}")
@@ -216,7 +223,8 @@ def _online(args: argparse.Namespace) -> int:
                                participant=args.participant, operator=SHORT_TRIALS if args.short_trials else OperatorParams(),
                                loop=loop, log_level=level)
     else:
-        record = run_replay(args.replay, args.out, conflict_net=args.conflict_net, loop=loop, log_level=level)
+        record = run_replay(args.replay, args.out, conflict_net=args.conflict_net, loop=loop, speed=args.speed,
+                            log_level=level)
     for row in record["latency_summary"]:
         print(f"{row['delay']:>20}  n={row['n']:<4} median {row['median']:8.2f}  p95 {row['p95']:8.2f}  "
               f"p99 {row['p99']:8.2f}  max {row['max']:8.2f} ms")

@@ -31,6 +31,8 @@ from pipeline.simulate.markers import THRESHOLD_LABELS
 from pipeline.simulate.pretraining import PretrainingParams, run_pretraining
 
 N_TRIALS = 16
+#: Replays run this many times faster than recorded (the cut epochs must not change with it).
+REPLAY_SPEED = 4.0
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow  # real-time sessions
 
@@ -157,8 +159,10 @@ def test_replay_cuts_the_offline_epochs(session, net, tmp_path):
     """Replaying the session's recording: the same samples as offline epochs, the same filter output and classes."""
     out, _ = session
     vhdr = out / "sub-01" / "eeg" / "sub-01_task-singularity_acq-closedloop_eeg.vhdr"
-    _, wall = _neuroadapt("online", "--replay", str(vhdr), "--conflict-net", str(net), "--out", str(tmp_path / "r"))
-    print(f"online --replay of the session: {wall:.1f} s wall")
+    _, wall = _neuroadapt("online", "--replay", str(vhdr), "--conflict-net", str(net), "--out", str(tmp_path / "r"),
+                          "--speed", str(REPLAY_SPEED))
+    print(f"online --replay of the session at {REPLAY_SPEED}x: {wall:.1f} s wall")
+    assert json.loads((tmp_path / "r" / "online_session.json").read_text())["speed"] == REPLAY_SPEED
     saved = np.load(tmp_path / "r" / "online_epochs.npz")
     offline, _ = _offline_epochs(vhdr, first_per_trial=True)
     np.testing.assert_array_equal(saved["data"], offline.astype(np.float32))
@@ -174,7 +178,8 @@ def test_replay_of_another_labs_recording(real_data, tmp_path):
     """A BrainVision file at 200 Hz with stimulus markers, cut only (no classifier reads it)."""
     source = real_data / "testbva.vhdr"
     labels = ["Stimulus/S  1", "Stimulus/S  2"]
-    _neuroadapt("online", "--replay", str(source), "--markers", *labels, "--out", str(tmp_path / "r"))
+    _neuroadapt("online", "--replay", str(source), "--markers", *labels, "--out", str(tmp_path / "r"),
+                "--speed", str(REPLAY_SPEED))
     saved = np.load(tmp_path / "r" / "online_epochs.npz")
     raw = read_raw(source)
     events, ids = mne.events_from_annotations(raw, event_id={label: i + 1 for i, label in enumerate(labels)},
@@ -186,6 +191,15 @@ def test_replay_of_another_labs_recording(real_data, tmp_path):
     expected = prepare_epochs(epochs.get_data().astype(np.float32),
                               ConflictNetParams(sfreq=200.0, n_samples=240, decimate=1))
     np.testing.assert_array_equal(saved["prepared"], expected)
+
+
+def test_speed_is_refused_unless_positive_and_for_a_replay(tmp_path):
+    for args, message in ((["--replay", "x.vhdr", "--speed", "0"], "--speed must be a positive factor, not 0"),
+                          (["--simulate", "--speed", "2"], "--speed applies to --replay")):
+        done = subprocess.run([sys.executable, "-m", "pipeline.cli", "online", *args, "--out", str(tmp_path / "o")],
+                              env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True, text=True, timeout=120)
+        assert done.returncode == 2 and message in done.stderr, done.stderr
+        assert not (tmp_path / "o").exists()
 
 
 def test_ctrl_c_ends_every_process_and_writes_whole_files(net, tmp_path):

@@ -287,9 +287,10 @@ def run_simulated(out: str | os.PathLike, *, n_trials: int, conflict_net: str | 
 
 
 def run_replay(recording: str | os.PathLike, out: str | os.PathLike, *, conflict_net: str | os.PathLike | None = None,
-               loop: LoopParams = LoopParams(), chunk_samples: int = 10,
+               loop: LoopParams = LoopParams(), chunk_samples: int = 10, speed: float = 1.0,
                log_level: int = logging.WARNING) -> dict[str, Any]:
-    """Replay a recording into the loop at its own rate; write the latency table and the cut epochs.
+    """Replay a recording into the loop at its own rate (or ``speed`` times it); write the latency table and
+    the cut epochs.
 
     Parameters
     ----------
@@ -304,6 +305,9 @@ def run_replay(recording: str | os.PathLike, out: str | os.PathLike, *, conflict
         Epoch placement and the marker labels that arm one.
     chunk_samples : int
         Samples per pushed chunk.
+    speed : float
+        How many times faster than recorded the samples are sent (their timestamps follow: a
+        stream at ``speed`` times the rate). The cut epochs do not depend on it.
     log_level : int
         Logging level of the processes.
 
@@ -314,6 +318,9 @@ def run_replay(recording: str | os.PathLike, out: str | os.PathLike, *, conflict
     """
     from pipeline.io.eeg import read_raw
 
+    if not speed > 0:
+        raise ValueError(f"speed must be positive, not {speed}")
+
     recording = Path(recording).resolve()
     read_raw(recording, preload=False)  # a bad file stops here, naming itself
     out = Path(out).resolve()
@@ -322,7 +329,7 @@ def run_replay(recording: str | os.PathLike, out: str | os.PathLike, *, conflict
     try:
         with tempfile.TemporaryDirectory(prefix="neuroadapt-lsl-") as folder, lsl.loopback_config(folder) as session_id:
             group = ProcessGroup(log_level)
-            group.start("replay", replay_source, path=str(recording), chunk_samples=chunk_samples)
+            group.start("replay", replay_source, path=str(recording), chunk_samples=chunk_samples, speed=speed)
             group.start("loop", run_loop, conflict_net=str(conflict_net) if conflict_net else None,
                         epochs_out=str(work / EPOCHS_FILE), params=loop)
             ended: list[float] = []
@@ -333,9 +340,9 @@ def run_replay(recording: str | os.PathLike, out: str | os.PathLike, *, conflict
                 return bool(ended) and time.monotonic() - ended[0] > 1.0
 
             recorder, interrupted = _run(group, [lsl.EEG_STREAM, lsl.MARKER_STREAM, lsl.TRIAL_STREAM], finished,
-                                         timeout_s=CONNECT_TIMEOUT_S + _duration(recording))
+                                         timeout_s=CONNECT_TIMEOUT_S + _duration(recording) / speed)
         summary = _write_latency(work, recorder)
-        record = {"mode": "replay", "recording": str(recording), "interrupted": interrupted,
+        record = {"mode": "replay", "recording": str(recording), "speed": speed, "interrupted": interrupted,
                   "n_epochs": recorder.count(lsl.TRIAL_STREAM), "lsl_session_id": session_id,
                   "lsl_config": lsl.config_text(session_id), "conflict_net": str(conflict_net) if conflict_net else None,
                   "processes": _process_record(group, time.monotonic() - started, group.ended),

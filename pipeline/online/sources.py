@@ -208,12 +208,13 @@ def eeg_source(control: Control, *, traits: EEGTraits, seed: int, chunk_samples:
         out.push_chunk(np.ascontiguousarray(live.read(due).T), timestamp=stamps)
 
 
-def replay_source(control: Control, *, path: str, chunk_samples: int = 10) -> None:
+def replay_source(control: Control, *, path: str, chunk_samples: int = 10, speed: float = 1.0) -> None:
     """Replay a recording at its own rate: its samples on the EEG stream, its annotations on the marker stream.
 
     Any recording :func:`pipeline.io.eeg.read_raw` opens. Sample ``i`` gets the
-    timestamp ``t0 + i / sfreq`` and a marker the timestamp of its onset; both
-    are pushed when their time has come. The process ends after the last sample.
+    timestamp ``t0 + i / (speed · sfreq)`` and a marker the timestamp of its onset
+    (divided by ``speed``); both are pushed when their time has come. The process
+    ends after the last sample.
 
     Parameters
     ----------
@@ -223,6 +224,8 @@ def replay_source(control: Control, *, path: str, chunk_samples: int = 10) -> No
         The recording.
     chunk_samples : int
         Samples pushed at once.
+    speed : float
+        How many times faster than recorded.
     """
     from mne_lsl.lsl import local_clock
 
@@ -240,15 +243,16 @@ def replay_source(control: Control, *, path: str, chunk_samples: int = 10) -> No
     if not control.wait_go():
         return
     t0 = local_clock() + 0.01
+    rate = speed * sfreq  # samples per second of the stream's clock
     sent, next_marker = 0, 0
     while sent < len(data) and not control.should_stop():
         stop = min(sent + chunk_samples, len(data))
-        _sleep_until(t0 + (stop - 1) / sfreq, local_clock)
-        out.push_chunk(data[sent:stop], timestamp=t0 + np.arange(sent, stop) / sfreq)
+        _sleep_until(t0 + (stop - 1) / rate, local_clock)
+        out.push_chunk(data[sent:stop], timestamp=t0 + np.arange(sent, stop) / rate)
         sent = stop
         while next_marker < len(order) and onsets[order[next_marker]] * sfreq < sent - 0.5:
             i = order[next_marker]
-            markers.push_sample([labels[i]], timestamp=t0 + onsets[i])
+            markers.push_sample([labels[i]], timestamp=t0 + onsets[i] / speed)
             next_marker += 1
     logger.info("replayed %d samples and %d markers of %s", sent, next_marker, path)
     _linger(control)
