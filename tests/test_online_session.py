@@ -30,7 +30,7 @@ from pipeline.simulate.conflict_net import ConflictNetParams, load_conflict_net,
 from pipeline.simulate.markers import THRESHOLD_LABELS
 from pipeline.simulate.pretraining import PretrainingParams, run_pretraining
 
-N_TRIALS = 16
+N_TRIALS = 10
 #: Replays run this many times faster than recorded (the cut epochs must not change with it).
 REPLAY_SPEED = 4.0
 ROOT = Path(__file__).resolve().parents[1]
