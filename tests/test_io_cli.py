@@ -340,6 +340,7 @@ def test_log_lines_and_warnings_do_not_run_into_a_progress_bar(monkeypatch):
             return True
 
     terminal = Terminal()
+    mne_propagates = logging.getLogger("mne").propagate
     monkeypatch.setattr(sys, "stderr", terminal)
     monkeypatch.setattr(logging.root, "handlers", [])
     monkeypatch.setattr(logging.root, "level", logging.root.level)
@@ -355,7 +356,7 @@ def test_log_lines_and_warnings_do_not_run_into_a_progress_bar(monkeypatch):
     assert "INFO pipeline.test: halfway" in lines
     assert any(re.fullmatch(r"WARNING py\.warnings: .*UserWarning: a warning mid-bar", line) for line in lines)
     assert not any("stages" in line and ("halfway" in line or "mid-bar" in line) for line in lines)
-    assert logging.getLogger("mne").propagate is False  # as MNE set it, once the command is done
+    assert logging.getLogger("mne").propagate is mne_propagates  # restored once the command is done
 
 
 QC = {"status": "ok",

@@ -156,3 +156,39 @@ def test_reading_one_topic_leaves_the_others_empty(tmp_path):
     assert only_rl.state.empty and only_rl.markers.empty
     with pytest.raises(ValueError, match="unknown robot-log topics"):
         read_robot_log(path, topics=["/robot/stat"])
+
+
+def test_a_log_of_many_chunks_reads_whole_and_by_topic(tmp_path):
+    # 15 000 state samples are about 4 MB of messages: several of the writer's 1-MB chunks, each
+    # followed by its message indexes, which the reader skips
+    log = _robot_log(n_state=15_000, n_trials=30)
+    log.markers = pd.DataFrame({"t": 12.5 + np.arange(0, 110, 0.5),
+                                "label": pd.Series(["sigma_q"] * 220, dtype="str")})
+    path = tmp_path / "long.mcap"
+    write_robot_log(path, log)
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as stream:
+        assert len(make_reader(stream).get_summary().chunk_indexes) > 2
+    _assert_logs_equal(read_robot_log(path), log)
+    only_markers = read_robot_log(path, topics=[MARKERS_TOPIC])
+    pd.testing.assert_frame_equal(only_markers.markers, log.markers)
+    assert only_markers.state.empty and only_markers.rl_trials.empty
+
+
+def test_a_damaged_message_names_the_file_and_the_schema(tmp_path):
+    # an unreadable message inside a valid file: a payload that is not JSON, as a foreign writer might store
+    from mcap.writer import Writer
+
+    bad = tmp_path / "bad.mcap"
+    with open(bad, "wb") as stream:
+        writer = Writer(stream)
+        writer.start()
+        schema = writer.register_schema(name="neuroadapt.Marker", encoding="jsonschema", data=b"{}")
+        channel = writer.register_channel(topic=MARKERS_TOPIC, message_encoding="json", schema_id=schema)
+        writer.add_message(channel_id=channel, log_time=0, publish_time=0, data=b'{"t": 1.0, "label": "a"}')
+        writer.add_message(channel_id=channel, log_time=1, publish_time=1, data=b'{"t": 2.0, "label"')
+        writer.finish()
+    with pytest.raises(InputError, match="robot-log schema") as err:
+        read_robot_log(bad)
+    assert err.value.path == str(bad)

@@ -30,6 +30,7 @@ import os
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 from typing import Any
 
@@ -311,7 +312,7 @@ def _json_scalar(value: Any) -> Any:
 # ---------------------------------------------------------------- reading
 
 def _floats(values: list) -> np.ndarray:
-    return np.array([np.nan if v is None else v for v in values], dtype=float)
+    return np.array(values, dtype=float)  # None (JSON null) becomes NaN
 
 
 def _decode_state(messages: list[dict]) -> pd.DataFrame:
@@ -322,7 +323,7 @@ def _decode_state(messages: list[dict]) -> pd.DataFrame:
         if name == "approaching":
             data[name] = np.array([m[name] for m in messages], dtype=bool)
         elif name in _STATE_ARRAYS:
-            block = np.array([[np.nan if v is None else v for v in m[name]] for m in messages], dtype=float)
+            block = np.array([m[name] for m in messages], dtype=float)  # None (JSON null) becomes NaN
             if block.ndim != 2 or block.shape[1] != len(cols):
                 raise ValueError(f"field {name!r} should hold {len(cols)} numbers")
             data.update({c: block[:, i] for i, c in enumerate(cols)})
@@ -345,7 +346,7 @@ def _decode_rl(messages: list[dict]) -> pd.DataFrame:
     if "t" in messages[0]:
         columns["t"] = _floats([m["t"] for m in messages])
     columns["trial"] = np.array([m["trial"] for m in messages], dtype=np.int64)
-    states = np.array([[np.nan if v is None else v for v in m["state"]] for m in messages], dtype=float)
+    states = np.array([m["state"] for m in messages], dtype=float)
     if states.ndim != 2:
         raise ValueError("the RL state vectors differ in length")
     columns.update({f"state_{i + 1}": states[:, i] for i in range(states.shape[1])})
@@ -356,6 +357,9 @@ def _decode_rl(messages: list[dict]) -> pd.DataFrame:
 
 #: The first bytes of every MCAP file.
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+#: An MCAP record's opcode and length; a message record's channel id, sequence, log and publish time.
+_RECORD_HEADER = struct.Struct("<BQ")
+_MESSAGE_HEADER = struct.Struct("<HIQQ")
 #: File endings of a plain-table robot log.
 TABLE_SUFFIXES = (".csv", ".tsv", ".csv.gz", ".tsv.gz")
 
@@ -424,28 +428,102 @@ def read_robot_log(path: str | os.PathLike, topics: Sequence[str] | None = None,
     return log
 
 
+def _chunk_messages(data: bytes, topics: set[str], channels: dict[int, Any],
+                    payloads: dict[int, list[bytes]]) -> None:
+    """Collect, from one decompressed chunk (``data``), the payload of every message on ``topics``.
+
+    A lean scan of the chunk's records (opcode, length, record): mcap's own ``breakup_chunk``
+    builds a Python object for every record, which is most of the time of reading a 15-minute
+    log, and for the topics not asked for too. A channel is registered in the chunk where its
+    first message is, before that message.
+    """
+    from mcap.data_stream import ReadDataStream
+    from mcap.opcode import Opcode
+    from mcap.records import Channel
+
+    offset, end = 0, len(data)
+    while offset < end:
+        opcode, length = _RECORD_HEADER.unpack_from(data, offset)
+        start = offset + _RECORD_HEADER.size
+        offset = start + length
+        if offset > end:
+            raise EOFError("a record runs past the end of its chunk")
+        if opcode == Opcode.MESSAGE:
+            channel_id = _MESSAGE_HEADER.unpack_from(data, start)[0]
+            if channel_id in payloads:
+                payloads[channel_id].append(data[start + _MESSAGE_HEADER.size:offset])
+        elif opcode == Opcode.CHANNEL:
+            _add_channel(Channel.read(ReadDataStream(BytesIO(data[start:offset]))), topics, channels, payloads)
+
+
+def _add_channel(channel: Any, topics: set[str], channels: dict[int, Any], payloads: dict[int, list[bytes]]) -> None:
+    channels[channel.id] = channel
+    if channel.topic in topics:
+        payloads.setdefault(channel.id, [])
+
+
+def _decode_json(payloads: list[bytes]) -> list[dict]:
+    """The JSON messages of one topic: decoded in one call (a JSON array of them), which is much
+    faster than one call per message; a count that differs shows a damaged payload, and then each
+    message is decoded alone, so that the error is that message's."""
+    if not payloads:
+        return []
+    messages = json.loads(b"[" + b",".join(payloads) + b"]")
+    if len(messages) != len(payloads):
+        messages = [json.loads(payload) for payload in payloads]
+    return messages
+
+
 def _read_json_mcap(path: Path, topics: Sequence[str] | None) -> RobotLog:
-    """Read an MCAP written by :func:`write_robot_log` (see :func:`read_robot_log`)."""
+    """Read an MCAP written by :func:`write_robot_log` (see :func:`read_robot_log`).
+
+    The file is read as a stream of records from its magic to its footer (mcap's
+    ``StreamReader``, validating the CRCs), each chunk's messages by :func:`_chunk_messages`.
+    """
     import zstandard  # mcap's chunk decompressor: damaged chunks raise its ZstdError
     from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    from mcap.records import Channel, Chunk, Footer, Metadata
+    from mcap.opcode import Opcode
+    from mcap.stream_reader import StreamReader, get_chunk_data_stream
+
+    class _Records(StreamReader):
+        """mcap's sequential reader, skipping the message indexes by their length: they hold one
+        entry per message, which mcap would parse in Python, and reading every message needs none."""
+
+        def _read_record(self, opcode: int, length: int) -> Any:
+            if opcode == Opcode.MESSAGE_INDEX:
+                self._stream.read(length)
+                return None
+            return super()._read_record(opcode, length)
 
     by_topic: dict[str, list[dict]] = {STATE_TOPIC: [], MARKERS_TOPIC: [], RL_TOPIC: []}
-    wanted = list(by_topic) if topics is None else list(topics)
+    wanted = set(by_topic) if topics is None else set(topics)
     unknown = sorted(set(wanted) - set(by_topic))
     if unknown:
         raise ValueError(f"unknown robot-log topics {unknown}; the log has {list(by_topic)}")
     metadata: dict[str, Any] = {}
+    channels: dict[int, Any] = {}
+    payloads: dict[int, list[bytes]] = {}
     try:
         with open(path, "rb") as stream:
-            reader = make_reader(stream, validate_crcs=True)
-            for _schema, channel, message in reader.iter_messages(topics=wanted, log_time_order=False):
-                if channel.message_encoding != "json":
-                    raise InputError(path, f"topic {channel.topic} is encoded as {channel.message_encoding!r}, not json")
-                by_topic[channel.topic].append(json.loads(message.data))
-            for record in reader.iter_metadata():
-                if record.name == METADATA_NAME:
+            footer = False
+            for record in _Records(stream, emit_chunks=True, validate_crcs=True).records:
+                if isinstance(record, Channel):
+                    _add_channel(record, wanted, channels, payloads)
+                elif isinstance(record, Chunk):
+                    chunk, size = get_chunk_data_stream(record, validate_crc=True)
+                    _chunk_messages(chunk.read(size), wanted, channels, payloads)
+                elif isinstance(record, Metadata) and record.name == METADATA_NAME:
                     metadata = {k: json.loads(v) for k, v in record.metadata.items()}
+                elif isinstance(record, Footer):
+                    footer = True
+        if not footer:
+            raise EOFError("the file ends before its footer")
+        for channel_id, channel_payloads in payloads.items():
+            channel = channels[channel_id]
+            if channel.message_encoding != "json":
+                raise InputError(path, f"topic {channel.topic} is encoded as {channel.message_encoding!r}, not json")
+            by_topic[channel.topic].extend(_decode_json(channel_payloads))
         log = RobotLog(state=_decode_state(by_topic[STATE_TOPIC]), markers=_decode_markers(by_topic[MARKERS_TOPIC]),
                        rl_trials=_decode_rl(by_topic[RL_TOPIC]), metadata=metadata)
     except InputError:
