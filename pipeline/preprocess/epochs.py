@@ -270,13 +270,13 @@ def run_epochs(clean_fif: str | PathLike, robot_mcap: str | PathLike | None, epo
     outputs : dict
         ``{"epochs": epo_out, "record": record_out}``.
     """
-    from pipeline.io.robot import read_robot_log
+    from pipeline.io.robot import MARKERS_TOPIC, read_robot_log
 
     clean_fif = Path(clean_fif)
     raw = read_clean_raw(clean_fif)
     robot_markers = None
     if robot_mcap is not None:
-        robot_markers = read_robot_log(robot_mcap, source=robot_source, markers=markers,
+        robot_markers = read_robot_log(robot_mcap, [MARKERS_TOPIC], source=robot_source, markers=markers,
                                        params=params.robot_log).markers
     epochs, record = make_epochs(raw, robot_markers, params, path=clean_fif, markers=markers)
     record = {"input": {"eeg": str(clean_fif), "robot": None if robot_mcap is None else str(robot_mcap)}, **record,
