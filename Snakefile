@@ -15,7 +15,8 @@ is a thin call of its ``run_<stage>`` function, with two kinds of provenance:
   the rule did not declare raises ``UndeclaredParameterError``.
 - every file a recording consists of is an input of the stage that reads it.
 
-Per-recording rules declare one output, the stage's JSON record, and run a
+Per-recording rules declare the stage's JSON record as their output (import_raw: the import's and the
+screening's, one reading of the recording for both), and run a
 script (``workflow/scripts/<rule>.py``: a fresh Python, without Snakemake's
 start-up and the workflow parsed anew, which a ``run:`` block pays in every job)
 through ``pipeline.workflow.run_recording_stage``: a stage that fails writes a

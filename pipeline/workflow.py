@@ -237,7 +237,7 @@ def run_recording_stage(stage: str, record_out: str | PathLike, call: Callable[[
     stage : str
         The stage's name (``import``, ``screen``, ``clean``, ``epochs``, ``psd``, ``behaviour``).
     record_out : path-like
-        The stage's record, the rule's one declared output; written once, last.
+        The stage's record, an output its rule declares; written once, last.
     call : callable
         ``call(stage_record)`` runs the stage: it writes ``outputs`` (atomically) and may
         write its own JSON record to the temporary path ``stage_record``, whose content

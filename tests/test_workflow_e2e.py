@@ -224,5 +224,5 @@ def test_a_killed_run_is_completed_by_running_again(quick_run):
     assert result.returncode == 0, result.stderr[-4000:]
     ran = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", result.stderr + result.stdout, flags=re.M)
     assert {"epochs", "psd", "group_tables", "report"} <= set(ran)
-    assert not {"simulate", "import_raw", "screen", "behaviour"} & set(ran)
+    assert not {"simulate", "import_raw", "behaviour"} & set(ran)
     assert all(file.is_file() for file in lost) and (out / "report.html").is_file()

@@ -26,7 +26,7 @@ from stats.tables import NO_ROBOT_LOG_REASON, exclusions_table
 
 PARTICIPANTS = ("01", "02")
 ROLES_HERE = ("eyesopen", "openloop")
-PER_RECORDING = {"import_raw", "screen", "clean", "epochs", "psd", "behaviour"}
+PER_RECORDING = {"import_raw", "clean", "epochs", "psd", "behaviour"}
 GROUP = {"exclusions", "group_tables", "rl_table", "dipoles", "group_stats", "figures", "report", "all"}
 
 
@@ -136,7 +136,7 @@ def test_replacing_a_recording_file_reruns_that_recordings_chain(done, suffix):
     os.utime(replaced, (future, future))
     jobs = planned(snakemake(done, "-n"))
     per_recording = {(rule, p, r) for rule, p, r in jobs if p is not None}
-    assert per_recording == {(rule, "02", "openloop") for rule in ("import_raw", "screen", "clean", "epochs", "psd")}
+    assert per_recording == {(rule, "02", "openloop") for rule in ("import_raw", "clean", "epochs", "psd")}
     assert {rule for rule, p, _ in jobs if p is None} == {"exclusions", "group_tables", "dipoles", "group_stats",
                                                          "figures", "report", "all"}
 

@@ -95,7 +95,7 @@ def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm
     manifest, local, log, _, elapsed = slurm_run
     jobs = SUBMITTED.findall(log)
     folders = {folder for _, _, folder in jobs}
-    assert {"group_recording_clean_import_raw_screen", "group_spectra_epochs_psd", "rule_behaviour"} <= folders
+    assert {"group_recording_clean_import_raw", "group_spectra_epochs_psd", "rule_behaviour"} <= folders
     assert any(folder.startswith("group_group_") for folder in folders), folders
     # Every rule that ran locally ran through SLURM, once per recording or once for the group.
     ours, theirs = ({path.relative_to(run.derivatives)

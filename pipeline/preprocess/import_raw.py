@@ -107,7 +107,7 @@ def read_recording(source: str | PathLike, markers: MarkerMapping | None = None,
 
 
 def run_import(source: str | PathLike, record_out: str | PathLike, *,
-               markers: MarkerMapping | None = None) -> dict[str, Any]:
+               markers: MarkerMapping | None = None, raw: mne.io.BaseRaw | None = None) -> dict[str, Any]:
     """Read ``source`` and write a JSON record of what it holds.
 
     Parameters
@@ -121,6 +121,8 @@ def run_import(source: str | PathLike, record_out: str | PathLike, *,
         (``marker_roles``), the mapping (``marker_mapping``) and the software versions.
     markers : MarkerMapping | None
         The lab's marker labels (``Recording.markers``), as :func:`read_recording` applies them.
+    raw : mne.io.BaseRaw | None
+        ``source`` as :func:`read_recording` read it with ``markers`` (default: read here).
 
     Returns
     -------
@@ -133,7 +135,8 @@ def run_import(source: str | PathLike, record_out: str | PathLike, *,
         When the recording cannot be read (raised by the reader, naming the file).
     """
     source = Path(source).resolve()
-    raw = read_recording(source, markers)
+    if raw is None:
+        raw = read_recording(source, markers)
     data_files = [Path(name).resolve() for name in raw.filenames if name is not None]
     record = {
         "source": {"path": str(source), "format": recording_format(source), "sha256": sha256_file(source)},

@@ -80,7 +80,7 @@ def screen_recording(raw: mne.io.BaseRaw, params: ScreenParams = ScreenParams())
 
 
 def run_screen(source: str | PathLike, screen_json: str | PathLike, params: Parameters, *,
-               markers: MarkerMapping | None = None) -> dict:
+               markers: MarkerMapping | None = None, raw: mne.io.BaseRaw | None = None) -> dict:
     """The screening stage: a recording → ``…_desc-screen_eeg.json`` (usable or not, and why).
 
     Parameters
@@ -94,8 +94,11 @@ def run_screen(source: str | PathLike, screen_json: str | PathLike, params: Para
         The manifest's parameters (section ``screen``).
     markers : MarkerMapping | None
         The lab's marker labels (``Recording.markers``).
+    raw : mne.io.BaseRaw | None
+        ``source`` as read with ``markers`` already (the import's reading); default: read here.
     """
-    raw = read_recording(source, markers)
+    if raw is None:
+        raw = read_recording(source, markers)
     record = {"input": str(source), **screen_recording(raw, params.screen)}
     write_json(screen_json, record)
     return record

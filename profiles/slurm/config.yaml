@@ -28,7 +28,7 @@ slurm-init-seconds-before-status-checks: 5
 # a cluster without accounting accepts. SITE: where jobs must be charged to an
 # account, set `slurm_account: <your account>` under default-resources.
 
-# Job groups: a recording's import, screening and cleaning are one SLURM job, and a
+# Job groups: a recording's import (with its screening) and cleaning are one SLURM job, and a
 # task recording's epochs and spectra another, so each job is mostly computation
 # rather than the start-up every SLURM job pays (queueing, srun, Python and the
 # workflow parsed anew: about 5-10 s each) and the wait for the next status check.
@@ -36,7 +36,6 @@ slurm-init-seconds-before-status-checks: 5
 # jobs and the sum of their run times (benchmarks/bench_slurm.py measures the effect).
 groups:
   import_raw: recording
-  screen: recording
   clean: recording
   score: recording
   epochs: spectra

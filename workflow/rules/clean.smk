@@ -1,28 +1,5 @@
-# Screening and cleaning, per EEG recording, each reading the source recording as the import read it.
-#
-# Screening says whether a recording holds usable EEG at all (the study excluded
-# two participants for corrupted data): its record is `unusable` when not, and
-# the recording's cleaning is then `skipped`, without waiting on anyone else.
-
-rule screen:
-    input:
-        imported=recording_output(MANIFEST, "desc-import_eeg.json"),
-        files=lambda wildcards: EEG_FILES[(wildcards.participant, wildcards.role)],
-    output:
-        record=recording_output(MANIFEST, "desc-screen_eeg.json"),
-    params:
-        stage=stage_params("screen"),
-        markers=markers,
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    log:
-        job_log_file("screen")
-    benchmark:
-        benchmark("screen")
-    script:
-        "../scripts/screen.py"
-
+# Cleaning, per EEG recording, reading the source recording as the import read it (skipped when the
+# screening found it unusable).
 
 rule clean:
     input:
