@@ -44,9 +44,8 @@ single_threaded_numerics()
 
 from pipeline.logs import job_log
 from pipeline.manifest import ROLES, load_manifest
-from pipeline.tables import sidecar_path
 from pipeline.workflow import (failures, group_output, is_ok, job_output, read_record, recording_files,
-                               recording_output, recording_tasks, run_recording_stage, simulation_truth)
+                               recording_output, recording_tasks, simulation_truth, usable_outputs)
 
 MANIFEST = load_manifest(config.get("manifest", "data_manifest.yaml"), derivatives=config.get("derivatives"))
 PARAMS = MANIFEST.parameters
@@ -121,8 +120,7 @@ def robot_log(wildcards):
 
 def usable(what, units, record, datatype="eeg"):
     """``what`` of each unit whose ``record`` says ``ok`` (read in a ``run:`` block, once records exist)."""
-    return [recording_output(MANIFEST, what, p, role, datatype) for p, role in units
-            if is_ok(recording_output(MANIFEST, record, p, role, datatype))]
+    return usable_outputs(records(what, units, datatype), records(record, units, datatype))
 
 
 def markers(wildcards):

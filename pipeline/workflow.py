@@ -205,6 +205,17 @@ def is_ok(path: str | PathLike) -> bool:
     return read_record(path)["status"] == "ok"
 
 
+def usable_outputs(outputs: Sequence[str | PathLike], records: Sequence[str | PathLike]) -> list[str]:
+    """The outputs whose record says ``ok``: ``outputs[i]`` is vouched for by ``records[i]``.
+
+    How a group stage takes the recordings it can use: all their records are its inputs (so
+    the DAG does not depend on the data), the data of those that are ``ok`` is what it reads.
+    """
+    if len(outputs) != len(records):
+        raise ValueError(f"{len(outputs)} outputs for {len(records)} records")
+    return [str(output) for output, record in zip(outputs, records) if is_ok(record)]
+
+
 def provenance(params: ParameterSlice | None, inputs: Iterable[str | PathLike]) -> dict[str, Any]:
     """What a derivative was made from: parameters, software versions and each input's SHA-256."""
     return {"parameters": params.to_dict() if params is not None else {},

@@ -2,7 +2,10 @@
 #
 # Their inputs are the per-recording records, all of them, known when the DAG is
 # built: each stage reads them and takes the outputs of the recordings that are
-# `ok`. Who is left out of what, and why, is `group/exclusions.tsv`.
+# `ok` (the outputs, in the records' order, are the rule's params). Who is left out
+# of what, and why, is `group/exclusions.tsv`. The stages run scripts
+# (workflow/scripts/<rule>.py), but for validation and the report, which read the
+# manifest itself.
 
 #: Every per-recording record, in chain order per recording: what the exclusions table reads.
 ALL_RECORDS = [
@@ -20,16 +23,15 @@ rule exclusions:
         records=ALL_RECORDS,
     output:
         table=group_output(MANIFEST, "group/exclusions.tsv"),
+    params:
+        excluded=EXCLUDED,
+        no_robot_log=NO_ROBOT,
     log:
         job_log_file("exclusions", per_recording=False)
     benchmark:
         benchmark("exclusions", per_recording=False)
-    run:
-        with job_log(log[0]):
-            from pipeline.tables import EXCLUSIONS, write_table
-            from stats.tables import exclusions_table
-
-            write_table(output.table, exclusions_table(EXCLUDED, input.records, no_robot_log=NO_ROBOT), EXCLUSIONS)
+    script:
+        "../scripts/exclusions.py"
 
 
 rule group_tables:
@@ -44,19 +46,15 @@ rule group_tables:
         mem_mb=4000,
     params:
         stage=stage_params("bands", "psd"),
+        psd=records("desc-clean_psd.tsv", TASK_UNITS),
+        segments=records("desc-segments_beh.tsv", ROBOT_INPUTS, datatype="beh"),
+        samples=records("desc-samples_beh.tsv.gz", ROBOT_INPUTS, datatype="beh"),
     log:
         job_log_file("group_tables", per_recording=False)
     benchmark:
         benchmark("group_tables", per_recording=False)
-    run:
-        with job_log(log[0]):
-            from stats.tables import write_group_tables
-
-            write_group_tables(usable("desc-clean_psd.tsv", TASK_UNITS, "desc-psd_eeg.json"),
-                               usable("desc-segments_beh.tsv", ROBOT_INPUTS, "desc-behaviour_beh.json", "beh"),
-                               usable("desc-samples_beh.tsv.gz", ROBOT_INPUTS, "desc-behaviour_beh.json", "beh"),
-                               bandpower_out=output.bandpower,
-                               behaviour_out=output.behaviour, samples_out=output.samples, params=params.stage)
+    script:
+        "../scripts/group_tables.py"
 
 
 rule rl_table:
@@ -64,17 +62,14 @@ rule rl_table:
         robot=[ROBOT_INPUTS[(p, "closedloop")] for p, role in ROBOT_INPUTS if role == "closedloop"],
     output:
         table=group_output(MANIFEST, "group/rl.tsv"),
+    params:
+        participants=[p for p, role in ROBOT_INPUTS if role == "closedloop"],
     log:
         job_log_file("rl_table", per_recording=False)
     benchmark:
         benchmark("rl_table", per_recording=False)
-    run:
-        with job_log(log[0]):
-            from pipeline.tables import RL_TRIALS, write_table
-            from stats.tables import rl_trials_table
-
-            participants = [p for p, role in ROBOT_INPUTS if role == "closedloop"]
-            write_table(output.table, rl_trials_table(dict(zip(participants, input.robot))), RL_TRIALS)
+    script:
+        "../scripts/rl_table.py"
 
 
 rule dipoles:
@@ -84,6 +79,7 @@ rule dipoles:
         table=group_output(MANIFEST, "group/dipoles.tsv"),
     params:
         stage=stage_params("dipoles"),
+        ica=records("desc-clean_ica.fif", TASK_UNITS),
     resources:
         mem_mb=3000,
         runtime=30,
@@ -91,12 +87,8 @@ rule dipoles:
         job_log_file("dipoles", per_recording=False)
     benchmark:
         benchmark("dipoles", per_recording=False)
-    run:
-        with job_log(log[0]):
-            from pipeline.dipoles import run_dipoles
-
-            run_dipoles(usable("desc-clean_ica.fif", TASK_UNITS, "desc-clean_eeg.json"), output.table,
-                        params.stage.dipoles)
+    script:
+        "../scripts/dipoles.py"
 
 
 rule group_stats:
@@ -114,21 +106,15 @@ rule group_stats:
         excluded=group_output(MANIFEST, "group/stats/excluded.tsv"),
     params:
         stage=stage_params("channel", "bands", "epochs", "stats"),
+        excluded=EXCLUDED,
     resources:
         mem_mb=4000,
     log:
         job_log_file("group_stats", per_recording=False)
     benchmark:
         benchmark("group_stats", per_recording=False)
-    run:
-        with job_log(log[0]):
-            import pandas as pd
-            from stats.group import run_group_stats
-
-            table = pd.read_csv(input.exclusions, sep="\t", dtype=str, keep_default_na=False)
-            eeg = {(r.participant, r.condition): r.reason for r in table.itertuples() if r.scope == "eeg"}
-            run_group_stats(input.bandpower, input.behaviour, Path(output.summary).parent, EXCLUDED, params.stage,
-                            behaviour_samples_tsv=input.samples, eeg_exclusions=eeg)
+    script:
+        "../scripts/group_stats.py"
 
 
 rule figures:
@@ -143,19 +129,15 @@ rule figures:
         [group_output(MANIFEST, f"figures/{name}.{ext}") for name in FIGURES for ext in ("png", "pdf")],
     params:
         stage=stage_params("figures", "bands", "channel", "dipoles"),
+        figures=FIGURES,
     resources:
         mem_mb=3000,
     log:
         job_log_file("figures", per_recording=False)
     benchmark:
         benchmark("figures", per_recording=False)
-    run:
-        with job_log(log[0]):
-            from figures.stage import run_figures
-
-            run_figures(Path(output[0]).parent, questionnaire=input.questionnaire[0] if input.questionnaire else None,
-                        behaviour=input.behaviour, posthoc=input.posthoc, bandpower=input.bandpower,
-                        dipoles=input.dipoles, rl=input.rl if "fig8" in FIGURES else None, params=params.stage)
+    script:
+        "../scripts/figures.py"
 
 
 if MANIFEST.simulate is not None:
@@ -227,8 +209,5 @@ rule bids_description:
         source=str(MANIFEST.root),
     log:
         job_log_file("bids_description", per_recording=False)
-    run:
-        with job_log(log[0]):
-            from pipeline.derivatives import write_dataset_description
-
-            write_dataset_description(Path(output.description).parent, params.source)
+    script:
+        "../scripts/bids_description.py"
