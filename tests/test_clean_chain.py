@@ -74,10 +74,10 @@ def test_cli_clean_keep_stages_writes_the_band_passed_and_asr_recordings(real_da
     printed = [p.rsplit("/", 1)[-1] for p in capsys.readouterr().out.split()]
     assert printed == ["test_desc-clean_eeg.fif", "test_ica.fif", "test_qc.json", "test_desc-filt_eeg.fif",
                        "test_desc-asr_eeg.fif"]
-    from pipeline.io.eeg import read_raw
+    from pipeline.preprocess.import_raw import read_recording
 
     params = Parameters()
-    raw = read_raw(real_data / "test.edf")
+    raw = read_recording(real_data / "test.edf")  # as the command reads it, and the workflow
     expected, _ = bandpass_raw(resample_raw(raw, params.resample)[0], params.bandpass)
     filt = mne.io.read_raw_fif(tmp_path / "test_desc-filt_eeg.fif", preload=True, verbose="error")
     assert filt.ch_names == raw.ch_names and filt.info["sfreq"] == 250.0  # every channel, after resample, band-pass

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gzip
+import io
 import json
 import os
 import tempfile
@@ -84,9 +86,19 @@ def write_json(path: str | os.PathLike, obj: Any) -> None:
 
 
 def write_tsv(path: str | os.PathLike, frame) -> None:
-    """Write a DataFrame as a tab-separated table, atomically ("n/a" for missing)."""
+    """Write a DataFrame as a tab-separated table, atomically ("n/a" for missing).
+
+    A path ending ``.gz`` is gzip-compressed with an empty name and time in the gzip
+    header, so that the same table gives the same bytes (gzip's default header holds the
+    file's name, here a temporary one, and the time of writing).
+    """
     with atomic_path(path) as tmp:
-        frame.to_csv(tmp, sep="\t", index=False, na_rep="n/a")
+        if not str(path).endswith(".gz"):
+            frame.to_csv(tmp, sep="\t", index=False, na_rep="n/a")
+            return
+        with open(tmp, "wb") as stream, gzip.GzipFile(filename="", mode="wb", fileobj=stream, mtime=0) as zipped, \
+                io.TextIOWrapper(zipped, encoding="utf-8", newline="") as text:
+            frame.to_csv(text, sep="\t", index=False, na_rep="n/a")
 
 
 def _json_default(value: Any) -> Any:

@@ -306,21 +306,6 @@ def run_clean_stage(source: str | PathLike, clean_fif: str | PathLike, ica_fif: 
     return outputs
 
 
-def _read_recording(path: Path) -> mne.io.BaseRaw:
-    try:
-        from pipeline.io.eeg import read_raw
-    except ImportError:  # the io branch's reader is not merged yet
-        read_raw = None
-    if read_raw is not None:
-        return read_raw(path)
-    if not path.is_file():
-        raise InputError(path, "no such file")
-    try:
-        return mne.io.read_raw(path, preload=True, verbose="error")
-    except (ValueError, RuntimeError, OSError) as err:
-        raise InputError(path, f"cannot read the recording: {err}") from err
-
-
 def output_stem(path: str | PathLike) -> str:
     """The derivative stem of a recording: its name without its format's ending (other dots kept, so
     ``session.1.edf`` and ``session.2.bdf`` differ) and without a BIDS ``_eeg`` suffix."""
@@ -343,7 +328,9 @@ def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | Pa
     Parameters
     ----------
     path : path-like
-        The recording.
+        The recording, read as the workflow's stages read it
+        (:func:`pipeline.preprocess.import_raw.read_recording`: at single precision), so that the
+        command and the workflow clean the same samples.
     out_dir : path-like
     manifest : path-like | None
         Take the parameters from this manifest (default: the study's).
@@ -364,7 +351,7 @@ def clean_file(path: str | PathLike, out_dir: str | PathLike, manifest: str | Pa
         from pipeline.manifest import load_manifest
 
         params = load_manifest(manifest).parameters
-    result = run_clean(_read_recording(path), params, ica_override=ica_override)
+    result = run_clean(read_recording(path), params, ica_override=ica_override)
     out_dir = Path(out_dir)
     stem = output_stem(path)
     outputs = {"clean": out_dir / f"{stem}_desc-clean_eeg.fif", "ica": out_dir / f"{stem}_ica.fif",
