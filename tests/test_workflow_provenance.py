@@ -230,3 +230,13 @@ def test_exclusions_list_each_recording_once_with_its_stage_and_reason(tmp_path)
         {"participant": "02", "condition": "openloop", "scope": "behaviour", **cut},
         {"participant": "03", "condition": "closedloop", "scope": "behaviour", "stage": "behaviour",
          "status": "missing", "reason": NO_ROBOT_LOG_REASON}]
+
+
+def test_excluding_a_participant_plans_the_tables_that_list_exclusions(done):
+    """The manifest's exclusions are params of the group rules that read them (not globals inside a job):
+    editing one reruns the exclusions table and the statistics, nothing per recording."""
+    text = _manifest_text().replace('  - id: "02"\n', '  - id: "02"\n    exclude: "withdrew consent"\n')
+    (done / "m.yaml").write_text(text)
+    rules = {rule for rule, _, _ in planned(snakemake(done, "-n"))}
+    assert {"exclusions", "group_stats", "report", "all"} <= rules
+    assert not rules & PER_RECORDING
