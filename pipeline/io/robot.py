@@ -482,8 +482,8 @@ def _read_json_mcap(path: Path, topics: Sequence[str] | None) -> RobotLog:
     """
     import zstandard  # mcap's chunk decompressor: damaged chunks raise its ZstdError
     from mcap.exceptions import McapError
-    from mcap.records import Channel, Chunk, Footer, Metadata
     from mcap.opcode import Opcode
+    from mcap.records import Channel, Chunk, Footer, Metadata
     from mcap.stream_reader import StreamReader, get_chunk_data_stream
 
     class _Records(StreamReader):
@@ -498,7 +498,7 @@ def _read_json_mcap(path: Path, topics: Sequence[str] | None) -> RobotLog:
 
     by_topic: dict[str, list[dict]] = {STATE_TOPIC: [], MARKERS_TOPIC: [], RL_TOPIC: []}
     wanted = set(by_topic) if topics is None else set(topics)
-    unknown = sorted(set(wanted) - set(by_topic))
+    unknown = sorted(wanted - set(by_topic))
     if unknown:
         raise ValueError(f"unknown robot-log topics {unknown}; the log has {list(by_topic)}")
     metadata: dict[str, Any] = {}
