@@ -40,7 +40,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from bench_workflow import rule_table, write_manifest
-from slurm_cluster import copy_inputs, single_node_cluster
+from slurm_cluster import copy_run, single_node_cluster
 
 #: A submission in Snakemake's log: its job id, the SLURM job id.
 SUBMITTED = re.compile(r"Job (\S+) has been submitted with SLURM jobid (\d+) ")
@@ -133,7 +133,7 @@ def main() -> None:
     for name, profile in (("slurm, grouped", ROOT / "profiles" / "slurm"),
                           ("slurm, one job per rule", profile_without_groups(args.out))):
         workdir = args.out / name.replace(", ", "-").replace(" ", "-")
-        copy_inputs(local, workdir, derivatives.parent)
+        copy_run(local, workdir, derivatives.parent)
         run_manifest = workdir / "data_manifest.yaml"
         run_manifest.write_text(manifest.read_text())
         with single_node_cluster(args.out / f"state-{workdir.name}", cpus=args.cores, min_job_age=7200):

@@ -42,6 +42,28 @@ def snakemake(workdir: Path, manifest: Path, *args: str, timeout: float = 1800) 
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
 
 
+#: Session fixtures that run a workflow, by the xdist group of the test modules that use them.
+WORKFLOW_RUNS = ("quick_run", "mini_dataset")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Share the work of ``pytest -n`` (pytest-xdist, ``--dist loadgroup``) without repeating any of it.
+
+    Each test module runs on one worker, so its module fixtures are made once; the modules that use one of
+    :data:`WORKFLOW_RUNS` form one group with it, so that workflow runs once. The quick run's group, the
+    longest, goes first, so the other worker takes everything else meanwhile.
+    """
+    runs_of_module: dict[str, set[str]] = {}
+    for item in items:
+        runs_of_module.setdefault(item.module.__name__, set()).update(
+            name for name in WORKFLOW_RUNS if name in item.fixturenames)
+    for item in items:
+        runs = runs_of_module[item.module.__name__]
+        item.add_marker(pytest.mark.xdist_group(WORKFLOW_RUNS[min(map(WORKFLOW_RUNS.index, runs))] if runs
+                                                else item.module.__name__))
+    items.sort(key=lambda item: "quick_run" not in runs_of_module[item.module.__name__])
+
+
 @pytest.fixture(scope="session")
 def quick_run(tmp_path_factory):
     """The root manifest copied into an empty folder and run to the end, locally (the end-to-end tests read

@@ -67,14 +67,33 @@ def _config(state: Path, cpus: int, memory_mb: int, min_job_age: int) -> str:
     ])
 
 
-def copy_inputs(source: Path, target: Path, derivatives: Path) -> None:
-    """Copy a workflow run's folder without what the workflow wrote (the ``neuroadapt*`` folders in
-    ``derivatives``: the derivative dataset, its benchmark records and logs), so a run of the copy starts
-    from the same inputs."""
-    def outputs(folder: str, names: list[str]) -> list[str]:
-        return [name for name in names if name.startswith("neuroadapt")] if Path(folder) == derivatives else []
+def copy_run(source: Path, target: Path, derivatives: Path, redo: str | None = None) -> None:
+    """Copy a workflow run's folder for another run from the same inputs.
 
-    shutil.copytree(source, target, ignore=outputs)
+    Parameters
+    ----------
+    source, target : Path
+        The run's folder and where the copy goes.
+    derivatives : Path
+        The run's derivatives folder (under ``source``).
+    redo : str, optional
+        None leaves out everything the workflow wrote (the ``neuroadapt*`` folders of ``derivatives``), so
+        a run of the copy does all its work again. A participant's label keeps the derivative dataset
+        except that participant's outputs and the group's (group tables, figures, report), so a run of the
+        copy redoes exactly those. Timestamps are kept, so the outputs kept stay newer than their inputs;
+        benchmark records and logs are always left out, so the copy's are those of the jobs run on it.
+    """
+    group_outputs = {f"sub-{redo}", "group", "figures", "report.html"}
+
+    def left_out(folder: str, names: list[str]) -> list[str]:
+        here = Path(folder)
+        if here == derivatives:
+            return [name for name in names if name.startswith("neuroadapt") and (redo is None or name != "neuroadapt")]
+        if redo is not None and here == derivatives / "neuroadapt":
+            return [name for name in names if name in group_outputs]
+        return []
+
+    shutil.copytree(source, target, ignore=left_out)
 
 
 def _sbin(name: str) -> str:

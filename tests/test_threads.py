@@ -6,8 +6,12 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
+import pytest
 from conftest import PROJECT_ROOT
+
+from pipeline.threads import INSTRUCTION_SETS, X86_64_V3_FLAGS, has_x86_64_v3, pin_instruction_sets
 
 _PROBE = """
 import json
@@ -25,3 +29,40 @@ def test_libraries_loaded_before_and_after_run_on_one_thread():
     threads = json.loads(result.stdout)
     assert len(threads) >= 2, threads  # NumPy's OpenBLAS and at least SciPy's or scikit-learn's runtime
     assert set(threads.values()) == {1}, threads
+
+
+_KERNELS_PROBE = """
+import json, os, sys
+import pipeline  # pins the kernels before NumPy and torch load
+import numpy, threadpoolctl, torch
+print(json.dumps({"environment": {name: os.environ.get(name) for name in pipeline.threads.INSTRUCTION_SETS},
+                  "openblas": sorted({info["architecture"] for info in threadpoolctl.threadpool_info()
+                                      if info["internal_api"] == "openblas"}),
+                  "torch": torch.backends.cpu.get_cpu_capability(),
+                  "numpy": numpy._core._multiarray_umath.__cpu_features__.get("X86_V4", False)}))
+"""
+
+
+@pytest.mark.skipif(not has_x86_64_v3(), reason="not an x86-64-v3 CPU")
+def test_importing_the_package_pins_every_librarys_kernels_to_x86_64_v3():
+    env = {name: value for name, value in os.environ.items() if name not in INSTRUCTION_SETS}
+    env["PYTHONPATH"] = str(PROJECT_ROOT)
+    result = subprocess.run([sys.executable, "-c", _KERNELS_PROBE], capture_output=True, text=True, env=env, check=True)
+    found = json.loads(result.stdout)
+    assert found["environment"] == INSTRUCTION_SETS
+    assert found["openblas"] == ["Haswell"]  # NumPy's and SciPy's, whatever this CPU would have chosen
+    assert found["torch"] == "AVX2" and found["numpy"] is False
+
+
+def test_a_cpu_without_x86_64_v3_is_left_alone(tmp_path, monkeypatch):
+    for name in INSTRUCTION_SETS:
+        monkeypatch.delenv(name, raising=False)
+    cpuinfo = tmp_path / "cpuinfo"
+    cpuinfo.write_text("processor\t: 0\nflags\t\t: fpu sse sse2 ssse3 sse4_1 sse4_2 popcnt avx\n")
+    assert pin_instruction_sets(cpuinfo) is False
+    assert not INSTRUCTION_SETS.keys() & os.environ.keys()
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "SkylakeX")  # a user's own choice stays
+    cpuinfo.write_text("flags\t\t: " + " ".join(sorted(X86_64_V3_FLAGS)) + "\n")
+    if has_x86_64_v3(cpuinfo):  # on an x86-64 machine
+        assert pin_instruction_sets(cpuinfo) is True
+        assert os.environ["OPENBLAS_CORETYPE"] == "SkylakeX" and os.environ["ATEN_CPU_CAPABILITY"] == "avx2"

@@ -2,17 +2,22 @@
 
 A cluster of one node is started on this machine (``tests/slurm_cluster.py``:
 Debian's ``slurm-wlm`` and ``munge``, no accounting database). The quick
-preset's dataset, as the local end-to-end run simulated it, is copied without
-its derivatives and taken through ``snakemake --profile profiles/slurm
---config manifest=…`` in the project folder, exactly as the README says (the
-profile's job groups included: a recording's import, screening and cleaning are
-one SLURM job). While it runs, one running job that cleans a recording is
-cancelled with ``scancel``: the profile's retry must complete it. The group tables must equal the local run's, byte for
-byte, and no job may use more memory or time than the profile asks for it.
+preset's dataset, as the local end-to-end run left it, is copied with its
+derivatives except one participant's outputs and the group's, and taken
+through ``snakemake --profile profiles/slurm --config manifest=…`` in the
+project folder, exactly as the README says (the profile's job groups included:
+a recording's import, screening and cleaning are one SLURM job). So every
+kind of job runs through SLURM (that participant's per-recording rules, every
+group rule) while the others' recordings, which would only repeat them, are
+not cleaned again. While it runs, one running job that cleans a recording is
+cancelled with ``scancel``: the profile's retry must complete it. The group
+tables must equal the local run's, byte for byte, and no job may use more
+memory or time than the profile asks for it.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -26,7 +31,7 @@ import pandas as pd
 import pytest
 import yaml
 from conftest import PROJECT_ROOT
-from slurm_cluster import copy_inputs, missing, single_node_cluster
+from slurm_cluster import copy_run, missing, single_node_cluster
 
 from pipeline.manifest import load_manifest
 
@@ -71,7 +76,8 @@ class _CancelOneCleanJob(threading.Thread):
 def slurm_run(quick_run, tmp_path_factory):
     local_workdir, _, _, local = quick_run
     workdir = tmp_path_factory.mktemp("slurm")
-    copy_inputs(local_workdir / "data", workdir / "data", local.derivatives)
+    redone = _participant_with_every_recording_cleaned(local)
+    copy_run(local_workdir / "data", workdir / "data", local.derivatives, redo=redone)
     manifest = workdir / "data_manifest.yaml"
     shutil.copy(local.path, manifest)
     command = [*_snakemake_command(), "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
@@ -88,18 +94,28 @@ def slurm_run(quick_run, tmp_path_factory):
     log = result.stdout + result.stderr
     if result.returncode != 0:
         pytest.fail(f"the SLURM run failed:\n{log[-6000:]}")
-    return load_manifest(manifest), local, log, canceller.cancelled, elapsed
+    return load_manifest(manifest), local, log, canceller.cancelled, elapsed, redone
+
+
+def _participant_with_every_recording_cleaned(run) -> str:
+    """The first participant whose recordings the local run cleaned, all of them."""
+    for participant in run.participants:
+        records = sorted((run.derivatives / "neuroadapt" / f"sub-{participant.id}" / "eeg").glob("*_desc-clean_eeg.json"))
+        if len(records) >= 3 and all(json.loads(record.read_text())["status"] == "ok" for record in records):
+            return participant.id
+    raise AssertionError("no participant of the quick run has every recording cleaned")
 
 
 def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm_run):
-    manifest, local, log, _, elapsed = slurm_run
+    manifest, local, log, _, elapsed, redone = slurm_run
     jobs = SUBMITTED.findall(log)
     folders = {folder for _, _, folder in jobs}
     assert {"group_recording_clean_import_raw", "group_spectra_epochs_psd", "rule_behaviour"} <= folders
     assert any(folder.startswith("group_group_") for folder in folders), folders
-    # Every rule that ran locally ran through SLURM, once per recording or once for the group.
-    ours, theirs = ({path.relative_to(run.derivatives)
-                     for path in (run.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")} for run in (manifest, local))
+    # What the local run did for that participant and for the group ran through SLURM, and nothing else.
+    ours = {path.relative_to(manifest.derivatives) for path in (manifest.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")}
+    theirs = {path.relative_to(local.derivatives) for path in (local.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")
+              if path.name.startswith(f"sub-{redone}_") or not path.name.startswith("sub-")}
     assert ours == theirs
     out = manifest.derivatives / "neuroadapt"
     assert (out / "report.html").stat().st_size > 10_000
@@ -109,7 +125,7 @@ def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm
 
 
 def test_group_tables_equal_the_local_runs_bytes(slurm_run):
-    manifest, local, _, _, _ = slurm_run
+    manifest, local, _, _, _, _ = slurm_run
     for table in GROUP_TABLES:
         ours = manifest.derivatives / "neuroadapt" / "group" / table
         theirs = local.derivatives / "neuroadapt" / "group" / table
@@ -117,7 +133,7 @@ def test_group_tables_equal_the_local_runs_bytes(slurm_run):
 
 
 def test_a_cancelled_job_is_retried_to_completion(slurm_run):
-    _, _, log, cancelled, _ = slurm_run
+    _, _, log, cancelled, _, _ = slurm_run
     assert cancelled is not None, "no clean job was seen running"
     jobs = SUBMITTED.findall(log)
     (snakemake_job,) = [job for job, slurm_job, _ in jobs if slurm_job == cancelled]
@@ -131,7 +147,7 @@ def test_a_cancelled_job_is_retried_to_completion(slurm_run):
 def test_no_job_exceeds_the_resources_the_profile_asks_for(slurm_run):
     """The profile's memory and run time per rule against Snakemake's benchmark record of each job (this
     cluster has no accounting database, so neither ``sacct`` nor ``seff`` can tell)."""
-    manifest, _, _, _, _ = slurm_run
+    manifest, _, _, _, _, _ = slurm_run
     profile = yaml.safe_load((PROFILE / "config.yaml").read_text())
     records = sorted((manifest.derivatives / "neuroadapt-benchmarks").glob("*/*.tsv"))
     assert records
