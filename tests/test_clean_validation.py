@@ -183,12 +183,14 @@ def test_conflict_component_kept_when_ica_learns_before_asr(simulated_ica_before
     _assert_conflict_component_kept(simulated_ica_before_asr)
 
 
-@pytest.mark.xfail(strict=True, reason="seed 11 in the study's order: ADJUST's EM thresholds, fitted to the "
-                                       "components of data whose artifacts ASR's rejection already removed, "
-                                       "fall among the brain components and label the cingulate component "
-                                       "(map |r| 0.90) horizontal eye movement (SED 0.256 > 0.226, MEV 1.75 > "
-                                       "1.70) and generic discontinuity (GDSF 0.450 > 0.442)")
 def test_conflict_component_kept(simulated):
+    """In the study's order too, ADJUST keeps the cingulate component of every seed.
+
+    Close to ADJUST's thresholds for seed 11: before the kernels were pinned to AVX2 (pipeline/threads.py),
+    another machine's ICA gave a component (map |r| 0.90) that ADJUST's EM thresholds, fitted among the
+    brain components once ASR had removed the artifacts, labelled horizontal eye movement (SED 0.256 > 0.226,
+    MEV 1.75 > 1.70) and generic discontinuity (GDSF 0.450 > 0.442); this test was a strict xfail there.
+    """
     _assert_conflict_component_kept([score for _, score, *_ in simulated])
 
 
