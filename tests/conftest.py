@@ -2,14 +2,22 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 from pipeline.manifest import load_manifest
+from pipeline.threads import single_threaded_numerics
+
+# Every test computes as the workflow's jobs do, on one BLAS and OpenMP thread, so that a result does not
+# depend on which tests ran before it in the same process (one that limits the threads changes last bits:
+# the closed-loop agent's test took another path after other tests had run in its process).
+single_threaded_numerics()
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 SNAKEFILE = PROJECT_ROOT / "Snakefile"
@@ -42,36 +50,51 @@ def snakemake(workdir: Path, manifest: Path, *args: str, timeout: float = 1800) 
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
 
 
-#: Session fixtures that run a workflow, by the xdist group of the test modules that use them.
-WORKFLOW_RUNS = ("quick_run", "mini_dataset")
-
-
 def pytest_collection_modifyitems(config, items):
     """Share the work of ``pytest -n`` (pytest-xdist, ``--dist loadgroup``) without repeating any of it.
 
-    Each test module runs on one worker, so its module fixtures are made once; the modules that use one of
-    :data:`WORKFLOW_RUNS` form one group with it, so that workflow runs once. The quick run's group, the
-    longest, goes first, so the other worker takes everything else meanwhile.
+    Each test module runs on one worker, so its module fixtures are made once, and the modules that use
+    the mini dataset (a session fixture of ``test_workflow_faults.py``) run on one worker, so it is
+    simulated once. The quick run is shared between workers (:func:`quick_run`): the module with the most
+    tests of it goes first and starts it; the other modules reading it go last, so that no worker waits
+    for it while there is other work.
     """
-    runs_of_module: dict[str, set[str]] = {}
+    items_of_module: dict[str, list] = {}
     for item in items:
-        runs_of_module.setdefault(item.module.__name__, set()).update(
-            name for name in WORKFLOW_RUNS if name in item.fixturenames)
-    for item in items:
-        runs = runs_of_module[item.module.__name__]
-        item.add_marker(pytest.mark.xdist_group(WORKFLOW_RUNS[min(map(WORKFLOW_RUNS.index, runs))] if runs
-                                                else item.module.__name__))
-    items.sort(key=lambda item: "quick_run" not in runs_of_module[item.module.__name__])
+        items_of_module.setdefault(item.module.__name__, []).append(item)
+    uses = {module: {name for item in module_items for name in item.fixturenames}
+            for module, module_items in items_of_module.items()}
+    quick_readers = sorted((module for module in items_of_module if "quick_run" in uses[module]),
+                           key=lambda module: -sum("quick_run" in item.fixturenames for item in items_of_module[module]))
+    for module, module_items in items_of_module.items():
+        for item in module_items:
+            item.add_marker(pytest.mark.xdist_group("mini_dataset" if "mini_dataset" in uses[module] else module))
+    order = {module: 0 if quick_readers[:1] == [module] else 2 if module in quick_readers else 1
+             for module in items_of_module}
+    items.sort(key=lambda item: order[item.module.__name__])
 
 
 @pytest.fixture(scope="session")
-def quick_run(tmp_path_factory):
-    """The root manifest copied into an empty folder and run to the end, locally (the end-to-end tests read
-    it; the SLURM test compares its own run with it)."""
-    workdir = tmp_path_factory.mktemp("quick")
+def quick_run(tmp_path_factory, worker_id):
+    """The root manifest copied into an empty folder and run to the end, locally, once for all workers (the
+    end-to-end tests read it; the SLURM test compares its own run with it; none may change it).
+
+    The first worker to ask runs it in the folder its workers share, under a lock; the others wait for it
+    and read the same run. Its failure fails every test that asks.
+    """
+    shared = tmp_path_factory.getbasetemp()
+    if worker_id != "master":
+        shared = shared.parent  # pytest-xdist: the run's folder, above each worker's own
+    workdir, record = shared / "quick", shared / "quick-run.json"
     manifest = workdir / "data_manifest.yaml"
-    shutil.copy(PROJECT_ROOT / "data_manifest.yaml", manifest)
-    result = snakemake(workdir, manifest)
+    with FileLock(shared / "quick-run.lock"):
+        if not record.exists():
+            workdir.mkdir()
+            shutil.copy(PROJECT_ROOT / "data_manifest.yaml", manifest)
+            result = snakemake(workdir, manifest, timeout=3000)
+            record.write_text(json.dumps({"args": result.args, "returncode": result.returncode,
+                                          "stdout": result.stdout, "stderr": result.stderr}))
+    result = subprocess.CompletedProcess(**json.loads(record.read_text()))
     if result.returncode != 0:
         pytest.fail(f"the workflow failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
     return workdir, manifest, result, load_manifest(manifest)

@@ -78,20 +78,23 @@ def copy_run(source: Path, target: Path, derivatives: Path, redo: str | None = N
         The run's derivatives folder (under ``source``).
     redo : str, optional
         None leaves out everything the workflow wrote (the ``neuroadapt*`` folders of ``derivatives``), so
-        a run of the copy does all its work again. A participant's label keeps the derivative dataset
-        except that participant's outputs and the group's (group tables, figures, report), so a run of the
-        copy redoes exactly those. Timestamps are kept, so the outputs kept stay newer than their inputs;
-        benchmark records and logs are always left out, so the copy's are those of the jobs run on it.
+        a run of the copy does all its work again. A recording's stem (``sub-01_task-…_acq-closedloop``)
+        keeps the derivative dataset except that recording's outputs and the group's (group tables,
+        figures, report), so a run of the copy redoes exactly those. Timestamps are kept, so the outputs
+        kept stay newer than their inputs; benchmark records and logs are always left out, so the copy's
+        are those of the jobs run on it.
     """
-    group_outputs = {f"sub-{redo}", "group", "figures", "report.html"}
+    dataset = derivatives / "neuroadapt"
 
     def left_out(folder: str, names: list[str]) -> list[str]:
         here = Path(folder)
         if here == derivatives:
-            return [name for name in names if name.startswith("neuroadapt") and (redo is None or name != "neuroadapt")]
-        if redo is not None and here == derivatives / "neuroadapt":
-            return [name for name in names if name in group_outputs]
-        return []
+            return [name for name in names if name.startswith("neuroadapt") and (redo is None or here / name != dataset)]
+        if redo is None or not here.is_relative_to(dataset):
+            return []
+        if here == dataset:
+            return [name for name in names if name in {"group", "figures", "report.html"}]
+        return [name for name in names if name.startswith(f"{redo}_")]
 
     shutil.copytree(source, target, ignore=left_out)
 

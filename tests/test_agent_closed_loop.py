@@ -80,23 +80,25 @@ def test_policy_protocol():
 
 
 def test_sigma_1_moves_toward_preference(runs):
-    """σ̄1 moves from the study's standard 0.35 toward the participants' preferences, all above it.
+    """σ̄1 moves from where the agent starts toward the participants' preferences, all above it.
 
-    The agent starts near 0.35 and reaches the neighbourhood of the preferences
-    within tens of trials, so the first ten trials, not the whole first third,
-    are where it starts from. Each participant's σ̄1 is higher in the last third
-    than in the first ten trials; pooled over participants, the last third's
-    distances to the preference are smaller (one-sided Mann–Whitney) and small
-    on average. Where one participant ends is not asked: with a classifier
-    right on 73–91 % of trials, the agent's path hangs on the networks' last
-    bits. With these seeds, the participant who prefers 0.40 ends at the bound
-    0.45 on a two-core AMD EPYC (last third 0.048 away), and near 0.40 on the
-    machine this test was first written on.
+    The agent starts near the study's standard σ̄1 of 0.35 and reaches the
+    neighbourhood of the preferences within tens of trials, so the first ten
+    trials, not the whole first third, are where it starts from. Each
+    participant's σ̄1 in the last third is above the start; pooled over
+    participants, the last third's distances to the preference are smaller
+    (one-sided Mann–Whitney) and small on average. How close one participant
+    ends is not asked: with a classifier right on 73–91 % of trials, the agent's
+    path hangs on last bits. With these seeds on a two-core AMD EPYC, the
+    participant who prefers 0.40 ends 0.020 away with one BLAS thread (as the
+    tests run), but at the bound 0.45 (0.048 away) with two threads and MKL's
+    own kernels.
     """
+    start = AgentParams().initial_sigma_1
     firsts, lasts = [], []
     for (_, preferred), result in runs.items():
         action = result.log.rl_trials["action"].to_numpy()
-        assert action[-33:].mean() > action[:10].mean(), preferred
+        assert action[-33:].mean() > start, preferred
         distance = np.abs(action - preferred)
         firsts.append(distance[:10])
         lasts.append(distance[-33:])

@@ -23,6 +23,8 @@ import pytest
 from bids_names import derivative_problems
 from conftest import PROJECT_ROOT, SNAKEFILE, snakemake
 
+from pipeline.manifest import load_manifest
+
 pytestmark = pytest.mark.slow
 
 FIGURES = ("fig4", "fig5", "fig6", "fig7", "fig8")
@@ -180,14 +182,18 @@ def test_rerun_does_nothing(quick_run):
     assert "Nothing to be done" in result.stdout + result.stderr
 
 
-def test_a_killed_run_is_completed_by_running_again(quick_run):
+def test_a_killed_run_is_completed_by_running_again(quick_run, tmp_path):
     """Lose one recording's chain from cleaning on (its records and data) and every group output, kill
     Snakemake itself (SIGTERM, as a scheduler or ``kill`` sends) while it cleans that recording, then
     run again: what was missing is made, nothing else.
 
     Snakemake lets a running ``run:`` job finish its stage when killed (it cannot stop a thread), so
     the cleaned files may already be back; what follows them is not, until the second run."""
-    workdir, path, _, manifest = quick_run
+    # on a copy (timestamps kept): the other tests read the quick run as it was made
+    workdir = tmp_path / "quick"
+    shutil.copytree(quick_run[0], workdir, symlinks=True)
+    path = workdir / "data_manifest.yaml"
+    manifest = load_manifest(path)
     out = outputs(manifest)
     stem = next(qc for qc in sorted(out.glob("sub-*/eeg/*_acq-closedloop_desc-clean_eeg.json"))
                 if json.loads(qc.read_text())["status"] == "ok").name.removesuffix("_desc-clean_eeg.json")

@@ -3,13 +3,12 @@
 A cluster of one node is started on this machine (``tests/slurm_cluster.py``:
 Debian's ``slurm-wlm`` and ``munge``, no accounting database). The quick
 preset's dataset, as the local end-to-end run left it, is copied with its
-derivatives except one participant's outputs and the group's, and taken
-through ``snakemake --profile profiles/slurm --config manifest=…`` in the
+derivatives except one closed-loop recording's outputs and the group's, and
+taken through ``snakemake --profile profiles/slurm --config manifest=…`` in the
 project folder, exactly as the README says (the profile's job groups included:
 a recording's import, screening and cleaning are one SLURM job). So every
-kind of job runs through SLURM (that participant's per-recording rules, every
-group rule) while the others' recordings, which would only repeat them, are
-not cleaned again. While it runs, one running job that cleans a recording is
+kind of job runs through SLURM (that recording's rules, every group rule)
+while the other recordings, which would only repeat them, are not redone. While it runs, one running job that cleans a recording is
 cancelled with ``scancel``: the profile's retry must complete it. The group
 tables must equal the local run's, byte for byte, and no job may use more
 memory or time than the profile asks for it.
@@ -76,7 +75,7 @@ class _CancelOneCleanJob(threading.Thread):
 def slurm_run(quick_run, tmp_path_factory):
     local_workdir, _, _, local = quick_run
     workdir = tmp_path_factory.mktemp("slurm")
-    redone = _participant_with_every_recording_cleaned(local)
+    redone = _a_cleaned_closed_loop(local)
     copy_run(local_workdir / "data", workdir / "data", local.derivatives, redo=redone)
     manifest = workdir / "data_manifest.yaml"
     shutil.copy(local.path, manifest)
@@ -97,13 +96,11 @@ def slurm_run(quick_run, tmp_path_factory):
     return load_manifest(manifest), local, log, canceller.cancelled, elapsed, redone
 
 
-def _participant_with_every_recording_cleaned(run) -> str:
-    """The first participant whose recordings the local run cleaned, all of them."""
-    for participant in run.participants:
-        records = sorted((run.derivatives / "neuroadapt" / f"sub-{participant.id}" / "eeg").glob("*_desc-clean_eeg.json"))
-        if len(records) >= 3 and all(json.loads(record.read_text())["status"] == "ok" for record in records):
-            return participant.id
-    raise AssertionError("no participant of the quick run has every recording cleaned")
+def _a_cleaned_closed_loop(run) -> str:
+    """The stem of the first closed-loop recording the local run cleaned."""
+    records = sorted((run.derivatives / "neuroadapt").glob("sub-*/eeg/*_acq-closedloop_desc-clean_eeg.json"))
+    return next(record.name.removesuffix("_desc-clean_eeg.json") for record in records
+                if json.loads(record.read_text())["status"] == "ok")
 
 
 def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm_run):
@@ -112,10 +109,10 @@ def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm
     folders = {folder for _, _, folder in jobs}
     assert {"group_recording_clean_import_raw", "group_spectra_epochs_psd", "rule_behaviour"} <= folders
     assert any(folder.startswith("group_group_") for folder in folders), folders
-    # What the local run did for that participant and for the group ran through SLURM, and nothing else.
+    # What the local run did for that recording and for the group ran through SLURM, and nothing else.
     ours = {path.relative_to(manifest.derivatives) for path in (manifest.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")}
     theirs = {path.relative_to(local.derivatives) for path in (local.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")
-              if path.name.startswith(f"sub-{redone}_") or not path.name.startswith("sub-")}
+              if path.stem == redone or not path.name.startswith("sub-")}
     assert ours == theirs
     out = manifest.derivatives / "neuroadapt"
     assert (out / "report.html").stat().st_size > 10_000

@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import os
 import warnings
+from unittest import mock
 
 #: onnxruntime (≥ 1.29), ICLabel's backend, writes a device id and a queue of telemetry events
 #: under ``~/.cache/Microsoft/DeveloperTools`` as soon as it is imported, unless this variable is
@@ -21,7 +22,9 @@ os.environ.setdefault("ORT_DISABLE_TELEMETRY", "1")
 
 import mne  # noqa: E402 - after the variable above
 import numpy as np  # noqa: E402
+from mne_icalabel.iclabel import features as iclabel_features  # noqa: E402
 from mne_icalabel.iclabel import iclabel_label_components  # noqa: E402
+from mne_icalabel.iclabel._utils import _mergepoints2D  # noqa: E402
 
 from pipeline.preprocess.recording import channel_positions
 
@@ -32,6 +35,44 @@ ICLABEL_CLASSES = ("brain", "muscle artifact", "eye blink", "heart beat", "line 
 #: The conditions the probabilities were computed under, for the QC record.
 CONDITIONS_NOTE = ("data band-passed 2-50 Hz (ICLabel was trained on 1-100 Hz): probabilities are a cross-check, "
                    "not the rejection decision")
+
+
+def biharmonic_spline_grid(x: np.ndarray, y: np.ndarray, v: np.ndarray, xq: np.ndarray,
+                           yq: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """MATLAB's ``griddata(x, y, v, xq, yq, 'v4')`` (Sandwell's biharmonic spline) on a whole grid at once.
+
+    What mne-icalabel's ``_gdatav4`` computes for ICLabel's scalp maps (the same merged points, Green's
+    function and least-squares weights), with the grid evaluated as one product instead of a Python loop
+    over its points: that loop was 80 % of ICLabel's time (5.1 of 6.4 s for 23 components). The values
+    differ from the loop's only in the last bits, where the products are summed in another order.
+
+    Parameters
+    ----------
+    x, y : array, shape (n_channels,)
+        The channels' map coordinates.
+    v : array, shape (n_channels, 1)
+        The values at the channels.
+    xq, yq : array, shape (n_rows, n_columns)
+        The grid.
+
+    Returns
+    -------
+    xq, yq : array
+        The grid, as given.
+    vq : array, shape (n_rows, n_columns)
+        The interpolated values.
+    """
+    x, y, v = _mergepoints2D(x, y, v)
+    points = np.squeeze(x + 1j * y)
+    with np.errstate(divide="ignore", invalid="ignore"):  # log(0) where a distance is 0: set to 0 below
+        distance = np.abs(np.subtract.outer(points, points))
+        green = np.square(distance) * (np.log(distance) - 1)
+        np.fill_diagonal(green, 0)
+        weights = np.linalg.lstsq(green, v, rcond=-1)[0]
+        distance = np.abs((xq + 1j * yq)[..., np.newaxis] - points)
+        green = np.square(distance) * (np.log(distance) - 1)
+    green[np.isclose(distance, 0)] = 0
+    return xq, yq, (green @ weights).reshape(xq.shape)
 
 
 def iclabel_probabilities(raw: mne.io.BaseRaw, ica: mne.preprocessing.ICA) -> tuple[np.ndarray | None, str]:
@@ -56,5 +97,6 @@ def iclabel_probabilities(raw: mne.io.BaseRaw, ica: mne.preprocessing.ICA) -> tu
         # the band is outside ICLabel's training conditions by design; CONDITIONS_NOTE records it
         # (MNE also logs its warnings to stdout, where the CLI prints its results)
         warnings.filterwarnings("ignore", message=".*not filtered between 1 and 100 Hz.*")
-        probabilities = iclabel_label_components(raw, ica, inplace=False, backend="onnx")
+        with mock.patch.object(iclabel_features, "_gdatav4", biharmonic_spline_grid):
+            probabilities = iclabel_label_components(raw, ica, inplace=False, backend="onnx")
     return np.asarray(probabilities, dtype=float), CONDITIONS_NOTE
