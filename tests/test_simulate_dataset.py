@@ -129,7 +129,7 @@ def test_workers_end_when_the_parent_is_killed(conflict_net, tmp_path):
         time.sleep(1.0)  # into their initializer or first participant
         parent.send_signal(signal.SIGKILL)
         parent.wait()
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 30  # seconds, not minutes: 10 were too few on two cores under the test suite's load
         while any(_alive(w) for w in workers) and time.monotonic() < deadline:
             time.sleep(0.1)
         assert not any(_alive(w) for w in workers), "workers outlived their parent"

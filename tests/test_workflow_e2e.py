@@ -11,19 +11,14 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pandas as pd
 import pytest
 from bids_names import derivative_problems
-from conftest import PROJECT_ROOT, SNAKEFILE, snakemake
-
-from pipeline.manifest import load_manifest
+from conftest import PROJECT_ROOT, snakemake
 
 pytestmark = pytest.mark.slow
 
@@ -180,55 +175,3 @@ def test_rerun_does_nothing(quick_run):
     result = snakemake(workdir, manifest, "-n")
     assert result.returncode == 0
     assert "Nothing to be done" in result.stdout + result.stderr
-
-
-def test_a_killed_run_is_completed_by_running_again(quick_run, tmp_path):
-    """Lose one recording's chain from cleaning on (its records and data) and every group output, kill
-    Snakemake itself (SIGTERM, as a scheduler or ``kill`` sends) while it cleans that recording, then
-    run again: what was missing is made, nothing else.
-
-    Snakemake lets a running ``run:`` job finish its stage when killed (it cannot stop a thread), so
-    the cleaned files may already be back; what follows them is not, until the second run."""
-    # on a copy (timestamps kept): the other tests read the quick run as it was made
-    workdir = tmp_path / "quick"
-    shutil.copytree(quick_run[0], workdir, symlinks=True)
-    path = workdir / "data_manifest.yaml"
-    manifest = load_manifest(path)
-    out = outputs(manifest)
-    stem = next(qc for qc in sorted(out.glob("sub-*/eeg/*_acq-closedloop_desc-clean_eeg.json"))
-                if json.loads(qc.read_text())["status"] == "ok").name.removesuffix("_desc-clean_eeg.json")
-    lost = [out.glob(f"sub-*/eeg/{stem}_{what}") for what in
-            ("desc-clean_eeg.fif", "desc-clean_ica.fif", "desc-clean_eeg.json", "desc-clean_epo.fif",
-             "desc-epochs_eeg.json", "desc-clean_psd.tsv", "desc-clean_psd.json", "desc-psd_eeg.json")]
-    lost = [next(found) for found in lost]
-    for file in lost:
-        file.unlink()
-    for folder in ("group", "figures"):
-        shutil.rmtree(out / folder)
-    (out / "report.html").unlink()
-    # The greedy scheduler: Snakemake's SIGTERM handler takes the scheduler's lock, so a signal that lands
-    # while the main thread holds it deadlocks Snakemake; the ILP scheduler holds it for the whole solver
-    # run (a cbc subprocess), the greedy one for milliseconds. Seen once in CI: the test then hung.
-    command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
-               "--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy",
-               "--config", f"manifest={path}"]
-    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as run:
-        for line in run.stdout:
-            if re.match(r"^(local)?rule clean:", line):
-                time.sleep(3)  # the job is under way
-                run.send_signal(signal.SIGTERM)
-                break
-        try:
-            run.communicate(timeout=300)
-        except subprocess.TimeoutExpired:
-            run.kill()
-            run.communicate()
-            pytest.fail("Snakemake did not stop within 300 s of SIGTERM")
-    assert run.returncode != 0
-    assert not list(out.rglob(".tmp-*"))  # nothing half-written is left behind
-    result = snakemake(workdir, path)
-    assert result.returncode == 0, result.stderr[-4000:]
-    ran = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", result.stderr + result.stdout, flags=re.M)
-    assert {"epochs", "psd", "group_tables", "report"} <= set(ran)
-    assert not {"simulate", "import_raw", "behaviour"} & set(ran)
-    assert all(file.is_file() for file in lost) and (out / "report.html").is_file()

@@ -9,7 +9,9 @@ its own copy (the manifest lists only the recordings the test needs, and no
   the exit status says that something failed;
 - SIGINT, then SIGTERM, sent to ``neuroadapt run`` while it cleans: it stops
   Snakemake and waits for it (no process left, no stale lock), and running
-  again completes the outputs, byte for byte those of an uninterrupted run.
+  again completes the outputs, byte for byte those of an uninterrupted run;
+- Snakemake itself killed while it redoes a recording whose outputs were lost:
+  running again makes what was missing, and nothing else.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from conftest import SNAKEFILE
 
 pytestmark = pytest.mark.slow
 
@@ -143,6 +146,15 @@ def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(mini_d
 ONE = {"01": ALL_ROLES}
 
 
+@pytest.fixture(scope="module")
+def completed(mini_dataset, tmp_path_factory) -> Path:
+    """One participant's three recordings, run to the end without interruption."""
+    folder = copy_study(mini_dataset, tmp_path_factory.mktemp("completed"), ONE)
+    status, output = run(folder)
+    assert status == 0, output[-4000:]
+    return folder
+
+
 def _children(pid: int) -> list[int]:
     return [int(child) for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split()]
 
@@ -195,11 +207,9 @@ def group_files(folder: Path) -> dict[str, bytes]:
     return files
 
 
-def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(mini_dataset, tmp_path):
-    reference = copy_study(mini_dataset, tmp_path / "reference", ONE)
-    status, output = run(reference)
-    assert status == 0, output[-4000:]
-
+def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(mini_dataset, completed,
+                                                                                        tmp_path):
+    reference = completed
     folder = copy_study(mini_dataset, tmp_path / "stopped", ONE)
     interrupt(folder, signal.SIGINT)
     interrupt(folder, signal.SIGTERM)  # the first stop left nothing in the way (lock, incomplete jobs)
@@ -209,3 +219,50 @@ def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_sam
     expected, got = group_files(reference), group_files(folder)
     assert sorted(got) == sorted(expected) and len(got) >= 8
     assert [name for name in expected if got[name] != expected[name]] == []
+
+
+def test_a_killed_snakemake_is_completed_by_running_again(completed, tmp_path):
+    """Lose one recording's chain from cleaning on (its records and data) and every group output, kill
+    Snakemake itself (SIGTERM, as a scheduler or ``kill`` sends) while it cleans that recording, then
+    run again: what was missing is made, nothing else.
+
+    Snakemake lets a running job finish its stage when killed, so the cleaned files may already be back;
+    what follows them is not, until the second run."""
+    folder = tmp_path / "killed"
+    shutil.copytree(completed, folder, symlinks=True)  # timestamps kept: the other outputs stay up to date
+    out = outputs(folder)
+    stem = eeg_file(folder, "01", "closedloop", ".vhdr").name.removesuffix("_eeg.vhdr")
+    lost = [next(out.glob(f"sub-01/eeg/{stem}_{what}")) for what in
+            ("desc-clean_eeg.fif", "desc-clean_ica.fif", "desc-clean_eeg.json", "desc-clean_epo.fif",
+             "desc-epochs_eeg.json", "desc-clean_psd.tsv", "desc-clean_psd.json", "desc-psd_eeg.json")]
+    for file in lost:
+        file.unlink()
+    for group in ("group", "figures"):
+        shutil.rmtree(out / group)
+    (out / "report.html").unlink()
+    # The greedy scheduler: Snakemake's SIGTERM handler takes the scheduler's lock, so a signal that lands
+    # while the main thread holds it deadlocks Snakemake; the ILP scheduler holds it for the whole solver
+    # run (a cbc subprocess), the greedy one for milliseconds. Seen once in CI: the test then hung.
+    command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(folder),
+               "--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy",
+               "--config", f"manifest={folder / 'm.yaml'}"]
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True) as snakemake:
+        for line in snakemake.stdout:
+            if re.match(r"^(local)?rule clean:", line):
+                time.sleep(3)  # the job is under way
+                snakemake.send_signal(signal.SIGTERM)
+                break
+        try:
+            snakemake.communicate(timeout=300)
+        except subprocess.TimeoutExpired:
+            snakemake.kill()
+            snakemake.communicate()
+            pytest.fail("Snakemake did not stop within 300 s of SIGTERM")
+    assert snakemake.returncode != 0
+    assert not list(out.rglob(".tmp-*"))  # nothing half-written is left behind
+    status, output = run(folder)
+    assert status == 0, output[-4000:]
+    ran = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", output, flags=re.M)
+    assert {"epochs", "psd", "group_tables", "report"} <= set(ran)
+    assert not {"import_raw", "behaviour"} & set(ran)
+    assert all(file.is_file() for file in lost) and (out / "report.html").is_file()

@@ -107,8 +107,12 @@ def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm
     manifest, local, log, _, elapsed, redone = slurm_run
     jobs = SUBMITTED.findall(log)
     folders = {folder for _, _, folder in jobs}
-    assert {"group_recording_clean_import_raw", "group_spectra_epochs_psd", "rule_behaviour"} <= folders
-    assert any(folder.startswith("group_group_") for folder in folders), folders
+    # a recording's import and cleaning went as one job, its epochs and spectra as another, the group stages too
+    assert any(folder.startswith("group_recording_") and "clean" in folder and "import_raw" in folder
+               for folder in folders), folders
+    assert any(folder.startswith("group_spectra_") and "epochs" in folder and "psd" in folder
+               for folder in folders), folders
+    assert "rule_behaviour" in folders and any(folder.startswith("group_group_") for folder in folders), folders
     # What the local run did for that recording and for the group ran through SLURM, and nothing else.
     ours = {path.relative_to(manifest.derivatives) for path in (manifest.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")}
     theirs = {path.relative_to(local.derivatives) for path in (local.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")
