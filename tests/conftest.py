@@ -91,7 +91,10 @@ def quick_run(tmp_path_factory, worker_id):
         if not record.exists():
             workdir.mkdir()
             shutil.copy(PROJECT_ROOT / "data_manifest.yaml", manifest)
-            result = snakemake(workdir, manifest, timeout=3000)
+            try:
+                result = snakemake(workdir, manifest, timeout=3000)
+            except subprocess.TimeoutExpired as timeout:
+                result = subprocess.CompletedProcess(timeout.cmd, 1, "", f"the quick run took over {timeout.timeout} s")
             record.write_text(json.dumps({"args": result.args, "returncode": result.returncode,
                                           "stdout": result.stdout, "stderr": result.stderr}))
     result = subprocess.CompletedProcess(**json.loads(record.read_text()))

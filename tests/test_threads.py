@@ -10,6 +10,7 @@ import sys
 import pytest
 from conftest import PROJECT_ROOT
 
+from pipeline import threads
 from pipeline.threads import INSTRUCTION_SETS, X86_64_V3_FLAGS, has_x86_64_v3, pin_instruction_sets
 
 _PROBE = """
@@ -54,6 +55,7 @@ def test_importing_the_package_pins_every_librarys_kernels_to_x86_64_v3():
 
 
 def test_a_cpu_without_x86_64_v3_is_left_alone(tmp_path, monkeypatch):
+    monkeypatch.setattr(threads.platform, "machine", lambda: "x86_64")  # the flags decide, on any machine
     for name in INSTRUCTION_SETS:
         monkeypatch.delenv(name, raising=False)
     cpuinfo = tmp_path / "cpuinfo"
@@ -62,6 +64,5 @@ def test_a_cpu_without_x86_64_v3_is_left_alone(tmp_path, monkeypatch):
     assert not INSTRUCTION_SETS.keys() & os.environ.keys()
     monkeypatch.setenv("OPENBLAS_CORETYPE", "SkylakeX")  # a user's own choice stays
     cpuinfo.write_text("flags\t\t: " + " ".join(sorted(X86_64_V3_FLAGS)) + "\n")
-    if has_x86_64_v3(cpuinfo):  # on an x86-64 machine
-        assert pin_instruction_sets(cpuinfo) is True
-        assert os.environ["OPENBLAS_CORETYPE"] == "SkylakeX" and os.environ["ATEN_CPU_CAPABILITY"] == "avx2"
+    assert pin_instruction_sets(cpuinfo) is True
+    assert os.environ["OPENBLAS_CORETYPE"] == "SkylakeX" and os.environ["ATEN_CPU_CAPABILITY"] == "avx2"

@@ -8,8 +8,9 @@ taken through ``snakemake --profile profiles/slurm --config manifest=…`` in th
 project folder, exactly as the README says (the profile's job groups included:
 a recording's import, screening and cleaning are one SLURM job). So every
 kind of job runs through SLURM (that recording's rules, every group rule)
-while the other recordings, which would only repeat them, are not redone. While it runs, one running job that cleans a recording is
-cancelled with ``scancel``: the profile's retry must complete it. The group
+while the other recordings, which would only repeat them, are not redone.
+While it runs, one running job that cleans a recording is cancelled with
+``scancel``: the profile's retry must complete it. The group
 tables must equal the local run's, byte for byte, and no job may use more
 memory or time than the profile asks for it.
 """
