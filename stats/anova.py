@@ -31,7 +31,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
-import pingouin as pg
 
 from pipeline.tables import ANOVA, STATS_KEYS
 
@@ -61,6 +60,8 @@ def rm_anova(frame: pd.DataFrame, dv: str, within: Sequence[str], subject: str) 
         Columns :data:`ANOVA_COLUMNS`; one row per main effect and the interaction
         (named like ``"band * segment"``). ε is 1 and ``p_gg = p`` for a two-level effect.
     """
+    import pingouin as pg  # imported here: it takes seconds, and the group table jobs need none of it
+
     within = list(within)
     with np.errstate(invalid="ignore", divide="ignore"):
         result = pg.rm_anova(data=frame, dv=dv, within=within if len(within) > 1 else within[0], subject=subject,

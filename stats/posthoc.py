@@ -15,8 +15,6 @@ from itertools import combinations
 
 import numpy as np
 import pandas as pd
-import pingouin as pg
-from scipy import stats as sps
 
 from pipeline.tables import POSTHOC, STATS_KEYS
 
@@ -55,6 +53,9 @@ def lsd_posthoc(frame: pd.DataFrame, dv: str, factor: str, subject: str, by: str
         Columns :data:`POSTHOC_COLUMNS`: ``mean_diff = mean_A − mean_B``, its
         standard error, t, df = n − 1, the LSD (uncorrected) p, Holm's p.
     """
+    import pingouin as pg  # imported here: it (and scipy.stats) take seconds, which the group table jobs need not pay
+    from scipy import stats as sps
+
     groups = [("all", frame)] if by is None else list(frame.groupby(by, sort=True))
     rows = []
     for level, part in groups:

@@ -160,3 +160,16 @@ def _signal_when_started(started: Path, signum: int) -> None:
     while not started.exists() and time.monotonic() < deadline:
         time.sleep(0.05)
     os.kill(os.getpid(), signum)
+
+
+@pytest.mark.parametrize("script", ["exclusions", "group_tables", "rl_table", "group_stats", "psd"])
+def test_a_job_script_imports_no_library_it_does_not_use(script):
+    """Each job is a fresh Python: what its script imports, every job pays (pingouin and scipy.signal take
+    about 3.6 s and 1.4 s here). The group table jobs and the spectra job import neither until they use it."""
+    source = (Path(__file__).resolve().parents[1] / "workflow" / "scripts" / f"{script}.py").read_text()
+    imports = "\n".join(line for line in source.splitlines() if line.startswith(("from ", "import ")))
+    heavy = ("pingouin", "scipy.signal", "scipy.stats", "matplotlib.pyplot", "torch")
+    check = f"{imports}\nimport sys\nprint(' '.join(name for name in {heavy!r} if name in sys.modules))"
+    done = subprocess.run([sys.executable, "-c", check], capture_output=True, text=True, timeout=120,
+                          cwd=Path(__file__).resolve().parents[1], check=True)
+    assert done.stdout.split() == [], f"workflow/scripts/{script}.py imports {done.stdout.split()}"

@@ -35,8 +35,6 @@ import numpy as np
 import pandas as pd
 from mne.time_frequency import psd_array_multitaper
 from numpy.typing import NDArray
-from scipy.signal import welch
-from scipy.signal.windows import hamming
 
 from pipeline.errors import InputError
 from pipeline.naming import names_from_path
@@ -88,6 +86,9 @@ def spectopo_window(n_times: int, sfreq: float, params: PSDParams) -> tuple[int,
 
 def _spectopo_pwelch(data: NDArray, sfreq: float, params: PSDParams) -> tuple[NDArray, NDArray]:
     """``spectopo``'s ``pwelch`` branch on every epoch and channel."""
+    from scipy.signal import welch  # imported here: the group jobs that import this module need none of it
+    from scipy.signal.windows import hamming
+
     window, n_fft = spectopo_window(data.shape[-1], sfreq, params)
     freqs, psd = welch(data, sfreq, window=hamming(window, sym=True), nperseg=window, noverlap=params.overlap,
                        nfft=n_fft, detrend=False, scaling="density", axis=-1)
@@ -129,6 +130,8 @@ def _spectopo_spec(data: NDArray, sfreq: float, params: PSDParams) -> tuple[NDAr
 
 def _welch_padded(data: NDArray, sfreq: float, params: PSDParams) -> tuple[NDArray, NDArray]:
     """What :func:`mne.time_frequency.psd_array_welch` computes with one zero-padded window per epoch."""
+    from scipy.signal import welch
+
     n_times = data.shape[-1]
     freqs, psd = welch(data, sfreq, window=params.window, nperseg=n_times, noverlap=0,
                        nfft=max(params.n_fft, n_times), detrend="constant", axis=-1)
