@@ -1,4 +1,5 @@
-"""Shared fixtures: paths to the project and to the real recordings beside it, and one quick-preset run."""
+"""Shared fixtures: paths to the project and to the real recordings beside it, one quick-preset run and the
+mini preset's dataset and run."""
 
 from __future__ import annotations
 
@@ -10,6 +11,8 @@ from pathlib import Path
 
 import pytest
 from filelock import FileLock
+
+import mini_study
 
 from pipeline.manifest import load_manifest
 from pipeline.threads import single_threaded_numerics
@@ -54,10 +57,11 @@ def pytest_collection_modifyitems(config, items):
     """Share the work of ``pytest -n`` (pytest-xdist, ``--dist loadgroup``) without repeating any of it.
 
     Each test module runs on one worker, so its module fixtures are made once, and the modules that use
-    the mini dataset (a session fixture of ``test_workflow_faults.py``) run on one worker, so it is
-    simulated once. The quick run is shared between workers (:func:`quick_run`): the module with the most
-    tests of it goes first and starts it; the other modules reading it go last, so that no worker waits
-    for it while there is other work.
+    the mini dataset (:func:`mini_dataset`, :func:`mini_completed`) run on one worker, so it is
+    simulated and run once. The quick run is shared between workers (:func:`quick_run`): the module with the most
+    tests of it is put first and the other modules reading it last, so that no worker waits for it while
+    there is other work. (pytest-xdist's default ``--loadscope-reorder`` then queues the groups by their
+    number of tests, so this order only decides among groups of equal size.)
     """
     items_of_module: dict[str, list] = {}
     for item in items:
@@ -77,7 +81,7 @@ def pytest_collection_modifyitems(config, items):
 @pytest.fixture(scope="session")
 def quick_run(tmp_path_factory, worker_id):
     """The root manifest copied into an empty folder and run to the end, locally, once for all workers (the
-    end-to-end tests read it; the SLURM test compares its own run with it; none may change it).
+    end-to-end tests read it; none may change it).
 
     The first worker to ask runs it in the folder its workers share, under a lock; the others wait for it
     and read the same run. Its failure fails every test that asks.
@@ -101,3 +105,19 @@ def quick_run(tmp_path_factory, worker_id):
     if result.returncode != 0:
         pytest.fail(f"the workflow failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
     return workdir, manifest, result, load_manifest(manifest)
+
+
+@pytest.fixture(scope="session")
+def mini_dataset(tmp_path_factory) -> Path:
+    """The mini preset, simulated once (``tests/mini_study.py``)."""
+    return mini_study.simulate(tmp_path_factory.mktemp("mini"))
+
+
+@pytest.fixture(scope="session")
+def mini_completed(mini_dataset, tmp_path_factory) -> Path:
+    """One participant's three recordings of the mini preset, run to the end without interruption (the
+    interrupted runs and the SLURM run are compared with it; no test may change it)."""
+    folder = mini_study.copy_study(mini_dataset, tmp_path_factory.mktemp("completed"), mini_study.ONE)
+    status, output = mini_study.run(folder)
+    assert status == 0, output[-4000:]
+    return folder

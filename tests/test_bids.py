@@ -1,7 +1,8 @@
 """BIDS: the official validator on the simulated raw dataset, and the derivative rules our own checker applies.
 
 The validator (the npm package ``bids-validator``, 1.15, run with node; ``.ci/run``
-installs it) checks the raw dataset: every file name, sidecar and TSV. It does not
+installs it) checks the raw dataset (the mini preset as ``neuroadapt simulate`` writes it:
+``conftest.mini_dataset``, shared with the workflow's fault tests): every file name, sidecar and TSV. It does not
 look inside ``derivatives/``, so the derivative dataset's description, names and
 sidecars are checked by ``tests/bids_names.py`` against the BIDS schema's rules
 (bidsschematools): here on hand-made trees that break each rule, and on the
@@ -11,10 +12,8 @@ workflow's real outputs in tests/test_workflow_e2e.py and tests/test_lab_dataset
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pandas as pd
@@ -25,18 +24,6 @@ from pipeline.derivatives import DESC_LABELS, write_dataset_description
 from pipeline.tables import SPECTRA, write_table
 
 VALIDATOR = shutil.which("bids-validator")
-
-
-@pytest.fixture(scope="module")
-def mini_dataset(tmp_path_factory) -> Path:
-    """The mini preset, simulated as ``neuroadapt simulate`` writes it."""
-    folder = tmp_path_factory.mktemp("mini")
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    result = subprocess.run([sys.executable, "-m", "pipeline.cli", "simulate", "--preset", "mini", "--seed", "11",
-                             "--jobs", "2", "--out", str(folder / "dataset")], cwd=folder, env=env,
-                            capture_output=True, text=True, timeout=900, check=False)
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    return folder / "dataset"
 
 
 @pytest.mark.skipif(VALIDATOR is None, reason="the BIDS validator (npm install -g bids-validator@1.15.0) is absent")

@@ -1,15 +1,17 @@
 """`neuroadapt run` on damaged data and under interrupts, on the mini simulated preset.
 
-One session fixture simulates the dataset once; each test runs the workflow on
-its own copy (the manifest lists only the recordings the test needs, and no
+The session fixtures of ``conftest.py`` simulate the dataset once and run one
+participant to the end once (``tests/mini_study.py``); each test runs the workflow
+on its own copy (the manifest lists only the recordings the test needs, and no
 ``simulate:`` block, as a lab's would not):
 
 - one participant's closed-loop ``.eeg`` cut in half and another's eyes-open
   baseline made worthless: the rest is analysed, the report lists both, and
   the exit status says that something failed;
-- SIGINT, then SIGTERM, sent to ``neuroadapt run`` while it cleans: it stops
-  Snakemake and waits for it (no process left, no stale lock), and running
-  again completes the outputs, byte for byte those of an uninterrupted run;
+- SIGINT, then SIGTERM, sent to ``neuroadapt run`` while it cleans a recording
+  whose outputs were lost: it stops Snakemake and waits for it (no process
+  left, no stale lock), and running again completes the outputs, byte for
+  byte those of an uninterrupted run;
 - Snakemake itself killed while it redoes a recording whose outputs were lost:
   running again makes what was missing, and nothing else.
 """
@@ -17,7 +19,6 @@ its own copy (the manifest lists only the recordings the test needs, and no
 from __future__ import annotations
 
 import gzip
-import os
 import re
 import shutil
 import signal
@@ -29,71 +30,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import yaml
 from conftest import SNAKEFILE
+from mini_study import ALL_ROLES, copy_study, eeg_file, neuroadapt, outputs, run
 
 pytestmark = pytest.mark.slow
 
-PRESET, SEED = "mini", 11
-ALL_ROLES = ("eyesopen", "openloop", "closedloop")
-
-
-def neuroadapt(*args: str, cwd: Path, **popen) -> subprocess.Popen:
-    """``neuroadapt …`` as a user starts it (output and errors on one pipe)."""
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
-    return subprocess.Popen([sys.executable, "-m", "pipeline.cli", *args], cwd=cwd, env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **popen)
-
-
-def run(folder: Path, timeout: float = 1500) -> tuple[int, str]:
-    """``neuroadapt run`` to the end: exit status and output."""
-    with neuroadapt("run", "--manifest", "m.yaml", "--cores", "2", cwd=folder) as process:
-        try:
-            output, _ = process.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            pytest.fail(f"neuroadapt run did not end within {timeout} s")
-    return process.returncode, output
-
-
-@pytest.fixture(scope="session")
-def mini_dataset(tmp_path_factory) -> Path:
-    """The mini preset, simulated once."""
-    folder = tmp_path_factory.mktemp("mini")
-    with neuroadapt("simulate", "--preset", PRESET, "--seed", str(SEED), "--jobs", "2", "--out",
-                    str(folder / "dataset"), cwd=folder) as process:
-        output, _ = process.communicate(timeout=900)
-    assert process.returncode == 0, output
-    return folder / "dataset"
-
-
-def copy_study(dataset: Path, folder: Path, roles: dict[str, tuple[str, ...]]) -> Path:
-    """A copy of the dataset in ``folder`` with a manifest ``m.yaml`` listing ``{participant: roles}``."""
-    shutil.copytree(dataset, folder / "dataset", ignore=shutil.ignore_patterns("derivatives"))
-    simulated = yaml.safe_load((dataset / "data_manifest.yaml").read_text())
-    listed = {entry["id"]: entry["recordings"] for entry in simulated["participants"]}
-    # ASR corrects without rejecting: on the mini preset's one-minute sessions (a dozen approaches) the
-    # study's burst rejection can drop every epoch of a third (it takes the simulator's large conflict
-    # responses for bursts), and these tests are about faults, not about that.
-    manifest = {"dataset": {"root": "dataset", "derivatives": "dataset/derivatives"},
-                "participants": [{"id": p, "recordings": {role: listed[p][role] for role in wanted}}
-                                 for p, wanted in roles.items()],
-                "questionnaire": simulated["questionnaire"],
-                "parameters": {"asr": {"burst_rejection": False, "window_criterion": None}}}
-    (folder / "m.yaml").write_text(yaml.safe_dump(manifest, sort_keys=False))
-    return folder
-
-
-def outputs(folder: Path) -> Path:
-    return folder / "dataset" / "derivatives" / "neuroadapt"
-
-
 def read_tsv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path, sep="\t", dtype={"participant": str}, keep_default_na=False)
-
-
-def eeg_file(folder: Path, participant: str, role: str, suffix: str) -> Path:
-    return next((folder / "dataset" / f"sub-{participant}" / "eeg").glob(f"*acq-{role}_eeg{suffix}"))
 
 
 def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(mini_dataset, tmp_path):
@@ -141,18 +84,6 @@ def test_a_broken_recording_and_an_unusable_baseline_cost_only_themselves(mini_d
     assert "Unusable: sub-02 eyesopen (screen), sub-02 openloop (psd)." in html
     assert "beyond the data" in html and "corrupted recording" in html and "eyes-open baseline" in html
     assert not list((out / "sub-01" / "eeg").glob("*acq-closedloop*.fif"))  # the failed recording has no data
-
-
-ONE = {"01": ALL_ROLES}
-
-
-@pytest.fixture(scope="module")
-def completed(mini_dataset, tmp_path_factory) -> Path:
-    """One participant's three recordings, run to the end without interruption."""
-    folder = copy_study(mini_dataset, tmp_path_factory.mktemp("completed"), ONE)
-    status, output = run(folder)
-    assert status == 0, output[-4000:]
-    return folder
 
 
 def _children(pid: int) -> list[int]:
@@ -207,29 +138,14 @@ def group_files(folder: Path) -> dict[str, bytes]:
     return files
 
 
-def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(mini_dataset, completed,
-                                                                                        tmp_path):
-    reference = completed
-    folder = copy_study(mini_dataset, tmp_path / "stopped", ONE)
-    interrupt(folder, signal.SIGINT)
-    interrupt(folder, signal.SIGTERM)  # the first stop left nothing in the way (lock, incomplete jobs)
-    status, output = run(folder)
-    assert status == 0, output[-4000:]
-    assert "LockException" not in output and "Traceback" not in output
-    expected, got = group_files(reference), group_files(folder)
-    assert sorted(got) == sorted(expected) and len(got) >= 8
-    assert [name for name in expected if got[name] != expected[name]] == []
+def lose_a_recording(mini_completed: Path, folder: Path) -> list[Path]:
+    """A copy of the uninterrupted run in ``folder`` without sub-01's closed-loop chain from cleaning on (its
+    records and data) and every group output; returns the files lost.
 
-
-def test_a_killed_snakemake_is_completed_by_running_again(completed, tmp_path):
-    """Lose one recording's chain from cleaning on (its records and data) and every group output, kill
-    Snakemake itself (SIGTERM, as a scheduler or ``kill`` sends) while it cleans that recording, then
-    run again: what was missing is made, nothing else.
-
-    Snakemake lets a running job finish its stage when killed, so the cleaned files may already be back;
-    what follows them is not, until the second run."""
-    folder = tmp_path / "killed"
-    shutil.copytree(completed, folder, symlinks=True)  # timestamps kept: the other outputs stay up to date
+    Timestamps are kept, so the other outputs stay up to date: running again redoes that recording and the
+    group stages, nothing else.
+    """
+    shutil.copytree(mini_completed, folder, symlinks=True)
     out = outputs(folder)
     stem = eeg_file(folder, "01", "closedloop", ".vhdr").name.removesuffix("_eeg.vhdr")
     lost = [next(out.glob(f"sub-01/eeg/{stem}_{what}")) for what in
@@ -240,6 +156,37 @@ def test_a_killed_snakemake_is_completed_by_running_again(completed, tmp_path):
     for group in ("group", "figures"):
         shutil.rmtree(out / group)
     (out / "report.html").unlink()
+    return lost
+
+
+def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(mini_completed, tmp_path):
+    """Each signal lands while the lost recording is cleaned (its clean job is killed, so the second run
+    cleans it again); the third run completes what was lost, byte for byte the uninterrupted run's."""
+    reference = mini_completed
+    folder = tmp_path / "stopped"
+    lose_a_recording(mini_completed, folder)
+    interrupt(folder, signal.SIGINT)
+    interrupt(folder, signal.SIGTERM)  # the first stop left nothing in the way (lock, incomplete jobs)
+    status, output = run(folder)
+    assert status == 0, output[-4000:]
+    assert "LockException" not in output and "Traceback" not in output
+    ran = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", output, flags=re.M)
+    assert "clean" in ran and not {"import_raw", "behaviour"} & set(ran)
+    expected, got = group_files(reference), group_files(folder)
+    assert sorted(got) == sorted(expected) and len(got) >= 8
+    assert [name for name in expected if got[name] != expected[name]] == []
+
+
+def test_a_killed_snakemake_is_completed_by_running_again(mini_completed, tmp_path):
+    """Lose one recording's chain from cleaning on (its records and data) and every group output, kill
+    Snakemake itself (SIGTERM, as a scheduler or ``kill`` sends) while it cleans that recording, then
+    run again: what was missing is made, nothing else.
+
+    Snakemake lets a running job finish its stage when killed, so the cleaned files may already be back;
+    what follows them is not, until the second run."""
+    folder = tmp_path / "killed"
+    lost = lose_a_recording(mini_completed, folder)
+    out = outputs(folder)
     # The greedy scheduler: Snakemake's SIGTERM handler takes the scheduler's lock, so a signal that lands
     # while the main thread holds it deadlocks Snakemake; the ILP scheduler holds it for the whole solver
     # run (a cbc subprocess), the greedy one for milliseconds. Seen once in CI: the test then hung.

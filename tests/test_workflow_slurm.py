@@ -1,8 +1,9 @@
 """The README's SLURM command, run on a real (single-node) SLURM.
 
 A cluster of one node is started on this machine (``tests/slurm_cluster.py``:
-Debian's ``slurm-wlm`` and ``munge``, no accounting database). The quick
-preset's dataset, as the local end-to-end run left it, is copied with its
+Debian's ``slurm-wlm`` and ``munge``, no accounting database). The mini
+preset's one-participant study, as its local uninterrupted run left it
+(``mini_completed``, shared with the fault tests), is copied with its
 derivatives except one closed-loop recording's outputs and the group's, and
 taken through ``snakemake --profile profiles/slurm --config manifest=…`` in the
 project folder, exactly as the README says (the profile's job groups included:
@@ -73,12 +74,12 @@ class _CancelOneCleanJob(threading.Thread):
 
 
 @pytest.fixture(scope="module")
-def slurm_run(quick_run, tmp_path_factory):
-    local_workdir, _, _, local = quick_run
+def slurm_run(mini_completed, tmp_path_factory):
+    local = load_manifest(mini_completed / "m.yaml")
     workdir = tmp_path_factory.mktemp("slurm")
     redone = _a_cleaned_closed_loop(local)
-    copy_run(local_workdir / "data", workdir / "data", local.derivatives, redo=redone)
-    manifest = workdir / "data_manifest.yaml"
+    copy_run(mini_completed / "dataset", workdir / "dataset", local.derivatives, redo=redone)
+    manifest = workdir / "m.yaml"
     shutil.copy(local.path, manifest)
     command = [*_snakemake_command(), "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
     # The node offers twice the machine's cores, so one job's start-up (srun, Python, the workflow parsed

@@ -1,0 +1,77 @@
+"""Test helper: the mini simulated preset as a lab's study, run with ``neuroadapt run``.
+
+The workflow's fault, interrupt and SLURM tests share one simulation of the mini
+preset and one uninterrupted run of one participant (the session fixtures
+``mini_dataset`` and ``mini_completed`` of ``conftest.py``); each test works on
+its own copy.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+PRESET, SEED = "mini", 11
+ALL_ROLES = ("eyesopen", "openloop", "closedloop")
+#: One participant with all three recordings: the uninterrupted run the interrupted ones must equal.
+ONE = {"01": ALL_ROLES}
+
+
+def neuroadapt(*args: str, cwd: Path, **popen) -> subprocess.Popen:
+    """``neuroadapt …`` as a user starts it (output and errors on one pipe)."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    return subprocess.Popen([sys.executable, "-m", "pipeline.cli", *args], cwd=cwd, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **popen)
+
+
+def run(folder: Path, timeout: float = 1500) -> tuple[int, str]:
+    """``neuroadapt run`` to the end: exit status and output."""
+    with neuroadapt("run", "--manifest", "m.yaml", "--cores", "2", cwd=folder) as process:
+        try:
+            output, _ = process.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            pytest.fail(f"neuroadapt run did not end within {timeout} s")
+    return process.returncode, output
+
+
+def simulate(folder: Path) -> Path:
+    """The mini preset simulated into ``folder / "dataset"``."""
+    with neuroadapt("simulate", "--preset", PRESET, "--seed", str(SEED), "--jobs", "2", "--out",
+                    str(folder / "dataset"), cwd=folder) as process:
+        output, _ = process.communicate(timeout=900)
+    assert process.returncode == 0, output
+    return folder / "dataset"
+
+
+def copy_study(dataset: Path, folder: Path, roles: dict[str, tuple[str, ...]]) -> Path:
+    """A copy of the dataset in ``folder`` with a manifest ``m.yaml`` listing ``{participant: roles}``."""
+    shutil.copytree(dataset, folder / "dataset", ignore=shutil.ignore_patterns("derivatives"))
+    simulated = yaml.safe_load((dataset / "data_manifest.yaml").read_text())
+    listed = {entry["id"]: entry["recordings"] for entry in simulated["participants"]}
+    # ASR corrects without rejecting: on the mini preset's one-minute sessions (a dozen approaches) the
+    # study's burst rejection can drop every epoch of a third (it takes the simulator's large conflict
+    # responses for bursts), and these tests are about faults, not about that.
+    manifest = {"dataset": {"root": "dataset", "derivatives": "dataset/derivatives"},
+                "participants": [{"id": p, "recordings": {role: listed[p][role] for role in wanted}}
+                                 for p, wanted in roles.items()],
+                "questionnaire": simulated["questionnaire"],
+                "parameters": {"asr": {"burst_rejection": False, "window_criterion": None}}}
+    (folder / "m.yaml").write_text(yaml.safe_dump(manifest, sort_keys=False))
+    return folder
+
+
+def outputs(folder: Path) -> Path:
+    """The derivative dataset of a copy made by :func:`copy_study`."""
+    return folder / "dataset" / "derivatives" / "neuroadapt"
+
+
+def eeg_file(folder: Path, participant: str, role: str, suffix: str) -> Path:
+    """A participant's recording's file in a copy made by :func:`copy_study` (``suffix``: ``.vhdr``, ``.eeg``)."""
+    return next((folder / "dataset" / f"sub-{participant}" / "eeg").glob(f"*acq-{role}_eeg{suffix}"))
