@@ -260,7 +260,9 @@ def test_dialog_rejection_is_annotated_where_asr_acted(simulated_asr):
     assert BURST_ANNOTATION in descriptions and descriptions <= {BURST_ANNOTATION, WINDOW_ANNOTATION}
     assert annotated[changed].all()  # every changed sample is cut, as the dialog's burst rejection cuts it
     assert facts["share_rejected"] == pytest.approx(annotated.mean())
-    assert facts["share_rejected"] >= facts["share_changed"]
+    # (the two shares are computed apart, from annotation durations and from samples: equal up to rounding
+    # where nothing but the changed samples is cut)
+    assert facts["share_rejected"] >= facts["share_changed"] - 1e-12
     correction_only = replace(Parameters().asr, burst_rejection=False, window_criterion=None)
     plain, _ = asr_raw(mne.io.RawArray(before, out.info, verbose="error"), correction_only)
     assert not any(name.startswith("BAD") for name in plain.annotations.description)

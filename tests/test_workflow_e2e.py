@@ -139,8 +139,8 @@ def test_bad_channels_are_found_without_false_alarms(quick_run):
 
 
 @pytest.mark.xfail(strict=True, reason="the simulator projects the cingulate source through MNE's default shells, "
-                                       "the fit uses DIPFIT's BESA shells: matched components land 11-19 mm away "
-                                       "and outside the atlas's anterior cingulate (1 of 5 localised)")
+                                       "the fit uses DIPFIT's BESA shells: of 4 matched components, 3 land 7-11 mm "
+                                       "away in the atlas's anterior cingulate, one 12 mm away outside it")
 def test_the_cingulate_component_is_localised_in_the_anterior_cingulate(quick_run):
     """Issue 8 on simulated data: where a kept component is the planted source, its dipole is within 15 mm
     of it and flagged in the anterior cingulate."""
