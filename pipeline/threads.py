@@ -11,8 +11,8 @@ The libraries also pick their kernels by the CPU they find: NumPy's AVX-512
 ``exp``/``log``/``tanh``, OpenBLAS's SkylakeX or Zen kernels, torch's AVX-512
 operators, MKL's per-vendor paths. Those give other last bits, and ICA and the
 agent's learning carry last bits into different results. :data:`INSTRUCTION_SETS`
-pins every one of them to the x86-64-v3 level (AVX2 and FMA), which all CPUs
-that have it then share.
+pins NumPy, OpenBLAS and torch to the x86-64-v3 level (AVX2 and FMA), which all
+CPUs that have it then share, and MKL to the branch it keeps on every vendor's CPU.
 """
 
 from __future__ import annotations
@@ -31,7 +31,11 @@ INSTRUCTION_SETS = {
     "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",  # NumPy's SIMD loops, read at import
     "OPENBLAS_CORETYPE": "Haswell",  # NumPy's and SciPy's OpenBLAS, read when the library loads
     "ATEN_CPU_CAPABILITY": "avx2",  # torch's vectorised operators
-    "MKL_CBWR": "AVX2",  # torch's MKL: one code path whatever the CPU's vendor (conditional reproducibility)
+    # torch's MKL: its conditional-reproducibility branch. COMPATIBLE (SSE2 without the approximate rcpps/rsqrtps)
+    # is the one branch MKL honours on a CPU not made by Intel; asked for AVX2 there, it falls back to its
+    # automatic choice (Intel's oneMKL developer guide), which gave the closed-loop agent other last bits on an
+    # AMD EPYC than on an Intel Xeon
+    "MKL_CBWR": "COMPATIBLE",
     "ONEDNN_MAX_CPU_ISA": "AVX2",  # torch's oneDNN convolutions
 }
 

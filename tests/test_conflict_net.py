@@ -126,3 +126,22 @@ def test_run_pretraining_writes_the_classifier(tmp_path):
     assert loaded.report["pretraining"]["seed"] == 5 and loaded.report["n_test"] == 12
     epoch = np.random.default_rng(0).standard_normal((32, 1200)) * 1e-5
     assert loaded.predict(epoch) == classifier.predict(epoch)
+
+
+def test_classification_takes_atens_convolutions_whatever_the_global_onednn_switch(trained, fake_set):
+    """oneDNN compiles its convolutions for the CPU it finds, so the classifier keeps it off (as in training):
+    its probabilities are those of ATen's own convolutions, and the caller's switch is left as it was."""
+    classifier, _ = trained
+    prepared = classifier.prepare(fake_set.X[:16])
+    assert torch.backends.mkldnn.is_available() and torch.backends.mkldnn.enabled  # torch's default
+    probabilities = classifier.classify(prepared)
+    assert torch.backends.mkldnn.enabled
+    with torch.no_grad():
+        with_onednn = torch.softmax(classifier.model(torch.from_numpy(prepared)), dim=1).numpy()
+        torch.backends.mkldnn.enabled = False
+        try:
+            reference = torch.softmax(classifier.model(torch.from_numpy(prepared)), dim=1).numpy()
+        finally:
+            torch.backends.mkldnn.enabled = True
+    np.testing.assert_array_equal(probabilities, reference)
+    assert not np.array_equal(with_onednn, reference)  # the switch matters on this CPU

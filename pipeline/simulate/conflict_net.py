@@ -225,8 +225,9 @@ class ConflictClassifier:
         return prepare_epochs(epochs, self.params) / self.channel_scale[:, np.newaxis]
 
     def classify(self, prepared: np.ndarray) -> np.ndarray:
-        """Class probabilities, shape (n_epochs, 3), of epochs from :meth:`prepare`."""
-        return torch.softmax(_logits(self.model, prepared), dim=1).numpy()
+        """Class probabilities, shape (n_epochs, 3), of epochs from :meth:`prepare` (computed as in training)."""
+        with deterministic_torch(self.params.n_threads):
+            return torch.softmax(_logits(self.model, prepared), dim=1).numpy()
 
     def predict_proba(self, epochs: np.ndarray) -> np.ndarray:
         """Class probabilities, shape (n_epochs, 3), of raw epochs (one or many)."""

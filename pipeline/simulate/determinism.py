@@ -14,15 +14,21 @@ def deterministic_torch(n_threads: int, seed: int | None = None) -> Iterator[Non
 
     Results of CPU kernels can depend on how work is split between threads;
     a fixed count (one, by default in this package) and deterministic
-    algorithms make weights and actions the same from run to run. With
+    algorithms make weights and actions the same from run to run. oneDNN is
+    off in the block: it compiles its convolution kernels for the CPU it runs
+    on, so every convolution is ATen's own (im2col and MKL's GEMM, which
+    :data:`pipeline.threads.INSTRUCTION_SETS` holds to the one code path MKL
+    keeps on every vendor's CPU). With
     ``seed``, the block draws from torch's global generator seeded with it
     (initial weights, dropout, shuffling), and the caller's generator state
     is restored afterwards, so nothing outside the block is affected.
     """
     previous_threads = torch.get_num_threads()
     previous_deterministic = torch.are_deterministic_algorithms_enabled()
+    previous_onednn = torch.backends.mkldnn.enabled
     torch.set_num_threads(n_threads)
     torch.use_deterministic_algorithms(True)
+    torch.backends.mkldnn.enabled = False
     try:
         with ExitStack() as stack:
             if seed is not None:
@@ -32,3 +38,4 @@ def deterministic_torch(n_threads: int, seed: int | None = None) -> Iterator[Non
     finally:
         torch.set_num_threads(previous_threads)
         torch.use_deterministic_algorithms(previous_deterministic)
+        torch.backends.mkldnn.enabled = previous_onednn
