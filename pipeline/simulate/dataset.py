@@ -30,6 +30,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, TypeVar
 
+import mne
 import numpy as np
 import pandas as pd
 import torch
@@ -46,6 +47,7 @@ from pipeline.simulate.agent import CCDDPGPolicy
 from pipeline.simulate.closed_loop import make_closed_loop_hook
 from pipeline.simulate.conflict_net import ConflictClassifier, load_conflict_net
 from pipeline.simulate.eeg import EEGTraits, simulate_recording, write_recording
+from pipeline.simulate.eeg.bids import single_precision_on_disk
 from pipeline.simulate.operator import OperatorTraits
 from pipeline.simulate.policy import OpenLoopPolicy
 from pipeline.simulate.presets import PRESETS, Preset, conflict_net_path
@@ -155,10 +157,21 @@ def _write_condition(result: ConditionResult, role: str, participant: str, root:
     paths = recording_paths(participant)[role]
     write_robot_log(root / paths["robot"], result.log)
     t_first, t_last = float(result.log.state["t"].iloc[0]), float(result.log.state["t"].iloc[-1])
-    raw, truth, sources = simulate_recording(
-        "task", duration_s=t_last - t_first + 2 * EEG_MARGIN_S, events=_condition_events(result),
-        traits=eeg_traits, rng=rng, corrupted=corrupted, t0_robot=t_first - EEG_MARGIN_S)
-    write_recording(raw, truth, sources, root, participant, _TASKS[role], role)
+    _write_eeg(simulate_recording("task", duration_s=t_last - t_first + 2 * EEG_MARGIN_S,
+                                  events=_condition_events(result), traits=eeg_traits, rng=rng, corrupted=corrupted,
+                                  t0_robot=t_first - EEG_MARGIN_S),
+               root, participant, role)
+
+
+def _write_eeg(simulated: tuple[mne.io.RawArray, dict, dict[str, np.ndarray]], root: Path, participant: str,
+               role: str) -> None:
+    """Write a recording from :func:`simulate_recording` into the dataset, by way of a copy on disk
+    (:func:`single_precision_on_disk`): the recording in memory is freed before mne-bids converts it."""
+    raw, truth, sources = simulated
+    del simulated
+    with single_precision_on_disk(raw, root) as staged:
+        del raw
+        write_recording(staged, truth, sources, root, participant, _TASKS[role], role)
 
 
 def _cap_faults(preset: Preset, rng: np.random.Generator) -> dict[str, dict[str, bool]]:
@@ -195,9 +208,9 @@ def _simulate_participant(participant: str, preset: Preset, root: Path, classifi
     eeg_traits = _eeg_traits(eeg_traits_rng, faults)
     clock = SESSION_CLOCK_START_S
     for role, kind in (("eyesopen", "eyesopen"), ("eyesclosed", "eyesclosed")):
-        raw, truth, sources = simulate_recording(kind, duration_s=preset.baseline_s, traits=eeg_traits,
-                                                 rng=rest_rng, t0_robot=clock)
-        write_recording(raw, truth, sources, root, participant, _TASKS[role], role)
+        _write_eeg(simulate_recording(kind, duration_s=preset.baseline_s, traits=eeg_traits, rng=rest_rng,
+                                      t0_robot=clock),
+                   root, participant, role)
         clock += preset.baseline_s + GAP_S
     metadata = {"participant": participant, "preset": preset.name}
     opened = simulate_condition(OpenLoopPolicy(open_rng), traits, duration_s=preset.openloop_s, rng=open_rng,

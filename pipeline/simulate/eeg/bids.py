@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import io
 import logging
+import tempfile
 import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from os import PathLike
 from pathlib import Path
 
@@ -49,6 +52,45 @@ def save_sources(path: str | PathLike, sources: dict[str, np.ndarray]) -> None:
             info = zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_DATE)
             info.compress_type = zipfile.ZIP_DEFLATED
             zf.writestr(info, buffer.getvalue(), compresslevel=1)
+
+
+#: Samples compared at once by :func:`single_precision_on_disk` (bounds its memory).
+_CHECK_BLOCK = 2**20
+
+
+@contextmanager
+def single_precision_on_disk(raw: mne.io.RawArray, folder: str | PathLike) -> Iterator[mne.io.BaseRaw]:
+    """The recording as a single-precision FIF in a temporary folder under ``folder``, read back unloaded.
+
+    Writing a recording that is in memory costs mne-bids four copies of its samples at once (its own copy
+    of the recording, the samples in V, in µV, as float32); from a recording on disk it loads them once.
+    The simulator's samples are float32 values (it computes in single precision), so a single-precision
+    FIF holds them exactly, and the BrainVision file written from it has the same bytes. The FIF keeps
+    positions in single precision, so the recording's montage is set again from ``raw``.
+
+    The caller drops its own reference to ``raw`` inside the block, so that the recording in memory is
+    freed before mne-bids loads the one on disk (this generator keeps none).
+
+    Raises
+    ------
+    ValueError
+        If a sample is not a float32 value (single precision would round it).
+    """
+    step = max(1, _CHECK_BLOCK // len(raw.ch_names))
+    for start in range(0, raw.n_times, step):
+        block = raw.get_data(start=start, stop=start + step)
+        if not np.array_equal(block, block.astype(np.float32)):
+            raise ValueError("the recording's samples are not float32 values; a single-precision copy would "
+                             "round them")
+    montage = raw.get_montage()
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".staged-") as tmp:
+        path = Path(tmp) / "recording_raw.fif"
+        raw.save(path, fmt="single", verbose="error")
+        del raw
+        staged = mne.io.read_raw_fif(path, preload=False, verbose="error")
+        staged.set_montage(montage, verbose="error")
+        yield staged
+        del staged
 
 
 def write_recording(raw: mne.io.BaseRaw, truth: dict, sources: dict[str, np.ndarray], bids_root: str | PathLike,
