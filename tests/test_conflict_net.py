@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -145,3 +147,14 @@ def test_classification_takes_atens_convolutions_whatever_the_global_onednn_swit
             torch.backends.mkldnn.enabled = True
     np.testing.assert_array_equal(probabilities, reference)
     assert not np.array_equal(with_onednn, reference)  # the switch matters on this CPU
+
+
+def test_the_weights_do_not_depend_on_the_number_of_training_threads(fake_set, trained):
+    """Training runs on a fixed number of threads (two); one thread gives the same bits, so neither the
+    machine's cores nor a change of that number moves the simulated datasets."""
+    classifier, _ = trained
+    assert FAST.n_threads == 2
+    one, _ = train_conflict_net(fake_set.X, fake_set.y, fake_set.groups, rng=np.random.default_rng(0),
+                                params=replace(FAST, n_threads=1))
+    for ours, theirs in zip(classifier.model.state_dict().values(), one.model.state_dict().values(), strict=True):
+        assert torch.equal(ours, theirs)
