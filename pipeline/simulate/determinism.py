@@ -13,7 +13,7 @@ def deterministic_torch(n_threads: int, seed: int | None = None) -> Iterator[Non
     """Run a block reproducibly, then restore torch's global settings.
 
     Results of CPU kernels can depend on how work is split between threads;
-    a fixed count (one, by default in this package) and deterministic
+    a fixed count (the caller's, never the machine's) and deterministic
     algorithms make weights and actions the same from run to run. oneDNN is
     off in the block: it compiles its convolution kernels for the CPU it runs
     on, so every convolution is ATen's own (im2col and MKL's GEMM, which

@@ -90,7 +90,6 @@ def single_precision_on_disk(raw: mne.io.RawArray, folder: str | PathLike) -> It
         staged = mne.io.read_raw_fif(path, preload=False, verbose="error")
         staged.set_montage(montage, verbose="error")
         yield staged
-        del staged
 
 
 def write_recording(raw: mne.io.BaseRaw, truth: dict, sources: dict[str, np.ndarray], bids_root: str | PathLike,
