@@ -12,9 +12,9 @@ cleaning every recording again:
   hard-linked copy of the run's derivatives with that one parameter changed, so Snakemake
   reruns only the stages it affects; the copy's ``group/validation.json`` gives the verdicts.
 
-Options of ASR, ICA and ADJUST clean every recording again (on the paper preset, 25–45 minutes
-per option on two cores, depending on the machine): they run only when named with
-``--cleaning``.
+Options of ASR, ICA and ADJUST clean every recording again (on the paper preset on two cores
+about as long as the run's own cleaning, or longer: ``ica.fit_data=before_asr`` took 50 minutes
+where the run's cleaning took 23): they run only when named with ``--cleaning``.
 
 Usage::
 
