@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
+import mne
 import numpy as np
 import pandas as pd
 import pytest
@@ -11,7 +13,7 @@ import pytest
 from pipeline.channels import CH_NAMES_32
 from pipeline.simulate.eeg import ConflictParams, EEGTraits, conflict_epoch, draw_eeg_traits, simulate_recording
 from pipeline.simulate.eeg.conflict import acc_pattern, conflict_response
-from pipeline.simulate.eeg.head import head_model
+from pipeline.simulate.eeg.head import CORTICAL_MAX_POLAR_DEG, head_model
 from pipeline.simulate.eeg.noise import one_over_f, spectral_noise
 
 
@@ -34,6 +36,36 @@ def test_head_model_places_the_cingulate_source_under_the_fronto_central_midline
     pattern = acc_pattern(EEGTraits())
     top = [CH_NAMES_32[i] for i in np.argsort(pattern)[::-1][:4]]
     assert "FCz" in top and set(top) <= {"FCz", "FC1", "FC2", "Fz", "Cz"}
+
+
+def _fsaverage_inner_skull_radius(head, directions):
+    """Distance from the head sphere's centre to fsaverage's inner skull along each unit direction (m)."""
+    folder = Path(mne.__file__).parent / "data" / "fsaverage"
+    surface = mne.read_bem_surfaces(folder / "fsaverage-inner_skull-bem.fif", verbose=False)[0]
+    head_from_mri = mne.transforms.invert_transform(mne.read_trans(folder / "fsaverage-trans.fif"))
+    vertices = mne.transforms.apply_trans(head_from_mri, surface["rr"]) - head.sphere["r0"]
+    radii = np.linalg.norm(vertices, axis=1)
+    near = (directions @ (vertices / radii[:, np.newaxis]).T) > np.cos(np.deg2rad(8.0))
+    return np.array([np.median(radii[row]) for row in near])
+
+
+def test_cortical_sources_reach_under_the_mastoids_and_stay_in_the_brain():
+    """The cortical cap reaches under TP9 and TP10, where fsaverage has brain, and its edge lies mostly in brain."""
+    head = head_model()
+    electrodes = head.electrodes - head.sphere["r0"]
+    electrodes /= np.linalg.norm(electrodes, axis=1, keepdims=True)
+    sources = head.cortical_pos - head.sphere["r0"]
+    shell_radius = float(np.linalg.norm(sources[0]))
+    under = dict(zip(head.ch_names, _fsaverage_inner_skull_radius(head, electrodes)))
+    assert min(under["TP9"], under["TP10"]) > shell_radius  # brain under the lowest electrodes
+    polar = np.rad2deg(np.arccos(electrodes[:, 2]))
+    assert polar.max() == pytest.approx(polar[head.ch_names.index("TP9")], abs=1.0)
+    assert np.rad2deg(np.arccos(sources[:, 2] / shell_radius)).max() > polar.max()  # the cortex reaches under them
+    azimuth = np.deg2rad(np.arange(0.0, 360.0, 5.0))
+    edge = np.deg2rad(CORTICAL_MAX_POLAR_DEG)
+    rim = np.column_stack([np.sin(edge) * np.cos(azimuth), np.sin(edge) * np.sin(azimuth),
+                           np.full_like(azimuth, np.cos(edge))])
+    assert (_fsaverage_inner_skull_radius(head, rim) > shell_radius).mean() >= 0.7  # not into the orbits or the neck
 
 
 def test_traits_draw_is_reproducible_and_distinct_bad_channels():

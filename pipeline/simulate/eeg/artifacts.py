@@ -63,8 +63,11 @@ class ArtifactParams:
     """Mains frequency, Hz."""
     line_harmonic_ratio: float = 0.15
     """Amplitude of the third harmonic relative to the fundamental."""
-    line_impedance_spread: float = 0.5
-    """Channel-to-channel spread of mains pickup (log-normal σ)."""
+    line_impedance_spread: float = 0.1
+    """Channel-to-channel spread of mains pickup (log-normal σ). The study's MOVE amplifier reads
+    active electrodes, whose pickup depends little on each contact's impedance: the active-electrode
+    recording at hand (``shared/data/real/test.bdf``, BioSemi) has a 50 Hz amplitude of 1.44–2.06 µV
+    over its 16 channels, a log-SD of 0.084."""
     poor_contact_line_gain: float = 8.0
     """Mains pickup of a participant's noisy (poor-contact) channel, relative to the median channel's.
     Pickup grows with an electrode's impedance, and a poor contact's is many times the others' (a

@@ -35,9 +35,13 @@ N_CORTICAL_SOURCES = 240
 #: Radius of the cortical source shell, as a fraction of the inner (brain) sphere.
 CORTICAL_RADIUS_FRACTION = 0.85
 
-#: Cortical sources lie within this polar angle (deg) from the sphere's vertical axis,
-#: i.e. down to the temporal lobes but not into the neck.
-CORTICAL_MAX_POLAR_DEG = 110.0
+#: Cortical sources lie within this polar angle (deg) from the sphere's vertical axis: down to
+#: the temporal lobes and the cerebellum, not into the orbits or the neck. Held against
+#: fsaverage's inner skull (MNE's ``fsaverage-inner_skull-bem.fif``): under the lowest electrodes,
+#: TP9 and TP10 at 117°, it lies as far from the centre as under Cz, so there is cortex beneath
+#: them; at 120° it still lies beyond the source shell in three quarters of the directions, as at
+#: 110°, and at 130° in only half (``tests/test_eeg_sim_units.py`` checks both).
+CORTICAL_MAX_POLAR_DEG = 120.0
 
 #: Eye centres relative to the nasion in head coordinates (m): lateral, posterior, inferior.
 EYE_OFFSET_M: tuple[float, float, float] = (0.032, -0.02, -0.02)
