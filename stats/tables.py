@@ -8,8 +8,10 @@ closed loop's ``/rl/trial`` rows of every participant) and
 
 from __future__ import annotations
 
+import os
 from collections.abc import Iterable, Mapping
 from os import PathLike
+from pathlib import Path
 
 import pandas as pd
 
@@ -71,7 +73,8 @@ def exclusions_table(manifest_exclusions: Mapping[str, str], records: Iterable[s
         ``beh/…_desc-behaviour_beh.json``), earlier stages first: a recording gets one row, from
         the first of its records that is not ``ok`` (what follows it is skipped for the same
         reason), in the ``eeg`` or, for its robot log's behaviour (a ``…_beh.json`` record), the
-        ``behaviour`` scope.
+        ``behaviour`` scope. A reason names the run's own files relative to the run's folder, so the
+        table reads the same wherever the run lies.
     no_robot_log : iterable of (participant, condition)
         Task recordings the manifest gives no robot log: a ``behaviour`` row each, status ``missing``.
 
@@ -96,8 +99,9 @@ def exclusions_table(manifest_exclusions: Mapping[str, str], records: Iterable[s
             continue
         listed.add((participant, condition, scope))
         problem = record["problem"]
+        run_folder = Path(path).resolve().parents[2]  # <run>/sub-XX/<datatype>/<record>
         rows.append({"participant": participant, "condition": condition, "scope": scope, "stage": problem["stage"],
-                     "status": problem["status"], "reason": problem["reason"]})
+                     "status": problem["status"], "reason": problem["reason"].replace(f"{run_folder}{os.sep}", "")})
     rows += [{"participant": participant, "condition": condition, "scope": "behaviour", "stage": "behaviour",
               "status": "missing", "reason": NO_ROBOT_LOG_REASON} for participant, condition in no_robot_log]
     return pd.DataFrame(rows, columns=list(EXCLUSION_COLUMNS))

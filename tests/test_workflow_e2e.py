@@ -95,8 +95,11 @@ def test_the_corrupted_participant_is_left_out_with_the_reason(quick_run):
     truth = manifest.root / "derivatives" / "simulation"
     corrupted = sorted({path.parent.name.removeprefix("sub-") for path in truth.glob("sub-*/*_truth.json")
                         if json.loads(path.read_text())["corrupted"]})
-    assert corrupted and sorted(set(exclusions["participant"])) == corrupted
-    assert exclusions["reason"].str.contains("corrupted recording").all()
+    screened = exclusions[exclusions["stage"] == "screen"]
+    assert corrupted and sorted(set(screened["participant"])) == corrupted
+    assert screened["reason"].str.contains("corrupted recording").all()
+    # a recording a later stage could not use (e.g. no epochs left in a third) is listed with its stage and why
+    assert exclusions[["stage", "reason"]].notna().all().all() and (exclusions["reason"].str.len() > 0).all()
     bandpower = pd.read_csv(out / "group" / "bandpower.tsv", sep="\t", dtype={"participant": str})
     assert not set(bandpower["participant"]) & set(corrupted)
     behaviour = pd.read_csv(out / "group" / "behaviour.tsv", sep="\t", dtype={"participant": str})

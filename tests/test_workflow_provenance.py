@@ -232,6 +232,18 @@ def test_exclusions_list_each_recording_once_with_its_stage_and_reason(tmp_path)
          "status": "missing", "reason": NO_ROBOT_LOG_REASON}]
 
 
+def test_exclusions_name_the_runs_files_relative_to_its_folder(tmp_path):
+    """A reason that names one of the run's files reads the same wherever the run lies (a stored reference)."""
+    folder = tmp_path / "sub-05" / "eeg"
+    folder.mkdir(parents=True)
+    epochs = folder / "sub-05_task-x_acq-openloop_desc-clean_epo.fif"
+    record = folder / "sub-05_task-x_acq-openloop_desc-psd_eeg.json"
+    record.write_text(json.dumps({"status": "failed", "problem": {"stage": "psd", "status": "failed",
+                                                                  "reason": f"{epochs}: no epochs in segment T1"}}))
+    table = exclusions_table({}, [record])
+    assert table["reason"].tolist() == ["sub-05/eeg/sub-05_task-x_acq-openloop_desc-clean_epo.fif: no epochs in segment T1"]
+
+
 def test_excluding_a_participant_plans_the_tables_that_list_exclusions(done):
     """The manifest's exclusions are params of the group rules that read them (not globals inside a job):
     editing one reruns the exclusions table and the statistics, nothing per recording."""
