@@ -131,9 +131,6 @@ def test_cleaning_is_scored_against_the_ground_truth(quick_run):
     assert len(scored) >= 8 and all("validation" in json.loads(path.read_text()) for path in scored)
 
 
-@pytest.mark.xfail(strict=True, reason="clean_channels' noise criterion (45-50 Hz counted as noise) also flags "
-                                       "the ordinary channel with the most mains pickup in some recordings: "
-                                       "6 of 6 planted found, 9 flagged (precision 0.67) on the quick preset")
 def test_bad_channels_are_found_without_false_alarms(quick_run):
     """Issue 6's precision bound on the study's bad-channel criteria."""
     _, _, _, manifest = quick_run
@@ -142,8 +139,8 @@ def test_bad_channels_are_found_without_false_alarms(quick_run):
 
 
 @pytest.mark.xfail(strict=True, reason="the simulator projects the cingulate source through MNE's default shells, "
-                                       "the fit uses DIPFIT's BESA shells: of 4 matched components, 3 land 7-11 mm "
-                                       "away in the atlas's anterior cingulate, one 12 mm away outside it")
+                                       "the fit uses DIPFIT's BESA shells: the 3 matched components land 12-17 mm "
+                                       "away, above the cingulate sulcus (BA 8, medial frontal gyrus)")
 def test_the_cingulate_component_is_localised_in_the_anterior_cingulate(quick_run):
     """Issue 8 on simulated data: where a kept component is the planted source, its dipole is within 15 mm
     of it and flagged in the anterior cingulate."""
