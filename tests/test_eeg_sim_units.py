@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from pipeline.channels import CH_NAMES_32
+from pipeline.dipoles import mni_to_head
 from pipeline.simulate.eeg import ConflictParams, EEGTraits, conflict_epoch, draw_eeg_traits, simulate_recording
 from pipeline.simulate.eeg.conflict import acc_pattern, conflict_response
 from pipeline.simulate.eeg.head import CORTICAL_MAX_POLAR_DEG, head_model
@@ -40,10 +41,9 @@ def test_head_model_places_the_cingulate_source_under_the_fronto_central_midline
 
 def _fsaverage_inner_skull_radius(head, directions):
     """Distance from the head sphere's centre to fsaverage's inner skull along each unit direction (m)."""
-    folder = Path(mne.__file__).parent / "data" / "fsaverage"
-    surface = mne.read_bem_surfaces(folder / "fsaverage-inner_skull-bem.fif", verbose=False)[0]
-    head_from_mri = mne.transforms.invert_transform(mne.read_trans(folder / "fsaverage-trans.fif"))
-    vertices = mne.transforms.apply_trans(head_from_mri, surface["rr"]) - head.sphere["r0"]
+    path = Path(mne.__file__).parent / "data" / "fsaverage" / "fsaverage-inner_skull-bem.fif"
+    surface = mne.read_bem_surfaces(path, verbose=False)[0]  # fsaverage's MRI frame, m
+    vertices = mni_to_head(surface["rr"] * 1e3) - head.sphere["r0"]
     radii = np.linalg.norm(vertices, axis=1)
     near = (directions @ (vertices / radii[:, np.newaxis]).T) > np.cos(np.deg2rad(8.0))
     return np.array([np.median(radii[row]) for row in near])
