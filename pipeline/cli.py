@@ -82,7 +82,14 @@ def _check_manifest(args: argparse.Namespace) -> int:
 
 
 def _run_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--manifest", default="data_manifest.yaml", help="the manifest (default: %(default)s)")
+    from pipeline.workflow import PRESET_MANIFESTS
+
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--manifest", default="data_manifest.yaml", help="the manifest (default: %(default)s)")
+    which.add_argument("--preset", choices=tuple(PRESET_MANIFESTS), default=None,
+                       help="a simulated study, by the manifest the project ships for it: "
+                            + ", ".join(f"{name} ({path.name})" for name, path in PRESET_MANIFESTS.items())
+                            + "; its dataset is simulated first where it is missing")
     parser.add_argument("--cores", type=int, default=2, help="cores Snakemake may use (default: %(default)s)")
     parser.add_argument("--derivatives", metavar="DIR", default=None,
                         help="the derivatives folder, replacing the manifest's; unlike the manifest's it may lie "
@@ -94,10 +101,11 @@ def _run_arguments(parser: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     """Exit status: Snakemake's; 1 when a recording failed (the report lists it); 128 + the signal's
     number when SIGINT or SIGTERM stopped the run (Snakemake stopped first)."""
-    from pipeline.workflow import Interrupted, run_workflow
+    from pipeline.workflow import PRESET_MANIFESTS, Interrupted, run_workflow
 
+    manifest = PRESET_MANIFESTS[args.preset] if args.preset else args.manifest
     try:
-        return run_workflow(args.manifest, cores=args.cores, extra=args.snakemake_args, derivatives=args.derivatives)
+        return run_workflow(manifest, cores=args.cores, extra=args.snakemake_args, derivatives=args.derivatives)
     except Interrupted as stop:
         print(f"neuroadapt run: {stop}", file=sys.stderr)
         return 128 + stop.signum

@@ -47,6 +47,9 @@ logger = logging.getLogger(__name__)
 
 #: The workflow at the root of the source tree.
 SNAKEFILE = Path(__file__).resolve().parents[1] / "Snakefile"
+#: The manifests the project ships beside the workflow for its simulated studies (``neuroadapt run --preset``):
+#: each simulates its dataset under the project's ``data/`` where it is missing.
+PRESET_MANIFESTS = {"quick": SNAKEFILE.parent / "data_manifest.yaml", "paper": SNAKEFILE.parent / "paper_manifest.yaml"}
 
 
 def recording_task(manifest: Manifest, participant: str, role: str) -> str:

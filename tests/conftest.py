@@ -1,5 +1,5 @@
-"""Shared fixtures: paths to the project and to the real recordings beside it, one quick-preset run and the
-mini preset's dataset and run."""
+"""Shared fixtures: paths to the project and to the real recordings beside it, the README's quick-preset run,
+and the mini preset's dataset and runs."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import json
 import shutil
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -24,6 +25,9 @@ single_threaded_numerics()
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 SNAKEFILE = PROJECT_ROOT / "Snakefile"
+#: The ``snakemake`` command the README's invocations start (the installed one beside this Python).
+SNAKEMAKE = [found] if (found := shutil.which("snakemake", path=str(Path(sys.executable).parent))) else [
+    sys.executable, "-m", "snakemake"]
 
 
 def _find_real_data() -> Path:
@@ -47,9 +51,10 @@ def real_data() -> Path:
 
 
 def snakemake(workdir: Path, manifest: Path, *args: str, timeout: float = 1800) -> subprocess.CompletedProcess:
-    """Run the project's Snakefile in ``workdir`` as ``neuroadapt run`` does."""
+    """Run the project's Snakefile in ``workdir`` as ``neuroadapt run`` does (without its lock)."""
     command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
-               "--cores", "2", "--keep-going", "--rerun-incomplete", "--config", f"manifest={manifest}", *args]
+               "--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy",
+               "--config", f"manifest={manifest}", *args]
     return subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
 
 
@@ -78,33 +83,76 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: order[item.module.__name__])
 
 
-@pytest.fixture(scope="session")
-def quick_run(tmp_path_factory, worker_id):
-    """The root manifest copied into an empty folder and run to the end, locally, once for all workers (the
-    end-to-end tests read it; none may change it).
+def fresh_clone(target: Path) -> Path:
+    """The files a fresh clone of this checkout holds (tracked, or new and not ignored), copied into ``target``."""
+    listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=PROJECT_ROOT,
+                            capture_output=True, check=True).stdout.decode().split("\0")
+    for name in filter(None, listed):
+        source = PROJECT_ROOT / name
+        if source.is_file():  # not deleted since the last commit
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target / name)
+    return target
 
-    The first worker to ask runs it in the folder its workers share, under a lock; the others wait for it
-    and read the same run. Its failure fails every test that asks.
-    """
+
+def readme_command(*args: str, cwd: Path, timeout: float) -> subprocess.CompletedProcess:
+    """``neuroadapt …`` exactly as the README writes it: the installed command, in ``cwd``, with the caller's
+    environment."""
+    script = shutil.which("neuroadapt", path=str(Path(sys.executable).parent)) or shutil.which("neuroadapt")
+    if script is None:
+        pytest.fail("the neuroadapt command is not installed (pip install -e .)")
+    try:
+        return subprocess.run([script, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired as timeout_expired:
+        return subprocess.CompletedProcess(timeout_expired.cmd, 1, "", f"it took over {timeout} s")
+
+
+def once_for_all_workers(tmp_path_factory, worker_id: str, name: str,
+                         make: Callable[[Path], subprocess.CompletedProcess]) -> tuple[Path, subprocess.CompletedProcess]:
+    """``make(folder)`` run once for all pytest-xdist workers, in a folder they share, under a lock: the first
+    worker to ask runs it, the others wait for it and read the same folder and result."""
     shared = tmp_path_factory.getbasetemp()
     if worker_id != "master":
         shared = shared.parent  # pytest-xdist: the run's folder, above each worker's own
-    workdir, record = shared / "quick", shared / "quick-run.json"
-    manifest = workdir / "data_manifest.yaml"
-    with FileLock(shared / "quick-run.lock"):
+    folder, record = shared / name, shared / f"{name}.json"
+    with FileLock(shared / f"{name}.lock"):
         if not record.exists():
-            workdir.mkdir()
-            shutil.copy(PROJECT_ROOT / "data_manifest.yaml", manifest)
-            try:
-                result = snakemake(workdir, manifest, timeout=3000)
-            except subprocess.TimeoutExpired as timeout:
-                result = subprocess.CompletedProcess(timeout.cmd, 1, "", f"the quick run took over {timeout.timeout} s")
+            folder.mkdir()
+            result = make(folder)
             record.write_text(json.dumps({"args": result.args, "returncode": result.returncode,
                                           "stdout": result.stdout, "stderr": result.stderr}))
-    result = subprocess.CompletedProcess(**json.loads(record.read_text()))
-    if result.returncode != 0:
-        pytest.fail(f"the workflow failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
+    return folder, subprocess.CompletedProcess(**json.loads(record.read_text()))
+
+
+@pytest.fixture(scope="session")
+def quick_run(tmp_path_factory, worker_id):
+    """The README's run command, ``neuroadapt run``, in a fresh clone, run to the end once for all workers
+    (the end-to-end tests read it; none may change it).
+
+    Its own scheduler (greedy) decides the order; it simulates the quick dataset first. Exit status 1 is what
+    the README documents when a recording failed; anything else fails every test that asks.
+    """
+    workdir, result = once_for_all_workers(tmp_path_factory, worker_id, "quick",
+                                           lambda folder: readme_command("run", cwd=fresh_clone(folder), timeout=3000))
+    if result.returncode not in (0, 1):
+        pytest.fail(f"neuroadapt run failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
+    manifest = workdir / "data_manifest.yaml"
     return workdir, manifest, result, load_manifest(manifest)
+
+
+@pytest.fixture(scope="session")
+def mini_from_nothing(tmp_path_factory, worker_id):
+    """One participant of the mini preset (``mini_study.ONE``), simulated by the workflow from nothing and run
+    to the end by ``neuroadapt run`` with its own (greedy) scheduler, once for all workers; the scheduler
+    and SLURM tests compare their runs with it. Returns the manifest and the result."""
+    def make(folder: Path) -> subprocess.CompletedProcess:
+        mini_study.to_simulate(folder, mini_study.ONE)
+        return readme_command("run", "--manifest", "m.yaml", cwd=folder, timeout=1500)
+
+    folder, result = once_for_all_workers(tmp_path_factory, worker_id, "mini-from-nothing", make)
+    if result.returncode != 0:
+        pytest.fail(f"neuroadapt run failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
+    return folder / "m.yaml", result
 
 
 @pytest.fixture(scope="session")

@@ -17,6 +17,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from pipeline.simulate.presets import PRESETS
+
 PRESET, SEED = "mini", 11
 ALL_ROLES = ("eyesopen", "openloop", "closedloop")
 #: One participant with all three recordings: the uninterrupted run the interrupted ones must equal.
@@ -50,21 +52,40 @@ def simulate(folder: Path) -> Path:
     return folder / "dataset"
 
 
+def _study_manifest(listed: dict, roles: dict[str, tuple[str, ...]], questionnaire: str) -> dict:
+    """A manifest of the dataset in ``dataset/`` listing ``{participant: roles}`` of ``listed``."""
+    # ASR corrects without rejecting: on the mini preset's one-minute sessions (a dozen approaches) the
+    # study's burst rejection can drop every epoch of a third (it takes the simulator's large conflict
+    # responses for bursts), and these tests are about faults, not about that.
+    return {"dataset": {"root": "dataset", "derivatives": "dataset/derivatives"},
+            "participants": [{"id": p, "recordings": {role: listed[p][role] for role in wanted}}
+                             for p, wanted in roles.items()],
+            "questionnaire": questionnaire,
+            "parameters": {"asr": {"burst_rejection": False, "window_criterion": None}}}
+
+
 def copy_study(dataset: Path, folder: Path, roles: dict[str, tuple[str, ...]]) -> Path:
     """A copy of the dataset in ``folder`` with a manifest ``m.yaml`` listing ``{participant: roles}``."""
     shutil.copytree(dataset, folder / "dataset", ignore=shutil.ignore_patterns("derivatives"))
     simulated = yaml.safe_load((dataset / "data_manifest.yaml").read_text())
     listed = {entry["id"]: entry["recordings"] for entry in simulated["participants"]}
-    # ASR corrects without rejecting: on the mini preset's one-minute sessions (a dozen approaches) the
-    # study's burst rejection can drop every epoch of a third (it takes the simulator's large conflict
-    # responses for bursts), and these tests are about faults, not about that.
-    manifest = {"dataset": {"root": "dataset", "derivatives": "dataset/derivatives"},
-                "participants": [{"id": p, "recordings": {role: listed[p][role] for role in wanted}}
-                                 for p, wanted in roles.items()],
-                "questionnaire": simulated["questionnaire"],
-                "parameters": {"asr": {"burst_rejection": False, "window_criterion": None}}}
+    manifest = _study_manifest(listed, roles, simulated["questionnaire"])
     (folder / "m.yaml").write_text(yaml.safe_dump(manifest, sort_keys=False))
     return folder
+
+
+def to_simulate(folder: Path, roles: dict[str, tuple[str, ...]]) -> Path:
+    """A manifest ``folder / "m.yaml"`` as :func:`copy_study` writes it, with a ``simulate:`` block instead of a
+    dataset: the workflow simulates the mini preset into ``folder / "dataset"`` first."""
+    from pipeline.simulate.dataset import dataset_manifest  # torch with it: not at every worker's collection
+
+    simulated = dataset_manifest(PRESETS[PRESET], SEED)
+    listed = {entry["id"]: entry["recordings"] for entry in simulated["participants"]}
+    manifest = {**_study_manifest(listed, roles, simulated["questionnaire"]),
+                "simulate": {"preset": PRESET, "seed": SEED}}
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "m.yaml").write_text(yaml.safe_dump(manifest, sort_keys=False))
+    return folder / "m.yaml"
 
 
 def outputs(folder: Path) -> Path:

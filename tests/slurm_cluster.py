@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import time
 from collections.abc import Iterator
@@ -67,38 +68,6 @@ def _config(state: Path, cpus: int, memory_mb: int, min_job_age: int) -> str:
     ])
 
 
-def copy_run(source: Path, target: Path, derivatives: Path, redo: str | None = None) -> None:
-    """Copy a workflow run's folder for another run from the same inputs.
-
-    Parameters
-    ----------
-    source, target : Path
-        The run's folder and where the copy goes.
-    derivatives : Path
-        The run's derivatives folder (under ``source``).
-    redo : str, optional
-        None leaves out everything the workflow wrote (the ``neuroadapt*`` folders of ``derivatives``), so
-        a run of the copy does all its work again. A recording's stem (``sub-01_task-…_acq-closedloop``)
-        keeps the derivative dataset except that recording's outputs and the group's (group tables,
-        figures, report), so a run of the copy redoes exactly those. Timestamps are kept, so the outputs
-        kept stay newer than their inputs; benchmark records and logs are always left out, so the copy's
-        are those of the jobs run on it.
-    """
-    dataset = derivatives / "neuroadapt"
-
-    def left_out(folder: str, names: list[str]) -> list[str]:
-        here = Path(folder)
-        if here == derivatives:
-            return [name for name in names if name.startswith("neuroadapt") and (redo is None or here / name != dataset)]
-        if redo is None or not here.is_relative_to(dataset):
-            return []
-        if here == dataset:
-            return [name for name in names if name in {"group", "figures", "report.html"}]
-        return [name for name in names if name.startswith(f"{redo}_")]
-
-    shutil.copytree(source, target, ignore=left_out)
-
-
 def _sbin(name: str) -> str:
     return shutil.which(name) or str(Path("/usr/sbin", name))
 
@@ -136,7 +105,8 @@ def single_node_cluster(state: Path, cpus: int = 2, memory_mb: int = 16000,
         (state / folder).mkdir(exist_ok=True)
     SLURM_CONF.parent.mkdir(parents=True, exist_ok=True)
     SLURM_CONF.write_text(_config(state, cpus, memory_mb, min_job_age))
-    started: list[str] = []
+    # Each daemon we start, by the PID file it writes: only those are stopped at the end, never by name.
+    started: list[Path] = []
     try:
         munge_run = Path("/run/munge")
         munge_run.mkdir(parents=True, exist_ok=True)
@@ -146,15 +116,27 @@ def single_node_cluster(state: Path, cpus: int = 2, memory_mb: int = 16000,
             shutil.chown("/etc/munge/munge.key", "munge", "munge")
         if subprocess.run(["munge", "-n"], capture_output=True).returncode != 0:
             subprocess.run(["runuser", "-u", "munge", "--", _sbin("munged")], check=True)
-            started.append("munged")
+            started.append(munge_run / "munged.pid")
         subprocess.run([_sbin("slurmctld")], check=True)
-        started.append("slurmctld")
+        started.append(state / "slurmctld.pid")
         subprocess.run([_sbin("slurmd")], check=True)
-        started.append("slurmd")
+        started.append(state / "slurmd.pid")
         _wait_until(_node_idle, 60, "node")
         yield
     finally:
         subprocess.run(["scancel", "--user", "root"], capture_output=True)
-        for name in reversed(started):
-            subprocess.run(["pkill", "-x", name], capture_output=True)
+        for pid_file in reversed(started):
+            _stop(pid_file)
         SLURM_CONF.unlink(missing_ok=True)
+
+
+def _stop(pid_file: Path) -> None:
+    """End the daemon whose PID ``pid_file`` holds, and wait (up to 30 s) until it is gone."""
+    try:
+        pid = int(pid_file.read_text().split()[0])
+        os.kill(pid, signal.SIGTERM)
+    except (OSError, ValueError, IndexError):
+        return  # it never wrote its PID, or it has ended
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and Path(f"/proc/{pid}").exists():
+        time.sleep(0.2)

@@ -1,8 +1,8 @@
-"""The whole workflow, end to end, on the quick preset: the actual Snakefile, as a user runs it.
+"""The whole workflow, end to end, on the quick preset: the README's run command, as a user runs it.
 
-One run (the session fixture ``quick_run`` of conftest.py) simulates the bundled quick dataset from the root
-manifest, takes every recording through the chain and the group stages to the
-report; the tests read what it wrote. The scores against the simulator's
+One run (the session fixture ``quick_run`` of conftest.py: ``neuroadapt run`` in a fresh clone) simulates the
+bundled quick dataset from the root manifest, takes every recording through the chain and the group stages to
+the report; the tests read what it wrote. The scores against the simulator's
 ground truth come from the workflow's own validation record and are checked
 here against the issues' acceptance.
 """
@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 from bids_names import derivative_problems
-from conftest import PROJECT_ROOT, snakemake
+from conftest import PROJECT_ROOT, SNAKEMAKE
 
 pytestmark = pytest.mark.slow
 
@@ -170,8 +170,21 @@ def test_the_results_match_the_stored_reference(quick_run):
     assert "group/bandpower.tsv" in result.stdout
 
 
-def test_rerun_does_nothing(quick_run):
-    workdir, manifest, _, _ = quick_run
-    result = snakemake(workdir, manifest, "-n")
-    assert result.returncode == 0
+def test_the_exit_status_says_whether_a_recording_failed(quick_run):
+    """The README: ``neuroadapt run`` exits 0, or 1 when a recording failed (listed in exclusions.tsv)."""
+    _, _, result, manifest = quick_run
+    exclusions = pd.read_csv(outputs(manifest) / "group" / "exclusions.tsv", sep="\t", dtype=str)
+    failed = exclusions[exclusions["status"] == "failed"]
+    assert result.returncode == (1 if len(failed) else 0), failed.to_string()
+    for row in failed.itertuples():
+        assert f"sub-{row.participant} {row.condition}, {row.stage}: " in result.stdout + result.stderr
+
+
+def test_the_readmes_snakemake_command_finds_nothing_to_do(quick_run):
+    """The README's other invocation, as it writes it, in the same folder: it plans what ``neuroadapt run``
+    made, so nothing."""
+    workdir, _, _, _ = quick_run
+    result = subprocess.run([*SNAKEMAKE, "--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy",
+                             "-n"], cwd=workdir, capture_output=True, text=True, timeout=300, check=False)
+    assert result.returncode == 0, result.stderr[-4000:]
     assert "Nothing to be done" in result.stdout + result.stderr

@@ -1,29 +1,24 @@
-"""The README's SLURM command, run on a real (single-node) SLURM.
+"""The README's SLURM command, run on a real (single-node) SLURM from a fresh clone with nothing simulated.
 
 A cluster of one node is started on this machine (``tests/slurm_cluster.py``:
-Debian's ``slurm-wlm`` and ``munge``, no accounting database). The mini
-preset's one-participant study, as its local uninterrupted run left it
-(``mini_completed``, shared with the fault tests), is copied with its
-derivatives except one closed-loop recording's outputs and the group's, and
-taken through ``snakemake --profile profiles/slurm --config manifest=…`` in the
-project folder, exactly as the README says (the profile's job groups included:
-a recording's import, screening and cleaning are one SLURM job). So every
-kind of job runs through SLURM (that recording's rules, every group rule)
-while the other recordings, which would only repeat them, are not redone.
-While it runs, one running job that cleans a recording is cancelled with
-``scancel``: the profile's retry must complete it. The group
-tables must equal the local run's, byte for byte, and no job may use more
-memory or time than the profile asks for it.
+Debian's ``slurm-wlm`` and ``munge``, no accounting database). In a fresh clone
+of the project, ``snakemake --profile profiles/slurm --config manifest=…``, exactly
+as the README writes it, takes the mini preset's one-participant study from
+nothing (a manifest with a ``simulate:`` block, ``mini_study.to_simulate``):
+the network's training, the simulation, every recording's chain (the profile's
+job groups included: a recording's import, screening and cleaning are one SLURM
+job) and the group stages. While it runs, one running job that cleans a
+recording is cancelled with ``scancel``: the profile's retry must complete it.
+The group tables must equal those of the local run of the same manifest
+(``mini_from_nothing``: ``neuroadapt run``), byte for byte, and no job may use
+more memory or time than the profile asks for it.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import re
-import shutil
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -31,10 +26,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import PROJECT_ROOT
-from slurm_cluster import copy_run, missing, single_node_cluster
+from conftest import PROJECT_ROOT, SNAKEMAKE, fresh_clone
+from mini_study import ONE, to_simulate
+from slurm_cluster import missing, single_node_cluster
 
 from pipeline.manifest import load_manifest
+from pipeline.simulate.presets import conflict_net_path
 
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(missing() is not None, reason=str(missing()))]
 
@@ -45,11 +42,6 @@ GROUP_TABLES = ("bandpower.tsv", "behaviour.tsv", "dipoles.tsv", "rl.tsv", "excl
 #: A submission in Snakemake's log: its job id (a group job's is a UUID), the SLURM job id, the log's folder
 #: (``rule_<rule>`` or ``group_<group>_<its rules>``, the first five and ``...``).
 SUBMITTED = re.compile(r"Job (\S+) has been submitted with SLURM jobid (\d+) \(log: .*/slurm_logs/((?:rule|group)_[\w.]+?)/")
-
-
-def _snakemake_command() -> list[str]:
-    found = shutil.which("snakemake", path=str(Path(sys.executable).parent))
-    return [found] if found else [sys.executable, "-m", "snakemake"]
 
 
 class _CancelOneCleanJob(threading.Thread):
@@ -74,14 +66,11 @@ class _CancelOneCleanJob(threading.Thread):
 
 
 @pytest.fixture(scope="module")
-def slurm_run(mini_completed, tmp_path_factory):
-    local = load_manifest(mini_completed / "m.yaml")
-    workdir = tmp_path_factory.mktemp("slurm")
-    redone = _a_cleaned_closed_loop(local)
-    copy_run(mini_completed / "dataset", workdir / "dataset", local.derivatives, redo=redone)
-    manifest = workdir / "m.yaml"
-    shutil.copy(local.path, manifest)
-    command = [*_snakemake_command(), "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
+def slurm_run(mini_from_nothing, tmp_path_factory):
+    local_manifest, _ = mini_from_nothing
+    clone = fresh_clone(tmp_path_factory.mktemp("clone"))
+    manifest = to_simulate(tmp_path_factory.mktemp("slurm"), ONE)
+    command = [*SNAKEMAKE, "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
     # The node offers twice the machine's cores, so one job's start-up (srun, Python, the workflow parsed
     # anew) overlaps another's computation: the run fits CI's time. Results do not depend on it (one BLAS
     # thread per job; the tables are compared byte for byte).
@@ -89,24 +78,25 @@ def slurm_run(mini_completed, tmp_path_factory):
         canceller = _CancelOneCleanJob()
         canceller.start()
         start = time.monotonic()
-        result = subprocess.run(command, cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=1500)
+        result = subprocess.run(command, cwd=clone, capture_output=True, text=True, timeout=1500)
         elapsed = time.monotonic() - start
         canceller.stop.set()
     log = result.stdout + result.stderr
     if result.returncode != 0:
         pytest.fail(f"the SLURM run failed:\n{log[-6000:]}")
-    return load_manifest(manifest), local, log, canceller.cancelled, elapsed, redone
+    return load_manifest(manifest), load_manifest(local_manifest), log, canceller.cancelled, elapsed
 
 
-def _a_cleaned_closed_loop(run) -> str:
-    """The stem of the first closed-loop recording the local run cleaned."""
-    records = sorted((run.derivatives / "neuroadapt").glob("sub-*/eeg/*_acq-closedloop_desc-clean_eeg.json"))
-    return next(record.name.removesuffix("_desc-clean_eeg.json") for record in records
-                if json.loads(record.read_text())["status"] == "ok")
+def _job_records(manifest) -> dict[str, Path]:
+    """Snakemake's benchmark record of every job of a run, by its path under its folder: the simulation's (beside
+    the dataset) and the workflow's."""
+    folders = (conflict_net_path(manifest.root, manifest.simulate.preset, manifest.simulate.seed).parent / "benchmarks",
+               manifest.derivatives / "neuroadapt-benchmarks")
+    return {str(path.relative_to(folder)): path for folder in folders for path in sorted(folder.rglob("*.tsv"))}
 
 
 def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm_run):
-    manifest, local, log, _, elapsed, redone = slurm_run
+    manifest, local, log, _, elapsed = slurm_run
     jobs = SUBMITTED.findall(log)
     folders = {folder for _, _, folder in jobs}
     # a recording's import and cleaning went as one job, its epochs and spectra as another, the group stages too
@@ -115,11 +105,9 @@ def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm
     assert any(folder.startswith("group_spectra_") and "epochs" in folder and "psd" in folder
                for folder in folders), folders
     assert "rule_behaviour" in folders and any(folder.startswith("group_group_") for folder in folders), folders
-    # What the local run did for that recording and for the group ran through SLURM, and nothing else.
-    ours = {path.relative_to(manifest.derivatives) for path in (manifest.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")}
-    theirs = {path.relative_to(local.derivatives) for path in (local.derivatives / "neuroadapt-benchmarks").rglob("*.tsv")
-              if path.stem == redone or not path.name.startswith("sub-")}
-    assert ours == theirs
+    assert {"rule_train_conflict_net", "rule_simulate"} <= folders, folders
+    # Every job the local run did ran through SLURM, and nothing else.
+    assert set(_job_records(manifest)) == set(_job_records(local)) and len(_job_records(manifest)) > 10
     out = manifest.derivatives / "neuroadapt"
     assert (out / "report.html").stat().st_size > 10_000
     for figure in ("fig4", "fig5", "fig6", "fig7", "fig8"):
@@ -128,7 +116,7 @@ def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm
 
 
 def test_group_tables_equal_the_local_runs_bytes(slurm_run):
-    manifest, local, _, _, _, _ = slurm_run
+    manifest, local, _, _, _ = slurm_run
     for table in GROUP_TABLES:
         ours = manifest.derivatives / "neuroadapt" / "group" / table
         theirs = local.derivatives / "neuroadapt" / "group" / table
@@ -136,7 +124,7 @@ def test_group_tables_equal_the_local_runs_bytes(slurm_run):
 
 
 def test_a_cancelled_job_is_retried_to_completion(slurm_run):
-    _, _, log, cancelled, _, _ = slurm_run
+    _, _, log, cancelled, _ = slurm_run
     assert cancelled is not None, "no clean job was seen running"
     jobs = SUBMITTED.findall(log)
     (snakemake_job,) = [job for job, slurm_job, _ in jobs if slurm_job == cancelled]
@@ -150,12 +138,12 @@ def test_a_cancelled_job_is_retried_to_completion(slurm_run):
 def test_no_job_exceeds_the_resources_the_profile_asks_for(slurm_run):
     """The profile's memory and run time per rule against Snakemake's benchmark record of each job (this
     cluster has no accounting database, so neither ``sacct`` nor ``seff`` can tell)."""
-    manifest, _, _, _, _, _ = slurm_run
+    manifest, _, _, _, _ = slurm_run
     profile = yaml.safe_load((PROFILE / "config.yaml").read_text())
-    records = sorted((manifest.derivatives / "neuroadapt-benchmarks").glob("*/*.tsv"))
+    records = _job_records(manifest)
     assert records
-    for record in records:
-        rule = record.parent.name
+    for name, record in records.items():
+        rule = name.split("/")[0].removesuffix(".tsv")  # <rule>/<job>.tsv, or <rule>.tsv beside the dataset
         asked = {**profile["default-resources"], **profile["set-resources"].get(rule, {})}
         used = pd.read_csv(record, sep="\t").iloc[-1]
         assert used["max_rss"] < asked["mem_mb"], (record, used["max_rss"], asked["mem_mb"])

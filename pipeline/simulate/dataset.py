@@ -227,12 +227,43 @@ def _simulate_participant(participant: str, preset: Preset, root: Path, classifi
     return {"openloop": opened.trials, "closedloop": closed.trials}
 
 
+#: The folders the workflow writes into a dataset (``pipeline.workflow``): its derivatives, their logs
+#: (one folder per rule) and benchmark records.
+WORKFLOW_FOLDERS = ("neuroadapt", "neuroadapt-logs", "neuroadapt-benchmarks")
+
+
+def _occupants(out: Path, files: list[Path]) -> str:
+    """Who wrote the files in the way of a simulation: an earlier simulation, the workflow's jobs, or other."""
+    manifest = out / "data_manifest.yaml"
+    header = manifest.read_text(encoding="utf-8", errors="replace").partition("\n")[0] if manifest.is_file() else ""
+    simulated = header.startswith("# Simulated by")
+    relative = [path.relative_to(out).parts for path in files]
+    workflow = [parts for parts in relative if set(parts[:-1]) & set(WORKFLOW_FOLDERS)]
+    rules = sorted({parts[parts.index("neuroadapt-logs") + 1] for parts in workflow if "neuroadapt-logs" in parts[:-2]})
+    found = [f"a dataset simulated earlier ({header.removeprefix('# Simulated by').strip(' .')})"] if simulated else []
+    if workflow:
+        found.append(f"{len(workflow)} of the workflow's outputs"
+                     + (f" (from its jobs: {', '.join(rules)})" if rules else ""))
+    others = [parts for parts in relative if parts not in workflow]
+    if others and not simulated:
+        found.append(f"{len(others)} other(s), e.g. {Path(*others[0])}")
+    return "; ".join(found)
+
+
 def _prepare_output(out: Path) -> Path:
-    """A fresh folder beside ``out`` to build the dataset in (``out`` may hold only empty folders)."""
+    """A fresh folder beside ``out`` to build the dataset in (``out`` may hold only empty folders).
+
+    Raises
+    ------
+    InputError
+        When ``out`` holds any file, saying who wrote them.
+    """
     if out.exists():
-        files = [p for p in out.rglob("*") if not p.is_dir()]
+        files = sorted(p for p in out.rglob("*") if not p.is_dir())
         if files:
-            raise InputError(out, f"already holds {len(files)} file(s); remove it or choose another folder")
+            raise InputError(out, f"already holds {len(files)} file(s): {_occupants(out, files)}. The simulator "
+                                  f"writes its dataset folder whole: remove the folder (rm -r {out}) and run "
+                                  "again, or simulate into another folder")
     out.parent.mkdir(parents=True, exist_ok=True)
     return Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
 
@@ -382,9 +413,9 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
     out = Path(out).resolve()
     n_jobs = min(effective_n_jobs(n_jobs), spec.n_participants)
     conflict_net = Path(conflict_net or conflict_net_path(out, preset, seed)).resolve()
-    classifier = train_or_load_conflict_net(conflict_net, spec, seed)
-    work = _prepare_output(out)
+    work = _prepare_output(out)  # before the network's training: a folder in the way is refused at once
     try:
+        classifier = train_or_load_conflict_net(conflict_net, spec, seed)
         root_sequence = np.random.SeedSequence(seed)
         demographics_sequence, corrupted_sequence, questionnaire_sequence, faults_sequence, *participant_sequences = (
             root_sequence.spawn(4 + spec.n_participants))

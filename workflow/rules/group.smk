@@ -175,6 +175,8 @@ rule report:
         figures=rules.figures.output,
         exclusions=rules.exclusions.output.table,
         validation=[group_output(MANIFEST, "group/validation.json")] if MANIFEST.simulate is not None else [],
+        # the one job not upstream otherwise: so every log the report collects is written before it
+        description=group_output(MANIFEST, "dataset_description.json"),
     output:
         html=group_output(MANIFEST, "report.html"),
     threads: MAX_THREADS
@@ -200,7 +202,17 @@ rule report:
                          n_jobs=threads)
 
 
+def source_description(wildcards):
+    """The source dataset's ``dataset_description.json``, which the derivatives' description cites: an input
+    where it exists or the simulator writes it. A simulated dataset is thus written whole before any job
+    writes into its folder, whatever order a scheduler picks (the simulator must find the folder empty)."""
+    path = MANIFEST.root / "dataset_description.json"
+    return [str(path)] if MANIFEST.simulate is not None or path.is_file() else []
+
+
 rule bids_description:
+    input:
+        source_description,
     output:
         description=group_output(MANIFEST, "dataset_description.json"),
         descriptions=group_output(MANIFEST, "descriptions.tsv"),

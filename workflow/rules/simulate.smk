@@ -2,9 +2,10 @@
 # The DeepConvNet is trained first on a simulated "earlier study" and cached beside
 # the dataset; the dataset's outputs are every input file the manifest lists, with
 # each recording's companion files (so the workflow simulates exactly when one is
-# missing, and the imports' inputs are the same before and after) and the ground-truth folder's
-# description. Their benchmark records stay outside the dataset, which the
-# simulate rule writes as a whole.
+# missing, and the imports' inputs are the same before and after), the dataset's and the
+# ground-truth folder's descriptions. Every other job reads one of them, so none writes into
+# the dataset's folder before the simulator has written it whole (it must find the folder
+# empty). The simulation's log and benchmark record stay outside the dataset.
 
 if MANIFEST.simulate is not None:
     from pipeline.simulate.presets import conflict_net_path
@@ -34,7 +35,8 @@ if MANIFEST.simulate is not None:
             net=CONFLICT_NET,
         output:
             list(dict.fromkeys([*(str(path) for path in MANIFEST.input_files()),
-                                *(path for files in EEG_FILES.values() for path in files)])),
+                                *(path for files in EEG_FILES.values() for path in files),
+                                str(MANIFEST.root / "dataset_description.json")])),
             truth=str(MANIFEST.root / "derivatives" / "simulation" / "dataset_description.json"),
         params:
             preset=MANIFEST.simulate.preset,
