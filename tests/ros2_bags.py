@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -29,8 +30,12 @@ def _stamp(ns: int) -> dict:
 def write_ros2_bag(path: Path, t: np.ndarray, q: np.ndarray, force: np.ndarray | None,
                    markers: list[tuple[float, str]], *, t0_ns: int = 1_700_000_000_123_456_789,
                    joint_topic: str = "/joint_states", wrench_topic: str = "/force_torque_sensor_broadcaster/wrench",
-                   marker_topic: str = "/markers", wrench_t: np.ndarray | None = None) -> Path:
-    """A bag of JointState (driver order), WrenchStamped and String messages; times are ``t0_ns`` + ``t`` (s)."""
+                   marker_topic: str = "/markers", wrench_t: np.ndarray | None = None,
+                   joint_names: Sequence[str] = DRIVER_ORDER) -> Path:
+    """A bag of JointState (driver order), WrenchStamped and String messages; times are ``t0_ns`` + ``t`` (s).
+
+    ``joint_names`` are the names the JointState messages give the joints of :data:`DRIVER_ORDER`.
+    """
     from mcap_ros2.writer import Writer
 
     with open(path, "wb") as stream:
@@ -42,7 +47,7 @@ def write_ros2_bag(path: Path, t: np.ndarray, q: np.ndarray, force: np.ndarray |
         for i, (ti, qi) in enumerate(zip(t, q)):
             ns = t0_ns + int(round(ti * 1e9))
             writer.write_message(joint_topic, joint_schema,
-                                 {"header": _stamp(ns), "name": list(DRIVER_ORDER),
+                                 {"header": _stamp(ns), "name": list(joint_names),
                                   "position": [float(qi[j]) for j in order], "velocity": [], "effort": []},
                                  log_time=ns + 2_000_000, publish_time=ns, sequence=i)
         if force is not None:

@@ -13,12 +13,15 @@ from pipeline.errors import InputError
 from pipeline.io.inspect import inspect_file
 from pipeline.io.robot import STATE_COLUMNS, read_robot_log
 from pipeline.io.robot_source import RobotSource
+from pipeline.io.ros2 import joint_prefix
 from pipeline.markers import MarkerMapping, MarkerRule
 from pipeline.parameters import Parameters, RobotLogParams
 from pipeline.simulate.kinematics import ArmModel, forward_kinematics, singularity_measure
-from ros2_bags import reach_angles, reach_trajectory, write_ros2_bag
+from ros2_bags import BASE_TO_FLANGE, DRIVER_ORDER, reach_angles, reach_trajectory, write_ros2_bag
 
 MARKERS = [(0.4, "trial_start"), (1.2, "S 11"), (1.9, "S 12"), (3.6, "trial_end")]
+#: Joints named joint_0 (the base) to joint_5 (the flange), published in the driver's order.
+NUMBERED = tuple(f"joint_{BASE_TO_FLANGE.index(name)}" for name in DRIVER_ORDER)
 
 
 def _force(t: np.ndarray) -> np.ndarray:
@@ -134,6 +137,8 @@ def test_inspect_describes_the_bags_topics(bag, capsys):
     topics = {row["topic"]: row for row in summary["topics"]}
     assert topics["/joint_states"]["type"] == "sensor_msgs/msg/JointState"
     assert topics["/joint_states"]["n_messages"] == 2000 and topics["/joint_states"]["rate_hz"] == pytest.approx(500)
+    assert topics["/joint_states"]["joints"] == list(DRIVER_ORDER)
+    assert summary["joints"] == list(BASE_TO_FLANGE) and summary["tf_prefix"] == "" and summary["problem"] is None
     assert topics["/force_torque_sensor_broadcaster/wrench"]["type"] == "geometry_msgs/msg/WrenchStamped"
     assert topics["/force_torque_sensor_broadcaster/wrench"]["rate_hz"] == pytest.approx(100)
     assert topics["/markers"] == {"topic": "/markers", "type": "std_msgs/msg/String", "encoding": "cdr",
@@ -143,6 +148,63 @@ def test_inspect_describes_the_bags_topics(bag, capsys):
     assert "/joint_states: sensor_msgs/msg/JointState, 2000 messages, 500 Hz" in out
     assert main(["inspect", "--json", str(path)]) == 0
     assert json.loads(capsys.readouterr().out)["topics"][1]["topic"] == "/joint_states"
+
+
+def test_inspect_lists_joints_it_cannot_match_and_the_setting_to_read_them(tmp_path, capsys):
+    t, q = reach_trajectory(duration_s=1.0, rate_hz=200.0)
+    path = write_ros2_bag(tmp_path / "bag.mcap", t, q, _force(t), [(0.5, "go")], joint_names=NUMBERED)
+    assert main(["inspect", str(path)]) == 0
+    out = " ".join(capsys.readouterr().out.split())  # unwrapped
+    assert ("/joint_states: sensor_msgs/msg/JointState, 200 messages, 200 Hz, joints joint_2, joint_1, joint_0, "
+            "joint_3, joint_4, joint_5") in out
+    assert "/markers: std_msgs/msg/String, 1 messages" in out
+    assert "set robot: {joints: [...]} in the manifest" in out
+    assert main(["inspect", "--json", str(path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert {row["topic"]: row.get("joints") for row in summary["topics"]} == {
+        "/force_torque_sensor_broadcaster/wrench": None, "/joint_states": list(NUMBERED), "/markers": None}
+    assert summary["joints"] is None and "set robot: {joints: [...]}" in summary["problem"]
+
+
+def test_joints_it_cannot_match_are_refused_with_the_setting_to_read_them(tmp_path):
+    t, q = reach_trajectory(duration_s=1.0, rate_hz=200.0)
+    path = write_ros2_bag(tmp_path / "bag.mcap", t, q, None, [], joint_names=NUMBERED)
+    with pytest.raises(InputError) as info:
+        read_robot_log(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: /joint_states: ")
+    assert "among ['joint_2', 'joint_1', 'joint_0', 'joint_3', 'joint_4', 'joint_5']" in message
+    assert ("set robot: {joints: [...]} in the manifest to six of these names, in the order base, shoulder, elbow, "
+            "wrist 1, wrist 2, wrist 3") in message
+    log = read_robot_log(path, source=RobotSource(joints=tuple(f"joint_{i}" for i in range(6))))
+    np.testing.assert_array_equal(log.state[["q1", "q2", "q3", "q4", "q5", "q6"]].to_numpy(), q)
+    # one joint behind another prefix: no common prefix of all six
+    mixed = [("ur5_" if name == "wrist_3_joint" else "ur10_") + name for name in DRIVER_ORDER]
+    path = write_ros2_bag(tmp_path / "mixed.mcap", t, q, None, [], joint_names=mixed)
+    with pytest.raises(InputError, match=r"mixed\.mcap: .*'ur5_wrist_3_joint'.*set robot: \{joints: \[\.\.\.\]\}"):
+        read_robot_log(path)
+
+
+def test_the_ur_drivers_tf_prefix_is_recognised(tmp_path, capsys):
+    t, q = reach_trajectory(duration_s=1.0, rate_hz=200.0)
+    plain = write_ros2_bag(tmp_path / "plain.mcap", t, q, _force(t), [(0.5, "go")])
+    prefixed = write_ros2_bag(tmp_path / "prefixed.mcap", t, q, _force(t), [(0.5, "go")],
+                              joint_names=[f"ur10_{name}" for name in DRIVER_ORDER])
+    expected, log = read_robot_log(plain), read_robot_log(prefixed)
+    pd.testing.assert_frame_equal(log.state, expected.state)
+    pd.testing.assert_frame_equal(log.markers, expected.markers)
+    assert log.metadata["tf_prefix"] == "ur10_" and log.metadata["joints"][0] == "ur10_shoulder_pan_joint"
+    assert main(["inspect", str(prefixed)]) == 0
+    assert "(the UR driver's names behind the tf_prefix 'ur10_')" in " ".join(capsys.readouterr().out.split())
+
+
+def test_only_one_common_prefix_of_all_the_joints_counts():
+    assert joint_prefix(DRIVER_ORDER, BASE_TO_FLANGE) == ""
+    assert joint_prefix([*(f"ur10_{name}" for name in DRIVER_ORDER), "gripper_joint"], BASE_TO_FLANGE) == "ur10_"
+    assert joint_prefix([*BASE_TO_FLANGE, *(f"ur10_{name}" for name in BASE_TO_FLANGE)], BASE_TO_FLANGE) == ""
+    two_arms = [f"{side}_{name}" for side in ("left", "right") for name in BASE_TO_FLANGE]
+    assert joint_prefix(two_arms, BASE_TO_FLANGE) is None
+    assert joint_prefix([f"ur10_{name}" for name in BASE_TO_FLANGE[1:]], BASE_TO_FLANGE) is None
 
 
 def test_behaviour_from_a_ros2_bag(bag, tmp_path):

@@ -10,7 +10,11 @@ so what it reports is what the pipeline will see:
   the reader made of it (the one read as EEG, the marker streams, the rest
   ignored);
 - a robot log: the state table's columns (sampled at the measured rate) and the
-  ``/markers`` topic; for a ROS 2 bag also its topics;
+  ``/markers`` topic; for a ROS 2 bag also its topics, the joint names of its
+  JointState topics and those read as q1…q6 (with their ``tf_prefix``, if any). A
+  bag the workflow's reader refuses (joints not the UR driver's names, say) is
+  still described, with the reader's message, which names the ``robot:`` setting
+  it needs;
 - the pipeline's derivatives: FIF raw files (``…_eeg.fif``) as recordings, FIF
   epochs (``…_epo.fif``/``-epo.fif``: counts per event label and per metadata
   level), an ICA (``…_ica.fif``), a JSON record (status, problem, its facts;
@@ -27,12 +31,15 @@ import json
 import os
 from collections import Counter
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from pipeline.errors import InputError
 from pipeline.io.xdf import BOUNDARY_LABELS
+
+if TYPE_CHECKING:
+    from pipeline.io.robot import RobotLog
 
 #: Keys of a recording's or robot log's summary, in order.
 SUMMARY_KEYS = ("format", "n_channels", "ch_names", "ch_types", "channel_types", "sfreq", "n_samples", "duration_s",
@@ -47,6 +54,9 @@ RECORD_DETAILS = ("provenance", "outputs", "parameters")
 
 #: A text column of a table (or of epochs' metadata) lists its levels up to this many.
 MAX_LEVELS = 12
+
+#: The ``format`` of a ROS 2 bag's summary.
+BAG_FORMAT = "ROS 2 bag (MCAP)"
 
 
 def _channels(ch_names: list[str], ch_types: list[str]) -> dict[str, Any]:
@@ -69,20 +79,32 @@ def _summary(fmt: str, ch_names: list[str], ch_types: list[str], sfreq: float, n
     }
 
 
-def _inspect_robot_log(path: Path) -> dict[str, Any]:
-    from pipeline.io.robot import read_robot_log
-    from pipeline.io.ros2 import is_ros2_mcap, ros2_topics
-
-    ros2 = path.name.lower().endswith(".mcap") and is_ros2_mcap(path)
-    log = read_robot_log(path)
+def _log_summary(fmt: str, log: RobotLog) -> dict[str, Any]:
     times = log.state["t"].to_numpy(float)
     sfreq = 1.0 / float(np.median(np.diff(times))) if len(times) > 1 else 0.0
-    fmt = "ROS 2 bag (MCAP)" if ros2 else "MCAP robot log" if path.name.lower().endswith(".mcap") else "robot log table"
     columns = list(log.state.columns)
-    summary = _summary(fmt, columns, ["state"] * len(columns), sfreq, len(times), log.markers["label"].tolist())
-    if ros2:
-        summary["topics"] = ros2_topics(path)
-    return summary
+    return _summary(fmt, columns, ["state"] * len(columns), sfreq, len(times), log.markers["label"].tolist())
+
+
+def _inspect_robot_log(path: Path) -> dict[str, Any]:
+    from pipeline.io.robot import read_robot_log
+
+    fmt = "MCAP robot log" if path.name.lower().endswith(".mcap") else "robot log table"
+    return _log_summary(fmt, read_robot_log(path))
+
+
+def _inspect_bag(path: Path) -> dict[str, Any]:
+    """A ROS 2 bag's topics, and its state as the workflow reads it or why it cannot."""
+    from pipeline.io.robot import read_robot_log
+    from pipeline.io.ros2 import ros2_topics
+
+    topics = ros2_topics(path)  # refuses a bag cut short or corrupt
+    try:
+        log = read_robot_log(path)
+    except InputError as err:  # readable, but not by the workflow as it stands: its message says what to set
+        return {"format": BAG_FORMAT, "topics": topics, "joints": None, "tf_prefix": None, "problem": err.problem}
+    return {**_log_summary(BAG_FORMAT, log), "topics": topics, "joints": log.metadata["joints"],
+            "tf_prefix": log.metadata["tf_prefix"], "problem": None}
 
 
 def _inspect_epochs(path: Path) -> dict[str, Any]:
@@ -210,8 +232,13 @@ def inspect_file(path: str | os.PathLike) -> dict[str, Any]:
         a robot log's columns), ``channel_types`` (``{type: count}``), ``sfreq`` (Hz),
         ``n_samples``, ``duration_s``, ``n_markers``, ``marker_labels`` (sorted, unique) and
         ``marker_counts`` (``{label: count}``); for XDF also ``streams``
-        (:func:`pipeline.io.xdf.describe_streams`), for a ROS 2 bag ``topics``
-        (:func:`pipeline.io.ros2.ros2_topics`). Epochs: ``format``, the channel keys,
+        (:func:`pipeline.io.xdf.describe_streams`). A ROS 2 bag adds ``topics``
+        (:func:`pipeline.io.ros2.ros2_topics`: a JointState topic's with its ``joints``),
+        ``joints`` (the names read as q1…q6), ``tf_prefix`` (the prefix they carry, ``""``
+        if none) and ``problem`` (None); a bag the workflow's reader refuses has only
+        ``format``, ``topics``, ``joints`` and ``tf_prefix`` (None) and ``problem``: the
+        reader's message (for joints it cannot match, the names and the ``robot.joints``
+        to set). Epochs: ``format``, the channel keys,
         ``sfreq``, ``n_epochs``, ``tmin_s``, ``tmax_s``, ``n_times``, ``event_counts``,
         ``metadata_columns``, ``metadata_counts`` (``{column: {level: count}}`` for text
         columns of at most :data:`MAX_LEVELS` levels), ``n_dropped``. ICA: ``format``,
@@ -230,6 +257,7 @@ def inspect_file(path: str | os.PathLike) -> dict[str, Any]:
     """
     from pipeline.io.eeg import read_raw, recording_format
     from pipeline.io.robot import TABLE_SUFFIXES
+    from pipeline.io.ros2 import is_ros2_mcap
 
     path = Path(path)
     name = path.name.lower()
@@ -241,6 +269,8 @@ def inspect_file(path: str | os.PathLike) -> dict[str, Any]:
         return _inspect_record(path)
     if name.endswith(TABLE_SUFFIXES) and path.is_file() and not _is_robot_table(path):
         return _inspect_table(path)
+    if name.endswith(".mcap") and is_ros2_mcap(path):
+        return _inspect_bag(path)
     if name.endswith((".mcap", *TABLE_SUFFIXES)):
         return _inspect_robot_log(path)
     fmt = recording_format(path)
@@ -284,8 +314,21 @@ def _recording_rows(summary: dict[str, Any]) -> list[tuple[str, str]]:
                         f"{s['n_channels']} channels at {s['nominal_srate']:g} Hz, {s['n_samples']} samples -> "
                         f"{'read as the EEG' if s['role'] == 'EEG' else s['role']}")
              for s in summary.get("streams", [])]
-    rows += [("topic", f"{topic['topic']}: {topic['type']}, {topic['n_messages']} messages, "
-                       f"{topic['rate_hz']:.4g} Hz") for topic in summary.get("topics", [])]
+    return rows
+
+
+def _bag_rows(summary: dict[str, Any]) -> list[tuple[str, str]]:
+    rows = _recording_rows(summary) if summary["problem"] is None else [("format", summary["format"])]
+    for topic in summary["topics"]:
+        joints = f", joints {', '.join(topic['joints'])}" if "joints" in topic else ""
+        rows.append(("topic", f"{topic['topic']}: {topic['type']}, {topic['n_messages']} messages, "
+                              f"{topic['rate_hz']:.4g} Hz{joints}"))
+    if summary["joints"] is not None:
+        prefix = summary["tf_prefix"]
+        rows.append(("joints", f"q1…q6 from {', '.join(summary['joints'])}"
+                               + (f" (the UR driver's names behind the tf_prefix {prefix!r})" if prefix else "")))
+    if summary["problem"] is not None:
+        rows.append(("problem", summary["problem"]))
     return rows
 
 
@@ -344,6 +387,7 @@ def format_summary(summary: dict[str, Any]) -> str:
     fmt = summary["format"]
     rows = (_epochs_rows(summary) if fmt == "FIF epochs" else _ica_rows(summary) if fmt == "FIF ICA"
             else _record_rows(summary) if fmt == "pipeline record"
+            else _bag_rows(summary) if fmt == BAG_FORMAT
             else _table_rows(summary) if fmt.startswith("table") else _recording_rows(summary))
     width = min(max(len(name) for name, _ in rows), 40)
     lines = []

@@ -4,7 +4,9 @@ A lab's bag holds, on the topics its ``robot:`` block names
 (:class:`pipeline.io.robot_source.RobotSource`):
 
 ``sensor_msgs/msg/JointState``
-    joint angles, matched to q1…q6 by name (any order, extra joints ignored); each
+    joint angles, matched to q1…q6 by name (any order, extra joints ignored): the names
+    ``robot.joints`` gives, or all of them behind one common prefix, such as the UR
+    driver's ``tf_prefix`` (``ur10_shoulder_pan_joint``…; :func:`joint_prefix`); each
     message's ``header.stamp`` is its time. Its joint ``velocity``/``effort`` are not
     read: the Cartesian velocity and acceleration the behaviour needs are derived from
     the positions;
@@ -18,13 +20,14 @@ All times count from the earliest of them, so the log's clock starts at 0; the E
 is aligned to it by the markers (:func:`pipeline.preprocess.epochs.align_markers`).
 σ, the wrist centre and its velocity and acceleration come from the joint angles
 (:func:`pipeline.io.robot_source.complete_state`). :func:`ros2_topics` lists a
-bag's topics for ``neuroadapt inspect``.
+bag's topics, and the joint names of its JointState topics, for ``neuroadapt inspect``.
 """
 
 from __future__ import annotations
 
 import logging
 import struct
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -68,9 +71,38 @@ def _stamp(header: Any) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
+def _is_type(schema_name: str, expected: str) -> bool:
+    return schema_name in (expected, expected.replace("/msg/", "/"))
+
+
 def _check_type(path: Path, topic: str, schema_name: str, expected: str) -> None:
-    if schema_name not in (expected, expected.replace("/msg/", "/")):
+    if not _is_type(schema_name, expected):
         raise InputError(path, f"topic {topic} carries {schema_name}, not {expected}")
+
+
+def joint_prefix(names: Sequence[str], joints: Sequence[str]) -> str | None:
+    """The prefix behind which ``names`` hold every one of ``joints``.
+
+    Parameters
+    ----------
+    names : sequence of str
+        A JointState message's joint names.
+    joints : sequence of str
+        The names wanted (``robot.joints``).
+
+    Returns
+    -------
+    str | None
+        ``""`` if ``names`` hold ``joints`` themselves; else the one prefix (such as the
+        UR driver's ``tf_prefix``, ``"ur10_"``) that all of ``joints`` carry in ``names``;
+        None if no prefix fits, or more than one (two arms in one message).
+    """
+    present = set(names)
+    if present.issuperset(joints):
+        return ""
+    prefixes = {name[:-len(joints[0])] for name in names if name.endswith(joints[0])}
+    fits = [prefix for prefix in prefixes if all(prefix + joint in present for joint in joints)]
+    return fits[0] if len(fits) == 1 else None
 
 
 def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams):
@@ -89,13 +121,15 @@ def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams)
     -------
     RobotLog
         ``state`` with :data:`pipeline.io.robot.STATE_COLUMNS`, ``markers``, no RL trials;
-        ``metadata`` says where it came from.
+        ``metadata`` says where it came from (``joints``: the names read as q1…q6,
+        ``tf_prefix``: the prefix they carry, ``""`` if none).
 
     Raises
     ------
     InputError
         Naming the file: cut short or corrupt, no joint states, a topic of another type, a
-        joint missing from the JointState names, too few samples for the derivative window.
+        joint missing from the JointState names (the message lists the names and the
+        ``robot.joints`` setting that maps them), too few samples for the derivative window.
     """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -107,6 +141,9 @@ def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams)
     joints: list[tuple[int, list[float]]] = []
     wrench: list[tuple[int, float, float, float]] = []
     markers: list[tuple[int, str]] = []
+    names: tuple[str, ...] = ()
+    prefix = ""
+    order: list[int] = []
     try:
         with open(path, "rb") as stream:
             reader = make_reader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
@@ -115,12 +152,19 @@ def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams)
                 name = schema.name if schema is not None else "(no schema)"
                 if channel.topic == source.joint_states:
                     _check_type(path, channel.topic, name, JOINT_STATE)
-                    by_name = dict(zip(decoded.name, decoded.position))
-                    absent = [joint for joint in source.joints if joint not in by_name]
-                    if absent:
-                        raise InputError(path, f"{channel.topic}: no joint {', '.join(absent)} among "
-                                               f"{list(decoded.name)} (robot.joints)")
-                    joints.append((_stamp(decoded.header), [by_name[joint] for joint in source.joints]))
+                    if tuple(decoded.name) != names:
+                        names = tuple(decoded.name)
+                        prefix = joint_prefix(names, source.joints)
+                        if prefix is None:
+                            absent = [joint for joint in source.joints if joint not in names]
+                            raise InputError(path, f"{channel.topic}: no joint {', '.join(absent)} among "
+                                                   f"{list(names)} (robot.joints), nor all of them behind "
+                                                   f"one common prefix (the UR driver's tf_prefix); to read "
+                                                   f"this bag, set robot: {{joints: [...]}} in the manifest "
+                                                   f"to six of these names, in the order base, shoulder, "
+                                                   f"elbow, wrist 1, wrist 2, wrist 3")
+                        order = [names.index(prefix + joint) for joint in source.joints]
+                    joints.append((_stamp(decoded.header), [decoded.position[i] for i in order]))
                 elif channel.topic == source.wrench:
                     _check_type(path, channel.topic, name, WRENCH_STAMPED)
                     force = decoded.wrench.force
@@ -157,14 +201,17 @@ def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams)
                               "label": pd.Series([label for _, label in markers], dtype="str")})
         table = table.sort_values("t", kind="stable").reset_index(drop=True)
     metadata = {"format": "ROS 2 bag", "arm": source.arm, "joint_states": source.joint_states,
+                "joints": [prefix + joint for joint in source.joints], "tf_prefix": prefix,
                 "wrench": source.wrench if len(w) else None, "markers": source.markers, "time_origin_ns": origin}
-    logger.info("read ROS 2 bag %s: %d joint states, %d wrenches, %d markers", path, len(joints), len(w),
-                len(table))
+    logger.info("read ROS 2 bag %s: %d joint states, %d wrenches, %d markers%s", path, len(joints), len(w),
+                len(table), f"; joints behind the prefix {prefix!r}" if prefix else "")
     return RobotLog(state=state, markers=table, metadata=metadata)
 
 
 def ros2_topics(path: str | Path) -> list[dict[str, Any]]:
     """Every topic of a bag: ``{topic, type, encoding, n_messages, rate_hz}`` (rate from the log times).
+
+    A JointState topic's entry also has ``joints``: the joint names of its first message.
 
     Raises
     ------
@@ -172,16 +219,22 @@ def ros2_topics(path: str | Path) -> list[dict[str, Any]]:
         If the bag is cut short or corrupt.
     """
     from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
 
     path = Path(path)
+    decoders = DecoderFactory()
     times: dict[int, list[int]] = {}
     channels: dict[int, tuple[str, str, str]] = {}
+    joints: dict[int, list[str]] = {}
     try:
         with open(path, "rb") as stream:
             for schema, channel, message in make_reader(stream, validate_crcs=True).iter_messages(
                     log_time_order=False):
-                channels[channel.id] = (channel.topic, schema.name if schema is not None else "",
-                                        channel.message_encoding)
+                kind = schema.name if schema is not None else ""
+                if _is_type(kind, JOINT_STATE) and channel.id not in joints:
+                    decoded = decoders.decoder_for(channel.message_encoding, schema)(message.data)
+                    joints[channel.id] = [str(name) for name in decoded.name]
+                channels[channel.id] = (channel.topic, kind, channel.message_encoding)
                 times.setdefault(channel.id, []).append(message.log_time)
     except _read_errors() as err:
         raise InputError(path, f"not a readable ROS 2 bag (cut short or corrupt): "
@@ -190,6 +243,9 @@ def ros2_topics(path: str | Path) -> list[dict[str, Any]]:
     for channel_id, (topic, kind, encoding) in sorted(channels.items(), key=lambda item: item[1][0]):
         stamps = np.sort(np.array(times[channel_id], dtype=np.int64))
         span = (stamps[-1] - stamps[0]) * 1e-9
-        topics.append({"topic": topic, "type": kind, "encoding": encoding, "n_messages": len(stamps),
-                       "rate_hz": float((len(stamps) - 1) / span) if span > 0 else 0.0})
+        row = {"topic": topic, "type": kind, "encoding": encoding, "n_messages": len(stamps),
+               "rate_hz": float((len(stamps) - 1) / span) if span > 0 else 0.0}
+        if channel_id in joints:
+            row["joints"] = joints[channel_id]
+        topics.append(row)
     return topics
