@@ -86,6 +86,13 @@ MARKERS = {(participant.id, recording.role): recording.markers
            for participant, recording in MANIFEST.recordings() if recording.markers is not None}
 #: How the robot logs are read (the manifest's `robot:` block).
 ROBOT_SOURCE = MANIFEST.robot
+#: What a job writing into a dataset the workflow simulates waits for (none for a lab's dataset): the
+#: simulation's outputs that are the dataset's descriptions. Every rule whose other inputs may be none (a
+#: manifest without closed loops, without task recordings) names it, so no scheduler can start that job
+#: before the simulator, which must find the folder empty, has written the dataset whole.
+SIMULATED = ([str(MANIFEST.root / "dataset_description.json"),
+              str(MANIFEST.root / "derivatives" / "simulation" / "dataset_description.json")]
+             if MANIFEST.simulate is not None else [])
 #: The ICA override entry of every recording that has one, by (participant, role).
 OVERRIDES = {(participant.id, recording.role): recording.ica_override
              for participant, recording in MANIFEST.recordings() if recording.ica_override is not None}

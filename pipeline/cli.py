@@ -82,7 +82,7 @@ def _check_manifest(args: argparse.Namespace) -> int:
 
 
 def _run_arguments(parser: argparse.ArgumentParser) -> None:
-    from pipeline.workflow import PRESET_MANIFESTS
+    from pipeline.simulate.presets import PRESET_MANIFESTS
 
     which = parser.add_mutually_exclusive_group()
     which.add_argument("--manifest", default="data_manifest.yaml", help="the manifest (default: %(default)s)")
@@ -101,7 +101,8 @@ def _run_arguments(parser: argparse.ArgumentParser) -> None:
 def _run(args: argparse.Namespace) -> int:
     """Exit status: Snakemake's; 1 when a recording failed (the report lists it); 128 + the signal's
     number when SIGINT or SIGTERM stopped the run (Snakemake stopped first)."""
-    from pipeline.workflow import PRESET_MANIFESTS, Interrupted, run_workflow
+    from pipeline.simulate.presets import PRESET_MANIFESTS
+    from pipeline.workflow import Interrupted, run_workflow
 
     manifest = PRESET_MANIFESTS[args.preset] if args.preset else args.manifest
     try:

@@ -11,6 +11,11 @@ from pipeline.errors import InputError
 _NAME_PATTERN = re.compile(r"sub-(?P<participant>[^_]+)_(?:.*_)?acq-(?P<condition>[^_]+)_")
 _TASK_PATTERN = re.compile(r"(?:^|_)task-(?P<task>[a-zA-Z0-9]+)(?=_)")
 
+#: The folders the workflow writes under a derivatives folder: the derivative dataset, and beside it
+#: Snakemake's log and benchmark record of every job, one folder per rule.
+WORKFLOW_FOLDERS: dict[str, str] = {"outputs": "neuroadapt", "log": "neuroadapt-logs",
+                                    "benchmark": "neuroadapt-benchmarks"}
+
 #: The BIDS task label of each recording role, where the recording's own file name has none (the
 #: simulator's labels: the baselines are resting state, the conditions the singularity task).
 DEFAULT_TASKS: dict[str, str] = {"eyesopen": "rest", "eyesclosed": "rest", "openloop": "singularity",

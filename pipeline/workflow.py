@@ -39,7 +39,7 @@ from pipeline.errors import InputError
 from pipeline.io.atomic import write_json
 from pipeline.io.eeg import bids_events_path
 from pipeline.manifest import Manifest, load_manifest
-from pipeline.naming import recording_entities, task_label
+from pipeline.naming import WORKFLOW_FOLDERS, recording_entities, task_label
 from pipeline.parameters import ParameterSlice
 from pipeline.preprocess.import_raw import sha256_file
 
@@ -47,9 +47,6 @@ logger = logging.getLogger(__name__)
 
 #: The workflow at the root of the source tree.
 SNAKEFILE = Path(__file__).resolve().parents[1] / "Snakefile"
-#: The manifests the project ships beside the workflow for its simulated studies (``neuroadapt run --preset``):
-#: each simulates its dataset under the project's ``data/`` where it is missing.
-PRESET_MANIFESTS = {"quick": SNAKEFILE.parent / "data_manifest.yaml", "paper": SNAKEFILE.parent / "paper_manifest.yaml"}
 
 
 def recording_task(manifest: Manifest, participant: str, role: str) -> str:
@@ -100,7 +97,7 @@ def group_output(manifest: Manifest, what: str) -> str:
 
 
 #: What Snakemake keeps of each job beside the derivative dataset: its benchmark record, its log.
-JOB_FILES = {"benchmark": ("neuroadapt-benchmarks", ".tsv"), "log": ("neuroadapt-logs", ".log")}
+JOB_FILES = {"benchmark": (WORKFLOW_FOLDERS["benchmark"], ".tsv"), "log": (WORKFLOW_FOLDERS["log"], ".log")}
 
 
 def job_output(manifest: Manifest, kind: str, rule: str, per_recording: bool = True) -> str:

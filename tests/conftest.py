@@ -28,6 +28,8 @@ SNAKEFILE = PROJECT_ROOT / "Snakefile"
 #: The ``snakemake`` command the README's invocations start (the installed one beside this Python).
 SNAKEMAKE = [found] if (found := shutil.which("snakemake", path=str(Path(sys.executable).parent))) else [
     sys.executable, "-m", "snakemake"]
+#: The README's other way to run the workflow, word for word (a test checks that the README still says it).
+README_SNAKEMAKE = ("--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy")
 
 
 def _find_real_data() -> Path:
@@ -50,20 +52,13 @@ def real_data() -> Path:
     return REAL_DATA
 
 
-def snakemake(workdir: Path, manifest: Path, *args: str, timeout: float = 1800) -> subprocess.CompletedProcess:
-    """Run the project's Snakefile in ``workdir`` as ``neuroadapt run`` does (without its lock)."""
-    command = [sys.executable, "-m", "snakemake", "--snakefile", str(SNAKEFILE), "--directory", str(workdir),
-               "--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy",
-               "--config", f"manifest={manifest}", *args]
-    return subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
-
-
 def pytest_collection_modifyitems(config, items):
     """Share the work of ``pytest -n`` (pytest-xdist, ``--dist loadgroup``) without repeating any of it.
 
     Each test module runs on one worker, so its module fixtures are made once, and the modules that use
     the mini dataset (:func:`mini_dataset`, :func:`mini_completed`) run on one worker, so it is
-    simulated and run once. The quick run is shared between workers (:func:`quick_run`): the module with the most
+    simulated and run once. The quick run and the mini preset's run from nothing are shared between workers
+    (:func:`once_for_all_workers`): for the quick run (:func:`quick_run`), the module with the most
     tests of it is put first and the other modules reading it last, so that no worker waits for it while
     there is other work. (pytest-xdist's default ``--loadscope-reorder`` then queues the groups by their
     number of tests, so this order only decides among groups of equal size.)
@@ -84,7 +79,9 @@ def pytest_collection_modifyitems(config, items):
 
 
 def fresh_clone(target: Path) -> Path:
-    """The files a fresh clone of this checkout holds (tracked, or new and not ignored), copied into ``target``."""
+    """The files a fresh clone of this checkout's work holds (tracked, or new and not ignored), copied into
+    ``target``: the README's folder, with nothing generated. (``neuroadapt`` runs the installed package and the
+    Snakefile beside it; ``snakemake`` in the copy runs the copy's Snakefile and package.)"""
     listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=PROJECT_ROOT,
                             capture_output=True, check=True).stdout.decode().split("\0")
     for name in filter(None, listed):
@@ -95,22 +92,38 @@ def fresh_clone(target: Path) -> Path:
     return target
 
 
+#: The exit status :func:`readme_command` gives a command that did not end in time (as ``timeout`` does).
+TIMED_OUT = 124
+
+
 def readme_command(*args: str, cwd: Path, timeout: float) -> subprocess.CompletedProcess:
-    """``neuroadapt …`` exactly as the README writes it: the installed command, in ``cwd``, with the caller's
-    environment."""
-    script = shutil.which("neuroadapt", path=str(Path(sys.executable).parent)) or shutil.which("neuroadapt")
+    """``neuroadapt …`` exactly as the README writes it: the command installed beside this Python, in ``cwd``,
+    with the caller's environment. One that does not end within ``timeout`` s is stopped as a user would
+    (SIGTERM, which ``neuroadapt run`` hands on to Snakemake) and gets :data:`TIMED_OUT`."""
+    script = shutil.which("neuroadapt", path=str(Path(sys.executable).parent))
     if script is None:
-        pytest.fail("the neuroadapt command is not installed (pip install -e .)")
-    try:
-        return subprocess.run([script, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, check=False)
-    except subprocess.TimeoutExpired as timeout_expired:
-        return subprocess.CompletedProcess(timeout_expired.cmd, 1, "", f"it took over {timeout} s")
+        pytest.fail("the neuroadapt command is not installed beside this Python (pip install -e .)")
+    with subprocess.Popen([script, *args], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as process:
+        try:
+            stdout, stderr = process.communicate(timeout=timeout)
+            status = process.returncode
+        except subprocess.TimeoutExpired:
+            process.terminate()
+            try:
+                stdout, stderr = process.communicate(timeout=300)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                stdout, stderr = process.communicate()
+            stderr += f"\n(the command did not end within {timeout:g} s and was stopped)"
+            status = TIMED_OUT
+    return subprocess.CompletedProcess(process.args, status, stdout, stderr)
 
 
 def once_for_all_workers(tmp_path_factory, worker_id: str, name: str,
                          make: Callable[[Path], subprocess.CompletedProcess]) -> tuple[Path, subprocess.CompletedProcess]:
     """``make(folder)`` run once for all pytest-xdist workers, in a folder they share, under a lock: the first
-    worker to ask runs it, the others wait for it and read the same folder and result."""
+    worker to ask runs it, the others wait for it and read the same folder and result (or its error)."""
     shared = tmp_path_factory.getbasetemp()
     if worker_id != "master":
         shared = shared.parent  # pytest-xdist: the run's folder, above each worker's own
@@ -118,26 +131,37 @@ def once_for_all_workers(tmp_path_factory, worker_id: str, name: str,
     with FileLock(shared / f"{name}.lock"):
         if not record.exists():
             folder.mkdir()
-            result = make(folder)
-            record.write_text(json.dumps({"args": result.args, "returncode": result.returncode,
-                                          "stdout": result.stdout, "stderr": result.stderr}))
+            try:
+                result = make(folder)
+            except BaseException as error:  # pytest.fail included: the other workers must see why
+                result = subprocess.CompletedProcess([name], 1, "", f"{type(error).__name__}: {error}")
+                raise
+            finally:
+                record.write_text(json.dumps({"args": result.args, "returncode": result.returncode,
+                                              "stdout": result.stdout, "stderr": result.stderr}))
     return folder, subprocess.CompletedProcess(**json.loads(record.read_text()))
+
+
+def _failed(result: subprocess.CompletedProcess, what: str) -> str:
+    return f"{what} ended with status {result.returncode}:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}"
 
 
 @pytest.fixture(scope="session")
 def quick_run(tmp_path_factory, worker_id):
-    """The README's run command, ``neuroadapt run``, in a fresh clone, run to the end once for all workers
-    (the end-to-end tests read it; none may change it).
+    """The README's run command, ``neuroadapt run``, in a fresh clone (:func:`fresh_clone`), run to the end
+    once for all workers (the end-to-end tests read it; none may change it).
 
-    Its own scheduler (greedy) decides the order; it simulates the quick dataset first. Exit status 1 is what
-    the README documents when a recording failed; anything else fails every test that asks.
+    Its own scheduler (greedy) decides the order; it simulates the quick dataset first. It must end as the
+    README documents: 0, or 1 with the report written when a recording failed.
     """
     workdir, result = once_for_all_workers(tmp_path_factory, worker_id, "quick",
                                            lambda folder: readme_command("run", cwd=fresh_clone(folder), timeout=3000))
-    if result.returncode not in (0, 1):
-        pytest.fail(f"neuroadapt run failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
-    manifest = workdir / "data_manifest.yaml"
-    return workdir, manifest, result, load_manifest(manifest)
+    manifest = load_manifest(workdir / "data_manifest.yaml")
+    documented = result.returncode == 0 or (result.returncode == 1 and "recording(s) failed" in result.stdout + result.stderr
+                                            and (manifest.derivatives / "neuroadapt" / "report.html").is_file())
+    if not documented:
+        pytest.fail(_failed(result, "neuroadapt run"))
+    return workdir, workdir / "data_manifest.yaml", result, manifest
 
 
 @pytest.fixture(scope="session")
@@ -151,7 +175,7 @@ def mini_from_nothing(tmp_path_factory, worker_id):
 
     folder, result = once_for_all_workers(tmp_path_factory, worker_id, "mini-from-nothing", make)
     if result.returncode != 0:
-        pytest.fail(f"neuroadapt run failed:\n{result.stdout[-4000:]}\n{result.stderr[-8000:]}")
+        pytest.fail(_failed(result, "neuroadapt run"))
     return folder / "m.yaml", result
 
 
@@ -164,7 +188,7 @@ def mini_dataset(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def mini_completed(mini_dataset, tmp_path_factory) -> Path:
     """One participant's three recordings of the mini preset, run to the end without interruption (the
-    interrupted runs and the SLURM run are compared with it; no test may change it)."""
+    interrupted runs are compared with it; no test may change it)."""
     folder = mini_study.copy_study(mini_dataset, tmp_path_factory.mktemp("completed"), mini_study.ONE)
     status, output = mini_study.run(folder)
     assert status == 0, output[-4000:]

@@ -1,9 +1,10 @@
 """Test helper: the mini simulated preset as a lab's study, run with ``neuroadapt run``.
 
-The workflow's fault, interrupt and SLURM tests share one simulation of the mini
+The workflow's fault and interrupt tests share one simulation of the mini
 preset and one uninterrupted run of one participant (the session fixtures
 ``mini_dataset`` and ``mini_completed`` of ``conftest.py``); each test works on
-its own copy.
+its own copy. The scheduler and SLURM tests start instead from a manifest whose
+``simulate:`` block has the workflow simulate the dataset (:func:`to_simulate`).
 """
 
 from __future__ import annotations

@@ -31,10 +31,12 @@ def write_ros2_bag(path: Path, t: np.ndarray, q: np.ndarray, force: np.ndarray |
                    markers: list[tuple[float, str]], *, t0_ns: int = 1_700_000_000_123_456_789,
                    joint_topic: str = "/joint_states", wrench_topic: str = "/force_torque_sensor_broadcaster/wrench",
                    marker_topic: str = "/markers", wrench_t: np.ndarray | None = None,
-                   joint_names: Sequence[str] = DRIVER_ORDER) -> Path:
+                   joint_names: Sequence[str] = DRIVER_ORDER, interleaved: Sequence[str] = ()) -> Path:
     """A bag of JointState (driver order), WrenchStamped and String messages; times are ``t0_ns`` + ``t`` (s).
 
-    ``joint_names`` are the names the JointState messages give the joints of :data:`DRIVER_ORDER`.
+    ``joint_names`` are the names the JointState messages give the joints of :data:`DRIVER_ORDER`;
+    ``interleaved`` names, if any, those of another publisher's JointState message on the same topic after
+    each of the arm's (a gripper's, say; all positions 0).
     """
     from mcap_ros2.writer import Writer
 
@@ -50,6 +52,11 @@ def write_ros2_bag(path: Path, t: np.ndarray, q: np.ndarray, force: np.ndarray |
                                  {"header": _stamp(ns), "name": list(joint_names),
                                   "position": [float(qi[j]) for j in order], "velocity": [], "effort": []},
                                  log_time=ns + 2_000_000, publish_time=ns, sequence=i)
+            if interleaved:
+                writer.write_message(joint_topic, joint_schema,
+                                     {"header": _stamp(ns + 1_000_000), "name": list(interleaved),
+                                      "position": [0.0] * len(interleaved), "velocity": [], "effort": []},
+                                     log_time=ns + 3_000_000, publish_time=ns + 1_000_000, sequence=i)
         if force is not None:
             times = t if wrench_t is None else wrench_t
             for i, (ti, fi) in enumerate(zip(times, force)):

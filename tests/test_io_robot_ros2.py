@@ -207,6 +207,26 @@ def test_only_one_common_prefix_of_all_the_joints_counts():
     assert joint_prefix([f"ur10_{name}" for name in BASE_TO_FLANGE[1:]], BASE_TO_FLANGE) is None
 
 
+def test_another_publishers_joint_states_are_left_out_and_two_arms_refused(tmp_path, caplog):
+    """A gripper's JointState messages between the arm's are left out (with a warning); two arms, in one
+    message or in messages of their own, are refused with the setting to choose one."""
+    t, q = reach_trajectory(duration_s=1.0, rate_hz=200.0)
+    plain = read_robot_log(write_ros2_bag(tmp_path / "plain.mcap", t, q, _force(t), [(0.5, "go")]))
+    with_gripper = write_ros2_bag(tmp_path / "gripper.mcap", t, q, _force(t), [(0.5, "go")],
+                                  interleaved=["finger_joint"])
+    log = read_robot_log(with_gripper)
+    pd.testing.assert_frame_equal(log.state, plain.state)
+    assert "200 of 400 sensor_msgs/msg/JointState messages on /joint_states do not hold the arm's joints" in caplog.text
+    left, right = ([f"{side}_{name}" for name in DRIVER_ORDER] for side in ("left", "right"))
+    one_message = write_ros2_bag(tmp_path / "both.mcap", t, q, None, [], joint_names=[*left, *right])
+    with pytest.raises(InputError, match=r"the joints behind 2 prefixes \('left_', 'right_'\).*more than one arm; "
+                                         r"to read this bag, set robot: \{joints"):
+        read_robot_log(one_message)
+    alternating = write_ros2_bag(tmp_path / "alternating.mcap", t, q, None, [], joint_names=left, interleaved=right)
+    with pytest.raises(InputError, match=r"behind different prefixes \('left_', 'right_'\): more than one arm"):
+        read_robot_log(alternating)
+
+
 def test_behaviour_from_a_ros2_bag(bag, tmp_path):
     from pipeline.behaviour import run_behaviour
 

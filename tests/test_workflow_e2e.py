@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 from bids_names import derivative_problems
-from conftest import PROJECT_ROOT, SNAKEMAKE
+from conftest import PROJECT_ROOT, README_SNAKEMAKE, SNAKEMAKE
 
 pytestmark = pytest.mark.slow
 
@@ -184,7 +184,7 @@ def test_the_readmes_snakemake_command_finds_nothing_to_do(quick_run):
     """The README's other invocation, as it writes it, in the same folder: it plans what ``neuroadapt run``
     made, so nothing."""
     workdir, _, _, _ = quick_run
-    result = subprocess.run([*SNAKEMAKE, "--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy",
-                             "-n"], cwd=workdir, capture_output=True, text=True, timeout=300, check=False)
+    result = subprocess.run([*SNAKEMAKE, *README_SNAKEMAKE, "-n"], cwd=workdir, capture_output=True, text=True,
+                            timeout=300, check=False)
     assert result.returncode == 0, result.stderr[-4000:]
     assert "Nothing to be done" in result.stdout + result.stderr

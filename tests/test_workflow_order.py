@@ -13,19 +13,22 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import PROJECT_ROOT, SNAKEMAKE, fresh_clone, readme_command
+import yaml
+from conftest import PROJECT_ROOT, README_SNAKEMAKE, SNAKEMAKE, fresh_clone, readme_command
+from mini_study import ONE, SEED, to_simulate
 
-import mini_study
-from pipeline.simulate.dataset import simulate_dataset
+from pipeline.errors import InputError
+from pipeline.simulate.dataset import dataset_manifest, simulate_dataset
+from pipeline.simulate.presets import PRESETS
 
 #: The jobs that make a simulated dataset; every other job writes into its folder.
 SIMULATING = {"train_conflict_net", "simulate"}
 
 
-def _job_graph(workdir: Path) -> tuple[dict[str, str], set[tuple[str, str]]]:
+def _job_graph(workdir: Path, *args: str) -> tuple[dict[str, str], set[tuple[str, str]]]:
     """The jobs Snakemake plans in ``workdir`` (its rule, by node) and their edges (from, to)."""
-    result = subprocess.run([*SNAKEMAKE, "--cores", "2", "--dag"], cwd=workdir, capture_output=True, text=True,
-                            timeout=300, check=False)
+    result = subprocess.run([*SNAKEMAKE, "--cores", "2", "--dag", *args], cwd=workdir, capture_output=True,
+                            text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr[-4000:]
     rules = dict(re.findall(r'^\s*(\d+)\[label = "(\w+)', result.stdout, flags=re.M))
     edges = set(re.findall(r"^\s*(\d+) -> (\d+)", result.stdout, flags=re.M))
@@ -40,13 +43,18 @@ def _ancestors(node: str, edges: set[tuple[str, str]]) -> set[str]:
     return found
 
 
-def test_every_job_waits_for_the_simulated_dataset(tmp_path):
-    """In a fresh clone, every job but the simulation's own comes after the simulation: no order a
-    scheduler may pick writes into the dataset's folder before the simulator has written it whole."""
-    rules, edges = _job_graph(fresh_clone(tmp_path))
+@pytest.mark.parametrize("study", [None, {"01": ("eyesopen", "openloop")}, {"01": ("eyesopen",), "02": ("eyesclosed",)}],
+                         ids=["default manifest", "no closed loop", "no task recording"])
+def test_every_job_waits_for_the_simulated_dataset(tmp_path, study):
+    """Every job but the simulation's own comes after the simulation, in a fresh clone's default manifest and
+    in manifests that leave some group rules without other inputs: no order a scheduler may pick writes into
+    the dataset's folder before the simulator has written it whole."""
+    clone = fresh_clone(tmp_path / "clone")
+    manifest = [] if study is None else ["--config", f"manifest={to_simulate(tmp_path / 'study', study)}"]
+    rules, edges = _job_graph(clone, *manifest)
     (simulate,) = [node for node, rule in rules.items() if rule == "simulate"]
     early = sorted(rule for node, rule in rules.items() if rule not in SIMULATING and simulate not in _ancestors(node, edges))
-    assert len(rules) > 50 and early == []
+    assert len(rules) > 5 and early == []
 
 
 def _planned(result: subprocess.CompletedProcess) -> list[str]:
@@ -56,12 +64,18 @@ def _planned(result: subprocess.CompletedProcess) -> list[str]:
     return sorted(line.split()[0] + " " + line.split()[1] for line in table.splitlines()[3:] if line.strip())
 
 
+def test_the_readme_writes_the_commands_these_tests_run():
+    readme = (PROJECT_ROOT / "README.md").read_text()
+    assert "```bash\nneuroadapt run\n```" in readme and "```bash\nneuroadapt run --preset paper\n```" in readme
+    assert f"`snakemake {' '.join(README_SNAKEMAKE)}` in this folder" in readme
+    assert "\nsnakemake --profile profiles/slurm --config manifest=" in readme
+
+
 def test_the_readmes_two_invocations_plan_the_same_jobs(tmp_path):
     """``neuroadapt run -n`` and the README's ``snakemake --cores 2 …`` with ``-n``, each in a fresh clone."""
     ours = readme_command("run", "-n", cwd=fresh_clone(tmp_path / "a"), timeout=300)
-    theirs = subprocess.run([*SNAKEMAKE, "--cores", "2", "--keep-going", "--rerun-incomplete", "--scheduler", "greedy",
-                             "-n"], cwd=fresh_clone(tmp_path / "b"), capture_output=True, text=True, timeout=300,
-                            check=False)
+    theirs = subprocess.run([*SNAKEMAKE, *README_SNAKEMAKE, "-n"], cwd=fresh_clone(tmp_path / "b"),
+                            capture_output=True, text=True, timeout=300, check=False)
     assert _planned(ours) == _planned(theirs)
     assert "simulate 1" in _planned(ours) and "bids_description 1" in _planned(ours)
 
@@ -80,9 +94,10 @@ def test_both_schedulers_simulate_first_and_agree(mini_from_nothing, tmp_path):
     """The mini preset from nothing, with ``neuroadapt run``'s greedy scheduler (``mini_from_nothing``) and
     with Snakemake's ILP scheduler: both simulate before anything else and write the same group tables."""
     greedy_manifest, greedy = mini_from_nothing
-    ilp_manifest = mini_study.to_simulate(tmp_path, mini_study.ONE)
+    ilp_manifest = to_simulate(tmp_path, ONE)
     ilp = readme_command("run", "--manifest", "m.yaml", "--scheduler", "ilp", cwd=tmp_path, timeout=1500)
     assert ilp.returncode == 0, ilp.stdout[-4000:] + ilp.stderr[-4000:]
+    assert "falling back to greedy" not in (ilp.stdout + ilp.stderr).lower()  # the ILP solver did schedule
     for result in (greedy, ilp):
         assert _order(result)[:2] == ["train_conflict_net", "simulate"]
         assert "bids_description" in _order(result)
@@ -90,22 +105,50 @@ def test_both_schedulers_simulate_first_and_agree(mini_from_nothing, tmp_path):
     assert len(ours) >= 8 and ours == theirs
 
 
+def _write(folder: Path, *names: str) -> None:
+    for name in names:
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)
+        (folder / name).write_text("{}")
+
+
+def test_a_simulation_refused_says_who_wrote_the_files_in_its_way(tmp_path):
+    """The workflow's outputs by the jobs that wrote them, an earlier simulation by its command; removing the
+    folder is advised only when nothing else is in it (quoted for the shell)."""
+    out = tmp_path / "my data"
+    _write(out, "derivatives/neuroadapt-logs/bids_description/group.log", "derivatives/neuroadapt/.bidsignore")
+    with pytest.raises(InputError, match=r"2 file\(s\): 2 of the workflow's outputs \(from its jobs bids_description\)"
+                                        rf".*remove the folder \(rm -r {re.escape(repr(str(out)))}\)"):
+        simulate_dataset("mini", out, seed=SEED)
+    (out / "data_manifest.yaml").write_text("# Simulated by `neuroadapt simulate --preset mini --seed 11`.\n")
+    with pytest.raises(InputError, match=r"1 of a dataset simulated earlier \(`neuroadapt simulate --preset mini "
+                                        r"--seed 11`\); 2 of the workflow's.*remove the folder"):
+        simulate_dataset("mini", out, seed=SEED)
+    (out / "data_manifest.yaml").write_text("dataset: {root: .}\n")  # a lab's dataset
+    with pytest.raises(InputError, match=r"1 other\(s\), e.g. data_manifest.yaml; 2 of the workflow's outputs.*"
+                                        r"simulate into another folder \(this one holds files neither") as refused:
+        simulate_dataset("mini", out, seed=SEED)
+    assert "rm -r" not in str(refused.value)
+    assert not (tmp_path / "my data-conflict-net").exists()  # refused before any work
+
+
 @pytest.mark.slow
-def test_a_simulation_refused_says_who_wrote_the_files_and_its_advice_works(tmp_path):
-    """A dataset folder that holds the workflow's outputs: the refusal names the jobs whose outputs they are,
-    and following its advice (remove the folder) lets the simulation go on."""
+def test_following_the_refusals_advice_lets_the_simulation_go_on(tmp_path):
     out = tmp_path / "simulated"
-    (out / "derivatives" / "neuroadapt-logs" / "bids_description").mkdir(parents=True)
-    (out / "derivatives" / "neuroadapt-logs" / "bids_description" / "group.log").write_text("")
-    (out / "derivatives" / "neuroadapt").mkdir()
-    (out / "derivatives" / "neuroadapt" / "dataset_description.json").write_text("{}")
-    with pytest.raises(Exception, match=r"2 of the workflow's outputs \(from its jobs: bids_description\).*"
-                                        rf"remove the folder \(rm -r {re.escape(str(out))}\)") as refused:
-        simulate_dataset("mini", out, seed=mini_study.SEED)
-    assert str(out) in str(refused.value)
+    _write(out, "derivatives/neuroadapt-logs/bids_description/group.log", "derivatives/neuroadapt/.bidsignore")
+    with pytest.raises(InputError, match="remove the folder"):
+        simulate_dataset("mini", out, seed=SEED)
     shutil.rmtree(out)  # the advice
-    assert simulate_dataset("mini", out, seed=mini_study.SEED, n_jobs=2) == out / "data_manifest.yaml"
+    assert simulate_dataset("mini", out, seed=SEED, n_jobs=2) == out / "data_manifest.yaml"
     assert (out / "dataset_description.json").is_file()
+
+
+@pytest.mark.parametrize(("preset", "manifest"), [("quick", "data_manifest.yaml"), ("paper", "paper_manifest.yaml")])
+def test_the_projects_preset_manifests_are_the_simulators(preset, manifest):
+    """The manifests ``neuroadapt run --preset`` runs list what the simulator writes for their preset."""
+    ours = yaml.safe_load((PROJECT_ROOT / manifest).read_text())
+    simulated = dataset_manifest(PRESETS[preset], ours["simulate"]["seed"])
+    assert ours["simulate"]["preset"] == preset and ours["dataset"]["root"] == f"data/simulated-{preset}"
+    assert ours["participants"] == simulated["participants"] and ours["questionnaire"] == simulated["questionnaire"]
 
 
 def test_the_paper_preset_is_one_command(tmp_path):

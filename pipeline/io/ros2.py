@@ -80,6 +80,15 @@ def _check_type(path: Path, topic: str, schema_name: str, expected: str) -> None
         raise InputError(path, f"topic {topic} carries {schema_name}, not {expected}")
 
 
+def _prefixes(names: Sequence[str], joints: Sequence[str]) -> list[str]:
+    """Every prefix behind which ``names`` hold all of ``joints`` (``""`` first when they hold them as they are)."""
+    present = set(names)
+    if present.issuperset(joints):
+        return [""]
+    return sorted(prefix for prefix in {name[:-len(joints[0])] for name in names if name.endswith(joints[0])}
+                  if all(prefix + joint in present for joint in joints))
+
+
 def joint_prefix(names: Sequence[str], joints: Sequence[str]) -> str | None:
     """The prefix behind which ``names`` hold every one of ``joints``.
 
@@ -97,12 +106,19 @@ def joint_prefix(names: Sequence[str], joints: Sequence[str]) -> str | None:
         UR driver's ``tf_prefix``, ``"ur10_"``) that all of ``joints`` carry in ``names``;
         None if no prefix fits, or more than one (two arms in one message).
     """
-    present = set(names)
-    if present.issuperset(joints):
-        return ""
-    prefixes = {name[:-len(joints[0])] for name in names if name.endswith(joints[0])}
-    fits = [prefix for prefix in prefixes if all(prefix + joint in present for joint in joints)]
+    fits = _prefixes(names, joints)
     return fits[0] if len(fits) == 1 else None
+
+
+def _unmatched(path: Path, topic: str, names: Sequence[str], joints: Sequence[str]) -> InputError:
+    """The refusal of a bag none of whose JointState messages hold the arm's joints, with the setting to read it."""
+    fits = _prefixes(names, joints)
+    found = (f"the joints behind {len(fits)} prefixes ({', '.join(map(repr, fits))}) among {list(names)}: "
+             "more than one arm" if fits else
+             f"no joint {', '.join(joint for joint in joints if joint not in names)} among {list(names)} "
+             "(robot.joints), nor all of them behind one common prefix (the UR driver's tf_prefix)")
+    return InputError(path, f"{topic}: {found}; to read this bag, set robot: {{joints: [...]}} in the manifest "
+                            "to six of these names, in the order base, shoulder, elbow, wrist 1, wrist 2, wrist 3")
 
 
 def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams):
@@ -141,9 +157,10 @@ def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams)
     joints: list[tuple[int, list[float]]] = []
     wrench: list[tuple[int, float, float, float]] = []
     markers: list[tuple[int, str]] = []
-    names: tuple[str, ...] = ()
-    prefix = ""
-    order: list[int] = []
+    # Each distinct list of joint names is matched once: the positions of q1…q6 in it, and the prefix,
+    # or None for a message that does not hold the arm's joints (another publisher's, e.g. a gripper's).
+    matched: dict[tuple[str, ...], tuple[str, list[int]] | None] = {}
+    skipped = 0
     try:
         with open(path, "rb") as stream:
             reader = make_reader(stream, validate_crcs=True, decoder_factories=[DecoderFactory()])
@@ -152,19 +169,15 @@ def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams)
                 name = schema.name if schema is not None else "(no schema)"
                 if channel.topic == source.joint_states:
                     _check_type(path, channel.topic, name, JOINT_STATE)
-                    if tuple(decoded.name) != names:
-                        names = tuple(decoded.name)
+                    names = tuple(decoded.name)
+                    if names not in matched:
                         prefix = joint_prefix(names, source.joints)
-                        if prefix is None:
-                            absent = [joint for joint in source.joints if joint not in names]
-                            raise InputError(path, f"{channel.topic}: no joint {', '.join(absent)} among "
-                                                   f"{list(names)} (robot.joints), nor all of them behind "
-                                                   f"one common prefix (the UR driver's tf_prefix); to read "
-                                                   f"this bag, set robot: {{joints: [...]}} in the manifest "
-                                                   f"to six of these names, in the order base, shoulder, "
-                                                   f"elbow, wrist 1, wrist 2, wrist 3")
-                        order = [names.index(prefix + joint) for joint in source.joints]
-                    joints.append((_stamp(decoded.header), [decoded.position[i] for i in order]))
+                        matched[names] = None if prefix is None else (
+                            prefix, [names.index(prefix + joint) for joint in source.joints])
+                    if matched[names] is None:
+                        skipped += 1
+                        continue
+                    joints.append((_stamp(decoded.header), [decoded.position[i] for i in matched[names][1]]))
                 elif channel.topic == source.wrench:
                     _check_type(path, channel.topic, name, WRENCH_STAMPED)
                     force = decoded.wrench.force
@@ -177,8 +190,19 @@ def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams)
     except _read_errors() as err:
         raise InputError(path, f"not a readable ROS 2 bag (cut short or corrupt): "
                                f"{str(err) or type(err).__name__}") from err
+    if not joints and matched:
+        raise _unmatched(path, source.joint_states, max(matched, key=len), source.joints)
     if not joints:
         raise InputError(path, f"no {JOINT_STATE} messages on {source.joint_states} (robot.joint_states)")
+    prefixes = sorted({match[0] for match in matched.values() if match is not None})
+    if len(prefixes) > 1:
+        raise InputError(path, f"{source.joint_states}: messages hold the arm's joints behind different prefixes "
+                               f"({', '.join(map(repr, prefixes))}): more than one arm; set robot: {{joints: [...]}} "
+                               f"in the manifest to one arm's six names")
+    (prefix,) = prefixes
+    if skipped:
+        logger.warning("%s: %d of %d %s messages on %s do not hold the arm's joints (another publisher's): left out",
+                       path, skipped, skipped + len(joints), JOINT_STATE, source.joint_states)
     joints.sort(key=lambda row: row[0])
     wrench.sort(key=lambda row: row[0])
     joint_ns = np.array([row[0] for row in joints], dtype=np.int64)
@@ -208,10 +232,19 @@ def read_ros2_log(path: str | Path, source: RobotSource, params: RobotLogParams)
     return RobotLog(state=state, markers=table, metadata=metadata)
 
 
+def _joint_names(decoders: Any, schema: Any, channel: Any, message: Any) -> list[str] | None:
+    """The joint names of a JointState message, or None where it cannot be decoded (not CDR, a broken schema)."""
+    try:
+        return [str(name) for name in decoders.decoder_for(channel.message_encoding, schema)(message.data).name]
+    except Exception:  # any decoder's failure: the topic is still listed, without its names
+        return None
+
+
 def ros2_topics(path: str | Path) -> list[dict[str, Any]]:
     """Every topic of a bag: ``{topic, type, encoding, n_messages, rate_hz}`` (rate from the log times).
 
-    A JointState topic's entry also has ``joints``: the joint names of its first message.
+    A JointState topic's entry also has ``joints``: the joint names of its first message, where it
+    decodes.
 
     Raises
     ------
@@ -232,8 +265,7 @@ def ros2_topics(path: str | Path) -> list[dict[str, Any]]:
                     log_time_order=False):
                 kind = schema.name if schema is not None else ""
                 if _is_type(kind, JOINT_STATE) and channel.id not in joints:
-                    decoded = decoders.decoder_for(channel.message_encoding, schema)(message.data)
-                    joints[channel.id] = [str(name) for name in decoded.name]
+                    joints[channel.id] = _joint_names(decoders, schema, channel, message)
                 channels[channel.id] = (channel.topic, kind, channel.message_encoding)
                 times.setdefault(channel.id, []).append(message.log_time)
     except _read_errors() as err:
@@ -245,7 +277,7 @@ def ros2_topics(path: str | Path) -> list[dict[str, Any]]:
         span = (stamps[-1] - stamps[0]) * 1e-9
         row = {"topic": topic, "type": kind, "encoding": encoding, "n_messages": len(stamps),
                "rate_hz": float((len(stamps) - 1) / span) if span > 0 else 0.0}
-        if channel_id in joints:
+        if joints.get(channel_id) is not None:
             row["joints"] = joints[channel_id]
         topics.append(row)
     return topics

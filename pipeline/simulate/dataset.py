@@ -21,6 +21,7 @@ import logging
 import multiprocessing
 import multiprocessing.connection
 import os
+import shlex
 import shutil
 import tempfile
 import threading
@@ -42,7 +43,7 @@ from pipeline.channels import CH_NAMES_32
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, current_umask, write_json, write_tsv
 from pipeline.io.robot import write_robot_log
-from pipeline.naming import DEFAULT_TASKS
+from pipeline.naming import DEFAULT_TASKS, WORKFLOW_FOLDERS
 from pipeline.simulate.agent import CCDDPGPolicy
 from pipeline.simulate.closed_loop import make_closed_loop_hook
 from pipeline.simulate.conflict_net import ConflictClassifier, load_conflict_net
@@ -227,27 +228,34 @@ def _simulate_participant(participant: str, preset: Preset, root: Path, classifi
     return {"openloop": opened.trials, "closedloop": closed.trials}
 
 
-#: The folders the workflow writes into a dataset (``pipeline.workflow``): its derivatives, their logs
-#: (one folder per rule) and benchmark records.
-WORKFLOW_FOLDERS = ("neuroadapt", "neuroadapt-logs", "neuroadapt-benchmarks")
+def _in_the_way(out: Path) -> InputError | None:
+    """Why ``out`` cannot take a simulated dataset, saying who wrote the files in it; None when it holds none.
 
-
-def _occupants(out: Path, files: list[Path]) -> str:
-    """Who wrote the files in the way of a simulation: an earlier simulation, the workflow's jobs, or other."""
+    Files are the workflow's when they lie in one of its folders (:data:`pipeline.naming.WORKFLOW_FOLDERS`,
+    whose log and benchmark folders name the jobs), an earlier simulation's when ``out`` holds the
+    manifest a simulation writes; removing the folder is advised only when they are all one of these.
+    """
+    files = [path.relative_to(out).parts for path in sorted(out.rglob("*")) if not path.is_dir()] if out.exists() else []
+    if not files:
+        return None
     manifest = out / "data_manifest.yaml"
     header = manifest.read_text(encoding="utf-8", errors="replace").partition("\n")[0] if manifest.is_file() else ""
     simulated = header.startswith("# Simulated by")
-    relative = [path.relative_to(out).parts for path in files]
-    workflow = [parts for parts in relative if set(parts[:-1]) & set(WORKFLOW_FOLDERS)]
-    rules = sorted({parts[parts.index("neuroadapt-logs") + 1] for parts in workflow if "neuroadapt-logs" in parts[:-2]})
-    found = [f"a dataset simulated earlier ({header.removeprefix('# Simulated by').strip(' .')})"] if simulated else []
+    workflow = {parts for parts in files if set(parts[:-1]) & set(WORKFLOW_FOLDERS.values())}
+    jobs = sorted({parts[i + 1] for parts in workflow for i, folder in enumerate(parts[:-2])
+                   if folder in (WORKFLOW_FOLDERS["log"], WORKFLOW_FOLDERS["benchmark"])})
+    others = [parts for parts in files if parts not in workflow]
+    found = []
+    if others:
+        found.append(f"{len(others)} of a dataset simulated earlier ({header.removeprefix('# Simulated by').strip(' .')})"
+                     if simulated else f"{len(others)} other(s), e.g. {Path(*others[0])}")
     if workflow:
-        found.append(f"{len(workflow)} of the workflow's outputs"
-                     + (f" (from its jobs: {', '.join(rules)})" if rules else ""))
-    others = [parts for parts in relative if parts not in workflow]
-    if others and not simulated:
-        found.append(f"{len(others)} other(s), e.g. {Path(*others[0])}")
-    return "; ".join(found)
+        found.append(f"{len(workflow)} of the workflow's outputs" + (f" (from its jobs {', '.join(jobs)})" if jobs else ""))
+    advice = (f"remove the folder (rm -r {shlex.quote(str(out))}) and run again, or simulate into another folder"
+              if simulated or not others else "simulate into another folder (this one holds files neither the "
+                                               "simulator nor the workflow wrote)")
+    return InputError(out, f"already holds {len(files)} file(s): {'; '.join(found)}. The simulator writes its "
+                           f"dataset folder whole: {advice}")
 
 
 def _prepare_output(out: Path) -> Path:
@@ -256,14 +264,11 @@ def _prepare_output(out: Path) -> Path:
     Raises
     ------
     InputError
-        When ``out`` holds any file, saying who wrote them.
+        When ``out`` holds any file (:func:`_in_the_way`).
     """
-    if out.exists():
-        files = sorted(p for p in out.rglob("*") if not p.is_dir())
-        if files:
-            raise InputError(out, f"already holds {len(files)} file(s): {_occupants(out, files)}. The simulator "
-                                  f"writes its dataset folder whole: remove the folder (rm -r {out}) and run "
-                                  "again, or simulate into another folder")
+    refusal = _in_the_way(out)
+    if refusal is not None:
+        raise refusal
     out.parent.mkdir(parents=True, exist_ok=True)
     return Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.partial-"))
 
@@ -456,6 +461,9 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
         with atomic_path(work / ".bidsignore") as tmp:
             tmp.write_text("".join(f"{pattern}\n" for pattern in BIDS_IGNORE))
         work.chmod(0o777 & ~current_umask())  # mkdtemp made it private
+        refusal = _in_the_way(out)  # files written meanwhile are not removed
+        if refusal is not None:
+            raise refusal
         if out.exists():
             shutil.rmtree(out)
         os.replace(work, out)

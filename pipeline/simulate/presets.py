@@ -76,6 +76,12 @@ PRESETS: dict[str, Preset] = {
 }
 
 
+#: The manifests the project ships beside its workflow for simulated studies (``neuroadapt run --preset``):
+#: each simulates its dataset under the project's ``data/`` where it is missing.
+PRESET_MANIFESTS: dict[str, Path] = {name: Path(__file__).resolve().parents[2] / file
+                                     for name, file in (("quick", "data_manifest.yaml"), ("paper", "paper_manifest.yaml"))}
+
+
 def conflict_net_path(out: str | os.PathLike, preset: str, seed: int) -> Path:
     """Where the DeepConvNet of a simulated dataset is cached: beside the dataset folder.
 

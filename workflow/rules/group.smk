@@ -1,7 +1,7 @@
 # Group stages: tables, statistics, dipoles, figures, validation and the report.
 #
 # Their inputs are the per-recording records, all of them, known when the DAG is
-# built: each stage reads them and takes the outputs of the recordings that are
+# built (and, where those may be none, `SIMULATED`: a simulated dataset is written first): each stage reads them and takes the outputs of the recordings that are
 # `ok` (the outputs, in the records' order, are the rule's params). Who is left out
 # of what, and why, is `group/exclusions.tsv`. The stages run scripts
 # (workflow/scripts/<rule>.py), but for validation and the report, which read the
@@ -21,6 +21,7 @@ ALL_RECORDS = [
 rule exclusions:
     input:
         records=ALL_RECORDS,
+        simulated=SIMULATED,
     output:
         table=group_output(MANIFEST, "group/exclusions.tsv"),
     params:
@@ -37,6 +38,7 @@ rule exclusions:
 rule group_tables:
     input:
         psd=records("desc-psd_eeg.json", TASK_UNITS),
+        simulated=SIMULATED,
         behaviour=records("desc-behaviour_beh.json", ROBOT_INPUTS, datatype="beh"),
     output:
         bandpower=group_output(MANIFEST, "group/bandpower.tsv"),
@@ -60,6 +62,7 @@ rule group_tables:
 rule rl_table:
     input:
         robot=[ROBOT_INPUTS[(p, "closedloop")] for p, role in ROBOT_INPUTS if role == "closedloop"],
+        simulated=SIMULATED,
     output:
         table=group_output(MANIFEST, "group/rl.tsv"),
     params:
@@ -75,6 +78,7 @@ rule rl_table:
 rule dipoles:
     input:
         cleaned=records("desc-clean_eeg.json", TASK_UNITS),
+        simulated=SIMULATED,
     output:
         table=group_output(MANIFEST, "group/dipoles.tsv"),
     params:
@@ -204,8 +208,7 @@ rule report:
 
 def source_description(wildcards):
     """The source dataset's ``dataset_description.json``, which the derivatives' description cites: an input
-    where it exists or the simulator writes it. A simulated dataset is thus written whole before any job
-    writes into its folder, whatever order a scheduler picks (the simulator must find the folder empty)."""
+    where it exists or the simulator writes it (one of ``SIMULATED``)."""
     path = MANIFEST.root / "dataset_description.json"
     return [str(path)] if MANIFEST.simulate is not None or path.is_file() else []
 

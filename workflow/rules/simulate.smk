@@ -2,10 +2,10 @@
 # The DeepConvNet is trained first on a simulated "earlier study" and cached beside
 # the dataset; the dataset's outputs are every input file the manifest lists, with
 # each recording's companion files (so the workflow simulates exactly when one is
-# missing, and the imports' inputs are the same before and after), the dataset's and the
-# ground-truth folder's descriptions. Every other job reads one of them, so none writes into
-# the dataset's folder before the simulator has written it whole (it must find the folder
-# empty). The simulation's log and benchmark record stay outside the dataset.
+# missing, and the imports' inputs are the same before and after), and the dataset's and the
+# ground-truth folder's descriptions (`SIMULATED`). Every other job reads one of these, so none
+# writes into the dataset's folder before the simulator has written it whole (it must find the
+# folder empty). The simulation's log and benchmark record stay outside the dataset.
 
 if MANIFEST.simulate is not None:
     from pipeline.simulate.presets import conflict_net_path
@@ -35,9 +35,8 @@ if MANIFEST.simulate is not None:
             net=CONFLICT_NET,
         output:
             list(dict.fromkeys([*(str(path) for path in MANIFEST.input_files()),
-                                *(path for files in EEG_FILES.values() for path in files),
-                                str(MANIFEST.root / "dataset_description.json")])),
-            truth=str(MANIFEST.root / "derivatives" / "simulation" / "dataset_description.json"),
+                                *(path for files in EEG_FILES.values() for path in files)])),
+            descriptions=SIMULATED,
         params:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
