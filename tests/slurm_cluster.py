@@ -68,6 +68,16 @@ def _config(state: Path, cpus: int, memory_mb: int, min_job_age: int) -> str:
     ])
 
 
+def copy_run(source: Path, target: Path, derivatives: Path) -> None:
+    """Copy a workflow run's folder without what the workflow wrote (the ``neuroadapt*`` folders of
+    ``derivatives``, under ``source``), so that a run of the copy does all its work again
+    (``benchmarks/bench_slurm.py``)."""
+    def left_out(folder: str, names: list[str]) -> list[str]:
+        return [name for name in names if name.startswith("neuroadapt")] if Path(folder) == derivatives else []
+
+    shutil.copytree(source, target, ignore=left_out)
+
+
 def _sbin(name: str) -> str:
     return shutil.which(name) or str(Path("/usr/sbin", name))
 
