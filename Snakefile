@@ -36,11 +36,14 @@ sys.path.insert(0, workflow.basedir)
 os.environ["PYTHONPATH"] = os.pathsep.join(dict.fromkeys([workflow.basedir,
                                                          *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]))
 
+from pipeline.memory import keep_freed_memory
 from pipeline.threads import single_threaded_numerics
 
 # First: every BLAS and OpenMP runtime of this process and of its jobs on one thread, so results do not
-# depend on the machine's cores (and two jobs on two cores do not oversubscribe them).
+# depend on the machine's cores (and two jobs on two cores do not oversubscribe them); the jobs' large
+# arrays reuse freed memory instead of faulting in new pages (pipeline/memory.py).
 single_threaded_numerics()
+keep_freed_memory()
 
 from pipeline.logs import job_log
 from pipeline.manifest import ROLES, load_manifest

@@ -67,7 +67,7 @@ questionnaire: phenotype/questionnaire.tsv     # relative to dataset.root
 #     line_notch_width_hz: 2.0, processing_window_s: 0.5, max_dims: 0.66, burst_rejection: true,
 #     window_criterion: 0.25, window_criterion_z_range: [null, 7.0]}
 #   ica: {method: picard, random_state: 97, max_iter: 500, fit_data: after_asr, rank_tol: 1.0e-06, min_samples_per_weight: 20.0,
-#     fit_samples_per_weight: null}
+#     fit_samples_per_weight: null, density: numpy}
 #   adjust: {epoch_s: 5.0, mev_trim_fraction: 0.01, mev_trim_min_epochs: 100, gdsf_neighbours: 10, gdsf_sphere_radius: 85.0,
 #     gdsf_normalise_weights: false, gdsf_skip_last_channel: true, em_stop: 0.0001, em_init_margin: 0.01, em_max_iter: 100000}
 #   epochs: {tmin: 0.0, tmax: 0.4, n_segments: 3, segment_span: trials, alignment_tolerance_s: 0.05}

@@ -18,8 +18,8 @@ Contenders:
   resample to 250 Hz (the chain's method), band-pass 2-50 Hz (the chain's FIR),
   average reference, extended-infomax picard ICA of the same size (the
   ``n_components`` of neuroadapt's own run, read from its QC record; the same
-  ``max_iter``, picard's default ``tol`` as the chain uses, the same seed, picard's tanh
-  density computed as the chain computes it, ``LeanTanh``), ICLabel,
+  ``max_iter``, picard's default ``tol`` as the chain uses, the same seed, stock picard
+  with its own tanh density, as MNE calls it), ICLabel,
   and the removal of the components ICLabel does not call brain. Nothing is written.
 - ``baseline`` (``--baseline DIR``): ``neuroadapt clean`` from another checkout of
   the project (e.g. the commit before a change), so that before and after are
@@ -49,7 +49,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import warnings
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -66,7 +65,6 @@ def run_kernels(fif: Path, n_components: int) -> None:
 
     sys.path.insert(0, str(ROOT))
     from pipeline.parameters import Parameters
-    from pipeline.preprocess.ica import LeanTanh
 
     params = Parameters()
     raw = mne.io.read_raw_fif(fif, preload=True, verbose="error").pick("eeg")
@@ -74,14 +72,10 @@ def run_kernels(fif: Path, n_components: int) -> None:
     raw.filter(params.bandpass.l_freq, params.bandpass.h_freq, method="fir", phase="zero",
                fir_design=params.bandpass.fir_design, verbose="error")
     raw.set_eeg_reference("average", projection=False, verbose="error")
-    # picard's tanh density as the chain computes it (pipeline.preprocess.ica.LeanTanh: the same bits as
-    # picard's own, in fewer passes), so that the floor is not slower than the chain for its density alone
     ica = mne.preprocessing.ICA(n_components=n_components, method=params.ica.method,
-                                fit_params=dict(ortho=False, extended=True, fun=LeanTanh(), check_fun=False),
+                                fit_params=dict(ortho=False, extended=True),
                                 rng=params.ica.random_state, max_iter=params.ica.max_iter)
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="Using a different density than tanh")
-        ica.fit(raw, verbose="error")
+    ica.fit(raw, verbose="error")
     labels = label_components(raw, ica, method="iclabel")["labels"]
     ica.apply(raw, exclude=[i for i, label in enumerate(labels) if label not in ("brain", "other")], verbose="error")
     print(f"kernels: {n_components} components, {ica.n_iter_} iterations")

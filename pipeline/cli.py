@@ -19,6 +19,7 @@ from contextlib import contextmanager, nullcontext
 
 from pipeline import __version__
 from pipeline.errors import InputError
+from pipeline.memory import keep_freed_memory
 from pipeline.threads import single_threaded_numerics
 
 logger = logging.getLogger("neuroadapt")
@@ -343,6 +344,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``neuroadapt`` console script."""
     single_threaded_numerics()
+    keep_freed_memory()
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
     if unknown:  # only `run` takes arguments it does not know: they are Snakemake's (e.g. `run -n`)

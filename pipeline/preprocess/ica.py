@@ -11,6 +11,7 @@ import numpy as np
 from pipeline.errors import InputError
 from pipeline.parameters import ICAParams
 from pipeline.preprocess.recording import source_of
+from pipeline.preprocess.tanh_density import TanhDensity
 
 logger = logging.getLogger(__name__)
 
@@ -110,9 +111,9 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
     ica = mne.preprocessing.ICA(n_components=n_components, method=params.method,
                                 fit_params=dict(ortho=False, extended=True), rng=params.random_state,
                                 max_iter=params.max_iter)
-    # picard's tanh density, computed leaner (the same bits); taken out again after the fit so that
-    # the ICA's recorded (and saved) fit_params are the plain ones
-    ica.fit_params.update(fun=LeanTanh(), check_fun=False)
+    # picard's tanh density, computed leaner (LeanTanh: the same bits) or compiled (ICAParams.density); taken
+    # out again after the fit so that the ICA's recorded (and saved) fit_params are the plain ones
+    ica.fit_params.update(fun=TanhDensity() if params.density == "compiled" else LeanTanh(), check_fun=False)
     try:
         with warnings.catch_warnings():
             # picard warns of any density it does not recognise as its own tanh
