@@ -39,6 +39,14 @@ INSTRUCTION_SETS = {
     "ONEDNN_MAX_CPU_ISA": "AVX2",  # torch's oneDNN convolutions
 }
 
+#: How many times an idle thread of torch's OpenMP runtime (libgomp) polls before it sleeps (its default
+#: 300 000). The classifier trains on two threads for a fixed split of its work; with one core taken by
+#: another process the waiting thread's polling took that core's share too, and training the quick
+#: preset's network took 124–126 s instead of 39; with 1000 it took 71–75 s, and 35–38 s on an idle
+#: machine, the same weights (``benchmarks/bench_training_load.py``; OMP_WAIT_POLICY=PASSIVE: 53–57 s
+#: loaded, 51 s idle).
+OPENMP_SPIN = {"GOMP_SPINCOUNT": "1000"}
+
 #: The ``/proc/cpuinfo`` flags of x86-64-v3 that the pinned kernels use.
 X86_64_V3_FLAGS = frozenset({"avx", "avx2", "fma", "bmi1", "bmi2", "f16c", "movbe"})
 
@@ -48,6 +56,13 @@ def single_threaded_numerics() -> None:
     for name in THREAD_VARIABLES:
         os.environ[name] = "1"
     threadpoolctl.threadpool_limits(limits=1)
+
+
+def limit_openmp_spinning() -> None:
+    """Let idle OpenMP threads sleep soon (:data:`OPENMP_SPIN`), in the libraries loaded afterwards and the
+    processes this one starts; a value already set is left as it is."""
+    for name, value in OPENMP_SPIN.items():
+        os.environ.setdefault(name, value)
 
 
 def has_x86_64_v3(cpuinfo: Path = Path("/proc/cpuinfo")) -> bool:

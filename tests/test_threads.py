@@ -11,7 +11,7 @@ import pytest
 from conftest import PROJECT_ROOT
 
 from pipeline import threads
-from pipeline.threads import INSTRUCTION_SETS, X86_64_V3_FLAGS, has_x86_64_v3, pin_instruction_sets
+from pipeline.threads import INSTRUCTION_SETS, OPENMP_SPIN, X86_64_V3_FLAGS, has_x86_64_v3, pin_instruction_sets
 
 _PROBE = """
 import json
@@ -66,3 +66,27 @@ def test_a_cpu_without_x86_64_v3_is_left_alone(tmp_path, monkeypatch):
     cpuinfo.write_text("flags\t\t: " + " ".join(sorted(X86_64_V3_FLAGS)) + "\n")
     assert pin_instruction_sets(cpuinfo) is True
     assert os.environ["OPENBLAS_CORETYPE"] == "SkylakeX" and os.environ["ATEN_CPU_CAPABILITY"] == "avx2"
+
+
+_SPIN_PROBE = """
+import json, os
+import pipeline
+import torch, threadpoolctl
+print(json.dumps({"spin": os.environ.get("GOMP_SPINCOUNT"),
+                  "openmp": sorted({info["prefix"] for info in threadpoolctl.threadpool_info()
+                                    if info["internal_api"] == "openmp"})}))
+"""
+
+
+@pytest.mark.parametrize(("preset", "expected"), [(None, OPENMP_SPIN["GOMP_SPINCOUNT"]), ("50", "50")])
+def test_idle_openmp_threads_of_torch_sleep_soon_unless_the_user_said_otherwise(preset, expected):
+    """The package sets libgomp's spin count before torch loads its OpenMP runtime, which is libgomp (the
+    variable is the one it reads); a value already set stays."""
+    env = {name: value for name, value in os.environ.items() if name not in OPENMP_SPIN}
+    env["PYTHONPATH"] = str(PROJECT_ROOT)
+    if preset is not None:
+        env["GOMP_SPINCOUNT"] = preset
+    found = json.loads(subprocess.run([sys.executable, "-c", _SPIN_PROBE], capture_output=True, text=True, env=env,
+                                      check=True).stdout)
+    assert found["spin"] == expected
+    assert "libgomp" in found["openmp"]
