@@ -15,6 +15,7 @@ recording as ASR left it, and the iterations.
 Usage, from the project root::
 
     python benchmarks/bench_ica.py data/simulated-paper/derivatives/neuroadapt/sub-03/eeg/sub-03_task-singularity_acq-closedloop_desc-asr_eeg.fif --baseline /tmp/before
+    python benchmarks/bench_ica.py <the same …_desc-asr_eeg.fif> --baseline . --density compiled
     python benchmarks/bench_ica.py --agree /tmp/a/data/simulated-quick/derivatives /tmp/b/data/simulated-quick/derivatives
 """
 
@@ -26,6 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +35,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def fit(recording: Path, out: Path) -> None:
+def fit(recording: Path, out: Path, density: str | None) -> None:
     """One fit in this process (``pipeline`` from ``PYTHONPATH``), as the clean stage fits it: its seconds,
     iterations, unmixing and sources."""
     import mne
@@ -47,7 +49,8 @@ def fit(recording: Path, out: Path) -> None:
     raw = mne.io.read_raw_fif(recording, preload=True, verbose="error")
     raw.set_eeg_reference("average", projection=False, verbose="error")
     start = time.process_time()
-    ica, facts = fit_ica(raw, Parameters().ica)
+    params = Parameters().ica if density is None else replace(Parameters().ica, density=density)
+    ica, facts = fit_ica(raw, params)
     seconds = time.process_time() - start
     sources = ica.get_sources(raw).get_data(reject_by_annotation="omit")
     np.savez(out, seconds=seconds, n_iter=facts["n_iter"], n_samples=facts["n_samples_fitted"],
@@ -96,6 +99,8 @@ def main() -> None:
     parser.add_argument("recording", type=Path, nargs="?", help="an …_desc-asr_eeg.fif")
     parser.add_argument("--baseline", type=Path, help="a checkout of the code to compare with")
     parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--density", choices=("numpy", "compiled"),
+                        help="this checkout's ica.density (default: its parameters' default; the baseline keeps its own)")
     parser.add_argument("--agree", type=Path, nargs=2, metavar=("RUN_A", "RUN_B"),
                         help="compare the ICAs of two runs' derivatives folders instead")
     parser.add_argument("--fit", type=Path, help=argparse.SUPPRESS)  # the child process's output
@@ -106,7 +111,7 @@ def main() -> None:
     if args.recording is None or args.baseline is None:
         parser.error("a recording and --baseline are needed (or --agree RUN_A RUN_B)")
     if args.fit is not None:
-        fit(args.recording, args.fit)
+        fit(args.recording, args.fit, args.density)
         return
     # this environment as a workflow job has it, for both checkouts' fits: the x86-64-v3 pins, and freed memory
     # kept for reuse (pipeline/memory.py; its variables reach a baseline from before that module too)
@@ -122,8 +127,9 @@ def main() -> None:
             for name, checkout in checkouts.items():
                 out = Path(folder) / f"{name}-{round_}.npz"
                 env = {**os.environ, "PYTHONPATH": str(checkout), "OMP_NUM_THREADS": "1"}
+                density = ["--density", args.density] if args.density and name == "this" else []
                 subprocess.run([sys.executable, __file__, str(args.recording), "--baseline", str(args.baseline),
-                                "--fit", str(out)], env=env, check=True)
+                                "--fit", str(out), *density], env=env, check=True)
                 with np.load(out) as loaded:
                     results[name].append({key: loaded[key] for key in loaded.files})
                 print(f"round {round_ + 1}, {name}: {float(results[name][-1]['seconds']):.1f} s CPU, "
