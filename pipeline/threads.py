@@ -58,6 +58,19 @@ def single_threaded_numerics() -> None:
     threadpoolctl.threadpool_limits(limits=1)
 
 
+#: MNE compiles some kernels with Numba when it is installed (the compiled ICA density brings it), with
+#: ``fastmath``: fused and reordered arithmetic whose last bits depend on the CPU. Every dipole fit then moved
+#: by up to 0.23 mm between two machines; MNE's NumPy paths give the same bits everywhere.
+MNE_KERNELS = {"MNE_USE_NUMBA": "false"}
+
+
+def mne_numpy_kernels() -> None:
+    """Keep MNE on its NumPy kernels (:data:`MNE_KERNELS`), in this process if MNE is not loaded yet and in the
+    processes it starts; a value already set is left as it is."""
+    for name, value in MNE_KERNELS.items():
+        os.environ.setdefault(name, value)
+
+
 def limit_openmp_spinning() -> None:
     """Let idle OpenMP threads sleep soon (:data:`OPENMP_SPIN`), in the libraries loaded afterwards and the
     processes this one starts; a value already set is left as it is."""

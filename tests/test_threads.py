@@ -11,7 +11,8 @@ import pytest
 from conftest import PROJECT_ROOT
 
 from pipeline import threads
-from pipeline.threads import INSTRUCTION_SETS, OPENMP_SPIN, X86_64_V3_FLAGS, has_x86_64_v3, pin_instruction_sets
+from pipeline.threads import (INSTRUCTION_SETS, MNE_KERNELS, OPENMP_SPIN, X86_64_V3_FLAGS, has_x86_64_v3,
+                              pin_instruction_sets)
 
 _PROBE = """
 import json
@@ -90,3 +91,26 @@ def test_idle_openmp_threads_of_torch_sleep_soon_unless_the_user_said_otherwise(
                                       check=True).stdout)
     assert found["spin"] == expected
     assert "libgomp" in found["openmp"]
+
+
+_MNE_PROBE = """
+import json, os
+import pipeline
+import mne._numba
+print(json.dumps({"variable": os.environ.get("MNE_USE_NUMBA"), "numba": mne._numba.has_numba}))
+"""
+
+
+@pytest.mark.parametrize(("preset", "expected"), [(None, False), ("true", True)])
+def test_mne_keeps_its_numpy_kernels_though_numba_is_installed_unless_the_user_said_otherwise(preset, expected):
+    """Numba is installed (the compiled ICA density needs it); MNE would then compile kernels with fastmath,
+    whose last bits depend on the CPU. The package keeps MNE on NumPy before MNE loads; a user's value stays."""
+    import numba  # noqa: F401  (installed: otherwise the test would not show the switch)
+
+    env = {name: value for name, value in os.environ.items() if name not in MNE_KERNELS}
+    env["PYTHONPATH"] = str(PROJECT_ROOT)
+    if preset is not None:
+        env["MNE_USE_NUMBA"] = preset
+    found = json.loads(subprocess.run([sys.executable, "-c", _MNE_PROBE], capture_output=True, text=True, env=env,
+                                      check=True).stdout)
+    assert found == {"variable": preset or "false", "numba": expected}

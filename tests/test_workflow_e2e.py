@@ -29,16 +29,6 @@ REFERENCE = PROJECT_ROOT / "tests" / "reference" / "quick"
 #: Same seed, same bytes on one machine; the tolerance leaves room for another CPU's last bits (BLAS), not more.
 REFERENCE_RTOL = 1e-6
 REFERENCE_ATOL = 1e-9
-#: What may move further on another CPU, and how far: the dipole fits. On an AMD EPYC of the Zen 5 family every
-#: fit's last bits differed from the reference's (stored on an Intel Xeon, which a Zen 2/3 EPYC matched bit for
-#: bit), and COBYLA carried them to at most 0.23 mm and 4.5e-6 in residual variance; MNE's fit resolves 0.05 mm
-#: (its ``tol``), the report gives millimetres. (file, field pattern): largest |diff| allowed.
-CPU_DEPENDENT = {
-    ("group/dipoles.tsv", r"x|y|z|tal_x|tal_y|tal_z"): 0.5,
-    ("group/dipoles.tsv", r"rv"): 1e-4,
-    ("group/validation.json", r"dipoles\.components\[[^]]+\]\.distance_mm"): 0.5,
-    ("group/validation.json", r"dipoles\.components\[[^]]+\]\.rv"): 1e-4,
-}
 
 
 def outputs(manifest) -> Path:
@@ -168,30 +158,16 @@ def test_the_report_states_whether_the_planted_effect_is_seen(quick_run):
     assert "The simulated closed loop" in html and 'data-verdict="' in html
 
 
-def _allowance(difference) -> float:
-    """How far a value may move on another CPU (0: only within REFERENCE_RTOL and REFERENCE_ATOL)."""
-    field = difference.column if difference.file.endswith(".tsv") else difference.row
-    return max((bound for (file, pattern), bound in CPU_DEPENDENT.items()
-                if difference.file == file and re.fullmatch(pattern, field)), default=0.0)
-
-
 def test_the_results_match_the_stored_reference(quick_run):
-    """`neuroadapt compare` of the stored reference with this run: every group table and verdict agrees, the
-    dipole fits within what another CPU may move them (CPU_DEPENDENT)."""
-    from pipeline.compare import compare_runs
-
+    """`neuroadapt compare` of the stored reference with this run: every group table and verdict agrees."""
     _, _, _, manifest = quick_run
     result = subprocess.run([sys.executable, "-m", "pipeline.cli", "compare", str(REFERENCE), str(manifest.derivatives),
                              "--rtol", str(REFERENCE_RTOL), "--atol", str(REFERENCE_ATOL), "--max-differences", "60"],
                             capture_output=True, text=True, timeout=300, check=False)
-    assert result.returncode in (0, 1), result.stderr[-2000:]
+    assert result.returncode == 0, f"{result.stdout[-8000:]}\n{result.stderr[-2000:]}"
+    assert "no difference" in result.stdout
     assert "group/validation.json: dipoles.passed" in result.stdout  # the verdicts were compared
     assert "group/bandpower.tsv" in result.stdout
-    comparison = compare_runs(REFERENCE, manifest.derivatives, rtol=REFERENCE_RTOL, atol=REFERENCE_ATOL)
-    assert not (comparison.only_in_a or comparison.only_in_b or comparison.structure), result.stdout[-8000:]
-    beyond = [d for d in comparison.differences if d.diff is None or d.diff > _allowance(d)]
-    assert not beyond, "\n".join(map(str, beyond[:60]))
-    assert ("no difference" in result.stdout) == (not comparison.differences)
 
 
 def test_the_exit_status_says_whether_a_recording_failed(quick_run):
