@@ -11,8 +11,7 @@ import pytest
 from conftest import PROJECT_ROOT
 
 from pipeline import threads
-from pipeline.threads import (INSTRUCTION_SETS, MNE_KERNELS, OPENMP_SPIN, X86_64_V3_FLAGS, has_x86_64_v3,
-                              pin_instruction_sets)
+from pipeline.threads import INSTRUCTION_SETS, OPENMP_SPIN, X86_64_V3_FLAGS, has_x86_64_v3, pin_instruction_sets
 
 _PROBE = """
 import json
@@ -69,6 +68,16 @@ def test_a_cpu_without_x86_64_v3_is_left_alone(tmp_path, monkeypatch):
     assert os.environ["OPENBLAS_CORETYPE"] == "SkylakeX" and os.environ["ATEN_CPU_CAPABILITY"] == "avx2"
 
 
+def _probe(code: str, variable: str, preset: str | None) -> dict:
+    """What ``code`` prints (JSON) in a fresh process importing this checkout, ``variable`` unset or ``preset``."""
+    env = {name: value for name, value in os.environ.items() if name != variable}
+    env["PYTHONPATH"] = str(PROJECT_ROOT)
+    if preset is not None:
+        env[variable] = preset
+    return json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                                     check=True).stdout)
+
+
 _SPIN_PROBE = """
 import json, os
 import pipeline
@@ -83,12 +92,7 @@ print(json.dumps({"spin": os.environ.get("GOMP_SPINCOUNT"),
 def test_idle_openmp_threads_of_torch_sleep_soon_unless_the_user_said_otherwise(preset, expected):
     """The package sets libgomp's spin count before torch loads its OpenMP runtime, which is libgomp (the
     variable is the one it reads); a value already set stays."""
-    env = {name: value for name, value in os.environ.items() if name not in OPENMP_SPIN}
-    env["PYTHONPATH"] = str(PROJECT_ROOT)
-    if preset is not None:
-        env["GOMP_SPINCOUNT"] = preset
-    found = json.loads(subprocess.run([sys.executable, "-c", _SPIN_PROBE], capture_output=True, text=True, env=env,
-                                      check=True).stdout)
+    found = _probe(_SPIN_PROBE, "GOMP_SPINCOUNT", preset)
     assert found["spin"] == expected
     assert "libgomp" in found["openmp"]
 
@@ -107,10 +111,5 @@ def test_mne_keeps_its_numpy_kernels_though_numba_is_installed_unless_the_user_s
     whose last bits depend on the CPU. The package keeps MNE on NumPy before MNE loads; a user's value stays."""
     import numba  # noqa: F401  (installed: otherwise the test would not show the switch)
 
-    env = {name: value for name, value in os.environ.items() if name not in MNE_KERNELS}
-    env["PYTHONPATH"] = str(PROJECT_ROOT)
-    if preset is not None:
-        env["MNE_USE_NUMBA"] = preset
-    found = json.loads(subprocess.run([sys.executable, "-c", _MNE_PROBE], capture_output=True, text=True, env=env,
-                                      check=True).stdout)
+    found = _probe(_MNE_PROBE, "MNE_USE_NUMBA", preset)
     assert found == {"variable": preset or "false", "numba": expected}
