@@ -37,6 +37,7 @@ os.environ["PYTHONPATH"] = os.pathsep.join(dict.fromkeys([workflow.basedir,
                                                          *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]))
 
 from pipeline.memory import keep_freed_memory
+from pipeline.snakemake_scheduler import lift_default_rate_limit
 from pipeline.threads import single_threaded_numerics
 
 # First: every BLAS and OpenMP runtime of this process and of its jobs on one thread, so results do not
@@ -183,3 +184,10 @@ onsuccess:
         print(f"\nneuroadapt: {len(failed)} recording(s) failed (left out, listed in the report):")
         for line in failed:
             print(f"  {line}")
+
+
+
+onstart:
+    # Snakemake's default job rate limit makes its main process busier with every finished job
+    # (pipeline/snakemake_scheduler.py); a limit the user sets stays
+    lift_default_rate_limit(workflow.scheduler)

@@ -99,7 +99,7 @@ def main() -> None:
     parser.add_argument("recording", type=Path, nargs="?", help="an …_desc-asr_eeg.fif")
     parser.add_argument("--baseline", type=Path, help="a checkout of the code to compare with")
     parser.add_argument("--rounds", type=int, default=2)
-    parser.add_argument("--density", choices=("numpy", "compiled"),
+    parser.add_argument("--density", choices=("numpy", "compiled", "fused"),
                         help="this checkout's ica.density (default: its parameters' default; the baseline keeps its own)")
     parser.add_argument("--agree", type=Path, nargs=2, metavar=("RUN_A", "RUN_B"),
                         help="compare the ICAs of two runs' derivatives folders instead")

@@ -2,18 +2,23 @@
 
 Runs the project's Snakefile on a fresh simulated dataset of a preset (the
 simulation is the workflow's first steps), then reads the records Snakemake's
-``benchmark:`` directive wrote for every job (wall seconds, peak RSS) and
-prints them per rule: jobs, total and longest wall time, largest peak memory.
+``benchmark:`` directive wrote for every job (wall seconds, CPU seconds, peak RSS)
+and prints them per rule: jobs, total and longest wall time, CPU time, largest peak
+memory. The CPU time of the whole run (Snakemake and every process it waited for)
+less the jobs' own is the CPU spent outside the jobs: Snakemake's scheduling, job
+start-up before the benchmark's first sample.
 
 Usage::
 
     python benchmarks/bench_workflow.py --preset paper --cores 2 --out /tmp/bench-paper
     python benchmarks/bench_workflow.py --preset quick --cores 2 --out /tmp/bench-quick
+    python benchmarks/bench_workflow.py --preset quick --cores 2 --out /tmp/bench-fused --set ica.density=fused
 """
 
 from __future__ import annotations
 
 import argparse
+import resource
 import subprocess
 import sys
 import time
@@ -25,14 +30,19 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def write_manifest(out: Path, preset: str, seed: int) -> Path:
-    """A manifest naming the preset's dataset under ``out`` (the simulator's own participant list)."""
+def write_manifest(out: Path, preset: str, seed: int, settings: list[str]) -> Path:
+    """A manifest naming the preset's dataset under ``out`` (the simulator's own participant list), with the
+    parameters ``settings`` names (``SECTION.FIELD=VALUE``, the value read as YAML)."""
     sys.path.insert(0, str(ROOT))
     from pipeline.simulate.dataset import dataset_manifest
     from pipeline.simulate.presets import PRESETS
 
     manifest = dataset_manifest(PRESETS[preset], seed)
     manifest["dataset"] = {"root": f"simulated-{preset}", "derivatives": f"simulated-{preset}/derivatives"}
+    for setting in settings:
+        name, _, value = setting.partition("=")
+        section, _, field = name.partition(".")
+        manifest.setdefault("parameters", {}).setdefault(section, {})[field] = yaml.safe_load(value)
     path = out / "data_manifest.yaml"
     path.write_text(yaml.safe_dump(manifest, sort_keys=False))
     return path
@@ -45,9 +55,10 @@ def rule_table(out: Path) -> pd.DataFrame:
     for record in (path for folder in folders for path in out.rglob(f"{folder}/**/*.tsv")):
         frame = pd.read_csv(record, sep="\t")
         rows.append({"rule": record.parent.name if record.parent.name not in folders else record.stem,
-                     "s": float(frame["s"].iloc[0]), "max_rss_mb": float(frame["max_rss"].iloc[0])})
+                     "s": float(frame["s"].iloc[0]), "cpu_s": float(frame["cpu_time"].iloc[0]),
+                     "max_rss_mb": float(frame["max_rss"].iloc[0])})
     table = pd.DataFrame(rows).groupby("rule").agg(jobs=("s", "size"), total_s=("s", "sum"), max_s=("s", "max"),
-                                                   peak_rss_mb=("max_rss_mb", "max"))
+                                                   cpu_s=("cpu_s", "sum"), peak_rss_mb=("max_rss_mb", "max"))
     return table.sort_values("total_s", ascending=False)
 
 
@@ -57,17 +68,25 @@ def main() -> None:
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--seed", type=int, default=42)
     parser.add_argument("--out", type=Path, required=True, help="an empty folder for the dataset and its outputs")
+    parser.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                        help="a parameter of the manifest, e.g. ica.density=fused (repeatable)")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    manifest = write_manifest(args.out, args.preset, args.seed)
+    manifest = write_manifest(args.out, args.preset, args.seed, args.set)
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
                     "--directory", str(args.out), "--cores", str(args.cores), "--keep-going",
                     "--config", f"manifest={manifest}"], check=True)
     wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     table = rule_table(args.out)
+    outside = cpu - table["cpu_s"].sum()
     print(f"\n{args.preset} preset, {args.cores} cores: {wall:.0f} s wall end to end "
           f"(largest job peak RSS {table['peak_rss_mb'].max():.0f} MB)")
+    print(f"CPU {cpu:.0f} s in all (system {after.ru_stime - before.ru_stime:.0f} s), {table['cpu_s'].sum():.0f} s "
+          f"in the jobs, {outside:.0f} s outside them ({100 * outside / cpu:.1f} %)")
     print(table.round(1).to_string())
 
 

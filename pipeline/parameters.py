@@ -198,13 +198,13 @@ class ICAParams:
     """Departure, off (None: every sample, as EEGLAB's runica): fit a long recording on every d-th
     sample, keeping about this many samples per weight (well over the 20·n² rule of thumb), which
     makes the fit several times faster."""
-    density: Literal["numpy", "compiled"] = "numpy"
-    """How picard's tanh density is evaluated: ``"numpy"``, picard's own NumPy expressions (the same
-    bits as picard's; ``LeanTanh``), or ``"compiled"``, the same objective from the project's compiled
-    ``exp`` and ``log1p`` (``pipeline/preprocess/tanh_density.py``): the ICA of a 15-minute recording
-    in 0.59 of the time, other last bits. The same unmixing (Amari distance ≤ 1.5e-8) on 11 of the quick
-    preset's 13 recordings; the other two, one-minute baselines near the 20·n² sample limit, reach
-    another optimum (``docs/speed.md``)."""
+    density: Literal["numpy", "compiled", "fused"] = "numpy"
+    """How picard's objective (the tanh density) is evaluated: ``"numpy"``, picard's own NumPy
+    expressions (the same bits as picard's; ``LeanTanh``); ``"compiled"``, the same objective from the
+    project's compiled ``exp`` and ``log1p`` (``pipeline/preprocess/tanh_density.py``) inside picard's
+    loop; or ``"fused"``, those kernels in the project's own copy of picard's iterations, two passes
+    over the data per step (``pipeline/preprocess/fused_picard.py``). Both are faster and give other
+    last bits; how much, and what moves, is in ``docs/speed.md``."""
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """The ICA's densities: ``LeanTanh`` (the default) computes picard's tanh density bit for bit;
 ``TanhDensity`` (``ica.density = "compiled"``) the same objective from the project's own ``exp`` and
 ``log1p``, within a few ulp of glibc's, the same bits for every compilation target, and the unmixing
-picard's own density finds."""
+picard's own density finds; so does the fused solver (``"fused"``, also ``tests/test_fused_picard.py``)."""
 
 from __future__ import annotations
 
@@ -102,8 +102,10 @@ def test_the_exponentials_are_kept_only_for_the_array_whose_every_row_was_evalua
     assert density._kept is other
 
 
-#: Compiles the kernels for the CPU named in NUMBA_CPU_NAME and prints a digest of their outputs.
-_DIGEST = """
+#: Each compiles its kernels for the CPU named in NUMBA_CPU_NAME and prints a digest of their outputs: the
+#: density's kernels on values over picard's range and the edges, and the fused solver's iterations.
+_DIGESTS = {
+    "density": """
 import hashlib, numpy as np
 from pipeline.preprocess.tanh_density import log_lik_kernel, score_kernel
 y = np.concatenate([np.random.default_rng(5).standard_normal(100003) * 4, np.array({edges}, dtype=float)])
@@ -111,10 +113,24 @@ e, out, score, derivative = (np.empty_like(y) for _ in range(4))
 log_lik_kernel(y, 1.0, e, out)
 score_kernel(y, 1.0, e, False, score, derivative)
 print(hashlib.sha256(b"".join(a.tobytes() for a in (e, out, score, derivative))).hexdigest())
-"""
+""",
+    "fused solver": """
+import hashlib
+import pipeline
+import numpy as np
+from pipeline.preprocess.fused_picard import core_fused_picard
+rng = np.random.default_rng(3)
+data = np.vstack([rng.laplace(size=(3, 5003)), rng.uniform(-1, 1, size=(3, 5003))])
+data = rng.standard_normal((6, 6)) @ data
+values, vectors = np.linalg.eigh(np.cov(data))
+unmixing, infos = core_fused_picard((vectors / np.sqrt(values)).T @ (data - data.mean(axis=1, keepdims=True)))
+print(infos["n_iterations"], hashlib.sha256(unmixing.tobytes()).hexdigest())
+""",
+}
 
 
-def test_every_compilation_target_gives_the_same_bits(tmp_path):
+@pytest.mark.parametrize("kernels", list(_DIGESTS))
+def test_every_compilation_target_gives_the_same_bits(kernels, tmp_path):
     """Scalar SSE2 (``generic``), AVX2 (``haswell``) and, where the CPU has them, AVX-512 and this CPU's own
     choice: each in a fresh process, with its own cache, the same digest."""
     host = subprocess.run([sys.executable, "-c", "import llvmlite.binding as b; b.initialize_native_target();"
@@ -124,7 +140,7 @@ def test_every_compilation_target_gives_the_same_bits(tmp_path):
                "host": None}
     if "+avx512f" in host[1]:
         targets["skylake-avx512"] = "+avx512f,+avx512dq,+avx512bw,+avx512vl,+avx2,+fma"
-    code = _DIGEST.format(edges=[repr(float(value)) for value in EDGES])
+    code = _DIGESTS[kernels].replace("{edges}", repr([repr(float(value)) for value in EDGES]))
     digests = {}
     for name, features in targets.items():
         env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / name)}
@@ -160,17 +176,20 @@ def test_picard_finds_the_unmixing_its_own_density_finds():
 
 
 def test_the_parameter_chooses_the_density_of_the_chain():
-    """``fit_ica`` with ``density="numpy"`` gives stock picard's unmixing bit for bit, with ``"compiled"`` the
-    same unmixing within picard's tolerance but other last bits."""
+    """``fit_ica`` with ``density="numpy"`` gives stock picard's unmixing bit for bit, with ``"compiled"`` and
+    ``"fused"`` the same unmixing within picard's tolerance but other last bits; picard is itself again after."""
     X = _sources(6, 15000, seed=7) * 1e-5
     raw = mne.io.RawArray(X, mne.create_info([f"EEG{i:02d}" for i in range(6)], 250.0, "eeg"), verbose="error")
     params = ICAParams()
     numpy_ica, _ = fit_ica(raw, params)
-    compiled_ica, _ = fit_ica(raw, replace(params, density="compiled"))
     stock = mne.preprocessing.ICA(n_components=numpy_ica.n_components_, method="picard", max_iter=params.max_iter,
                                   fit_params=dict(ortho=False, extended=True), rng=params.random_state)
     stock.fit(raw, verbose="error")
     np.testing.assert_array_equal(numpy_ica.unmixing_matrix_, stock.unmixing_matrix_)
-    assert not np.array_equal(compiled_ica.unmixing_matrix_, stock.unmixing_matrix_)
-    assert amari_distance(compiled_ica.unmixing_matrix_, np.linalg.pinv(stock.unmixing_matrix_)) < 1e-6
-    assert numpy_ica.fit_params == compiled_ica.fit_params == stock.fit_params  # the saved record is the plain one
+    for density in ("compiled", "fused"):
+        other_ica, _ = fit_ica(raw, replace(params, density=density))
+        assert not np.array_equal(other_ica.unmixing_matrix_, stock.unmixing_matrix_), density
+        assert amari_distance(other_ica.unmixing_matrix_, np.linalg.pinv(stock.unmixing_matrix_)) < 1e-6, density
+        assert other_ica.fit_params == stock.fit_params  # the saved record is the plain one
+    import picard as picard_module
+    assert picard_module.picard is picard

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import logging
 import warnings
+from unittest import mock
 
 import mne
 import numpy as np
+import picard
 
 from pipeline.errors import InputError
 from pipeline.parameters import ICAParams
+from pipeline.preprocess.fused_picard import fused_picard
 from pipeline.preprocess.recording import source_of
 from pipeline.preprocess.tanh_density import TanhDensity
 
@@ -51,6 +56,14 @@ class LeanTanh:
         derivative *= self.alpha
         np.subtract(self.alpha, derivative, out=derivative)
         return score, derivative
+
+
+def _without_density(solver):
+    """``solver`` called as picard: the density arguments meant for picard's loop left out (it has its own)."""
+    @functools.wraps(solver)
+    def call(X, *, fun=None, check_fun=None, **kwargs):
+        return solver(X, **kwargs)
+    return call
 
 
 def data_rank(data: np.ndarray, tol: float) -> int:
@@ -112,10 +125,13 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
                                 fit_params=dict(ortho=False, extended=True), rng=params.random_state,
                                 max_iter=params.max_iter)
     # picard's tanh density, computed leaner (LeanTanh: the same bits) or compiled (ICAParams.density); taken
-    # out again after the fit so that the ICA's recorded (and saved) fit_params are the plain ones
+    # out again after the fit so that the ICA's recorded (and saved) fit_params are the plain ones. The fused
+    # solver stands in for the picard() that MNE's ICA looks up when it fits (MNE takes no solver of its own).
     ica.fit_params.update(fun=TanhDensity() if params.density == "compiled" else LeanTanh(), check_fun=False)
+    solver = (mock.patch.object(picard, "picard", _without_density(fused_picard)) if params.density == "fused"
+              else contextlib.nullcontext())
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), solver:
             # picard warns of any density it does not recognise as its own tanh
             warnings.filterwarnings("ignore", message="Using a different density than tanh")
             ica.fit(raw, picks=picks, decim=decim, verbose="error")

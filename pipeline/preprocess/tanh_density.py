@@ -33,6 +33,8 @@ from numba.extending import intrinsic
 LN2_HIGH = 6.93147180369123816490e-01
 LN2_LOW = 1.90821492927058770002e-10
 INVERSE_LN2 = 1.44269504088896338700e00
+#: 1.5·2**52: a float below 2**51 in magnitude added to it is rounded to an integer, held in the low bits.
+EXPONENT_SHIFTER = 6755399441055744.0
 #: Below this ``exp`` is under 3.3e-308: ``e`` is taken as 0, which changes no bit of the loss
 #: (``|y| ≥ 354`` dominates it) nor of the score (exactly ±1 either way).
 EXP_FLOOR = -708.0
@@ -52,6 +54,14 @@ def _bits_as_float(typingctx, bits):
 
 
 @intrinsic
+def _float_bits(typingctx, value):
+    """The IEEE bits of the float64 ``value``, as an int64."""
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+    return numba.types.int64(numba.types.float64), codegen
+
+
+@intrinsic
 def _divide(typingctx, numerator, denominator):
     """IEEE division, without the zero-divisor branch Numba adds to ``/`` (which stops vectorisation)."""
     def codegen(context, builder, signature, args):
@@ -67,8 +77,11 @@ def _exp_nonpositive(x: float) -> float:
     c = EXP_TAYLOR
     p = ((((((((((((c[13] * r + c[12]) * r + c[11]) * r + c[10]) * r + c[9]) * r + c[8]) * r + c[7]) * r + c[6])
                   * r + c[5]) * r + c[4]) * r + c[3]) * r + c[2]) * r + c[1]) * r + c[0]
-    # 2**k from its exponent bits; k is clamped so that the bits stay a normal number where e is then 0 anyway
-    scale = _bits_as_float((np.int64(max(k, -1022.0)) + 1023) << 52)
+    # 2**k from its exponent bits; k is clamped so that the bits stay a normal number where e is then 0 anyway.
+    # The integer k + 1023 is read from the low bits of k + 1023 + 1.5·2**52 (exact), not converted from a
+    # float: AVX2 has no vector conversion of floats to 64-bit integers, and the whole loop would run scalar.
+    biased = max(k, -1022.0) + (1023.0 + EXPONENT_SHIFTER)
+    scale = _bits_as_float(_float_bits(biased) << 52)
     return 0.0 if x < EXP_FLOOR else p * scale
 
 
