@@ -6,7 +6,9 @@ simulation is the workflow's first steps), then reads the records Snakemake's
 and prints them per rule: jobs, total and longest wall time, CPU time, largest peak
 memory. The CPU time of the whole run (Snakemake and every process it waited for)
 less the jobs' own is the CPU spent outside the jobs: Snakemake's scheduling, job
-start-up before the benchmark's first sample.
+start-up before the benchmark's first sample, and what the benchmark's sampling
+(once a second) misses at a job's end, so it is an upper bound; the main process's
+own CPU time (read from ``/proc`` while it runs) is printed beside it.
 
 Usage::
 
@@ -18,9 +20,11 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -62,6 +66,24 @@ def rule_table(out: Path) -> pd.DataFrame:
     return table.sort_values("total_s", ascending=False)
 
 
+def own_cpu_seconds(process: subprocess.Popen, clock_ticks: int) -> list[float]:
+    """Start following ``process``'s own CPU time (not its children's); the list holds the last reading."""
+    reading = [0.0]
+
+    def follow() -> None:
+        stat = Path(f"/proc/{process.pid}/stat")
+        while process.poll() is None:
+            try:
+                fields = stat.read_text().rpartition(")")[2].split()
+                reading[0] = (int(fields[11]) + int(fields[12])) / clock_ticks  # utime, stime
+            except (OSError, IndexError, ValueError):
+                pass
+            time.sleep(0.5)
+
+    threading.Thread(target=follow, daemon=True).start()
+    return reading
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", choices=("quick", "paper"), default="quick")
@@ -75,9 +97,12 @@ def main() -> None:
     manifest = write_manifest(args.out, args.preset, args.seed, args.set)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
-                    "--directory", str(args.out), "--cores", str(args.cores), "--keep-going",
-                    "--config", f"manifest={manifest}"], check=True)
+    snakemake = subprocess.Popen([sys.executable, "-m", "snakemake", "--snakefile", str(ROOT / "Snakefile"),
+                                  "--directory", str(args.out), "--cores", str(args.cores), "--keep-going",
+                                  "--config", f"manifest={manifest}"])
+    main_cpu = own_cpu_seconds(snakemake, os.sysconf("SC_CLK_TCK"))
+    if snakemake.wait():
+        raise SystemExit(f"snakemake exited with {snakemake.returncode}")
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -86,7 +111,8 @@ def main() -> None:
     print(f"\n{args.preset} preset, {args.cores} cores: {wall:.0f} s wall end to end "
           f"(largest job peak RSS {table['peak_rss_mb'].max():.0f} MB)")
     print(f"CPU {cpu:.0f} s in all (system {after.ru_stime - before.ru_stime:.0f} s), {table['cpu_s'].sum():.0f} s "
-          f"in the jobs, {outside:.0f} s outside them ({100 * outside / cpu:.1f} %)")
+          f"in the jobs, {outside:.0f} s outside them ({100 * outside / cpu:.1f} %); Snakemake's main process "
+          f"{main_cpu[0]:.0f} s")
     print(table.round(1).to_string())
 
 
