@@ -8,16 +8,15 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-
-import numpy as np
-import pytest
-from picard import picard
-from picard._tools import amari_distance
-from picard.densities import Tanh
-
 from dataclasses import replace
 
 import mne
+import numpy as np
+import pytest
+from ica_sources import whitened_mixture
+from picard import picard
+from picard._tools import amari_distance
+from picard.densities import Tanh
 
 from pipeline.parameters import ICAParams
 from pipeline.preprocess.ica import LeanTanh, fit_ica
@@ -151,21 +150,11 @@ def test_every_compilation_target_gives_the_same_bits(kernels, tmp_path):
     assert len(set(digests.values())) == 1, digests
 
 
-def _sources(n: int, t: int, seed: int = 0) -> np.ndarray:
-    """Mixed super- and sub-Gaussian sources, whitened: what picard's extended solver sees."""
-    rng = np.random.default_rng(seed)
-    sources = np.vstack([rng.laplace(size=(n // 2, t)), rng.uniform(-1, 1, size=(n - n // 2, t))])
-    mixed = rng.standard_normal((n, n)) @ sources
-    mixed -= mixed.mean(axis=1, keepdims=True)
-    values, vectors = np.linalg.eigh(np.cov(mixed))
-    return (vectors / np.sqrt(values)).T @ mixed
-
-
 @pytest.mark.filterwarnings("ignore:Using a different density than tanh")
 def test_picard_finds_the_unmixing_its_own_density_finds():
     """The extended, non-orthogonal solver as the chain runs it: the same unmixing up to picard's tolerance
     (Amari distance), about as many iterations."""
-    X = _sources(8, 20000)
+    X = whitened_mixture(8, 20000)
     kwargs = dict(ortho=False, extended=True, whiten=False, random_state=0, max_iter=300, tol=1e-7,
                   return_n_iter=True, check_fun=False)
     _, W_ours, _, n_ours = picard(X, fun=TanhDensity(), **kwargs)
@@ -178,7 +167,7 @@ def test_picard_finds_the_unmixing_its_own_density_finds():
 def test_the_parameter_chooses_the_density_of_the_chain():
     """``fit_ica`` with ``density="numpy"`` gives stock picard's unmixing bit for bit, with ``"compiled"`` and
     ``"fused"`` the same unmixing within picard's tolerance but other last bits; picard is itself again after."""
-    X = _sources(6, 15000, seed=7) * 1e-5
+    X = whitened_mixture(6, 15000, seed=7) * 1e-5
     raw = mne.io.RawArray(X, mne.create_info([f"EEG{i:02d}" for i in range(6)], 250.0, "eeg"), verbose="error")
     params = ICAParams()
     numpy_ica, _ = fit_ica(raw, params)

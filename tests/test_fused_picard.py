@@ -12,17 +12,8 @@ from picard import picard
 from picard._tools import amari_distance
 from picard.densities import Tanh
 
+from ica_sources import whitened_mixture
 from pipeline.preprocess.fused_picard import BLOCK, _blocks, core_fused_picard, fused_picard, score_pass, trial_pass
-
-
-def _whitened(n: int, t: int, seed: int) -> np.ndarray:
-    """Mixed super- and sub-Gaussian sources, centred and whitened."""
-    rng = np.random.default_rng(seed)
-    sources = np.vstack([rng.laplace(size=(n // 2, t)), rng.uniform(-1, 1, size=(n - n // 2, t))])
-    mixed = rng.standard_normal((n, n)) @ sources
-    mixed -= mixed.mean(axis=1, keepdims=True)
-    values, vectors = np.linalg.eigh(np.cov(mixed))
-    return (vectors / np.sqrt(values)).T @ mixed
 
 
 @pytest.mark.parametrize("n_samples", [BLOCK, 2 * BLOCK + 5, 3 * BLOCK - 1])
@@ -54,7 +45,7 @@ def test_the_passes_compute_their_definitions(n_samples):
 def test_the_fused_solver_reaches_picards_unmixing(n, t, seed):
     """As MNE calls picard (whitened data, a random start from the seed): the unmixing of picard with its own
     tanh density to within its tolerance, in about as many iterations."""
-    X = _whitened(n, t, seed)
+    X = whitened_mixture(n, t, seed)
     kwargs = dict(whiten=False, return_n_iter=True, random_state=97, ortho=False, extended=True, max_iter=500)
     _, W_fused, _, n_fused = fused_picard(X, **kwargs)
     with pytest.warns(UserWarning, match="different density"):
@@ -66,7 +57,7 @@ def test_the_fused_solver_reaches_picards_unmixing(n, t, seed):
 
 def test_the_fused_solver_reports_what_it_did_not_reach():
     """An iteration limit below what the data need: the signs of the components found and a warning."""
-    X = _whitened(6, 5000, 4)
+    X = whitened_mixture(6, 5000, 4)
     unmixing, infos = core_fused_picard(X, max_iter=3)
     assert not infos["converged"] and infos["n_iterations"] == 2 and infos["gradient_norm"] > 1e-7
     assert set(np.unique(infos["signs"])) <= {-1.0, 1.0}
