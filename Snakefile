@@ -186,7 +186,6 @@ onsuccess:
             print(f"  {line}")
 
 
-
 onstart:
     # Snakemake's default job rate limit makes its main process busier with every finished job
     # (pipeline/snakemake_scheduler.py); a limit the user sets stays

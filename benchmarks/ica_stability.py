@@ -59,9 +59,9 @@ def main() -> None:
         raw = mne.io.read_raw_fif(path, preload=True, verbose="error")
         raw.set_eeg_reference("average", projection=False, verbose="error")
         default, facts = fit_ica(raw, params)
-        rounded = raw.copy()
-        signs = np.random.default_rng(0).choice([-1.0, 1.0], size=rounded._data.shape)
-        rounded._data *= 1.0 + signs * 2.0**-52
+        signs = np.random.default_rng(0).choice([-1.0, 1.0], size=(len(raw.ch_names), raw.n_times))
+        rounded = raw.copy().apply_function(lambda data: data * (1.0 + signs * 2.0**-52), picks="all",
+                                            channel_wise=False)
         fits = [fit_ica(rounded, params)[0], *(fit_ica(raw, replace(params, density=d))[0] for d in args.density)]
         distances = [amari_distance(fit.unmixing_matrix_, np.linalg.pinv(default.unmixing_matrix_)) for fit in fits]
         losses = [final_loss(fit, raw) for fit in fits]

@@ -173,7 +173,8 @@ class _Sources:
         self.e = np.empty_like(self.current)
         self.sums = np.empty((2, self.n_rows))  # the current sources' density loss and squares, per row
         self._trial_sums = np.empty_like(self.sums)
-        trial_pass(np.eye(self.n_rows), self.current, self.current.copy(), self.e, self.n_samples, self.sums)
+        # the start's loss and e: the identity's trial (into the trial buffer, a copy of the sources)
+        trial_pass(np.eye(self.n_rows), self.current, self.trial, self.e, self.n_samples, self.sums)
 
     def loss(self, sums: np.ndarray, log_det: float, signs: np.ndarray) -> float:
         """picard's loss: ``−log|det W| + Σ_i s_i·mean(log cosh y_i) + mean(y_i²)/2`` (the constant dropped)."""
