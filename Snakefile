@@ -90,10 +90,10 @@ MARKERS = {(participant.id, recording.role): recording.markers
            for participant, recording in MANIFEST.recordings() if recording.markers is not None}
 #: How the robot logs are read (the manifest's `robot:` block).
 ROBOT_SOURCE = MANIFEST.robot
-#: What a job writing into a dataset the workflow simulates waits for (none for a lab's dataset): the
-#: simulation's outputs that are the dataset's descriptions. Every rule whose other inputs may be none (a
+#: The last outputs of a dataset the workflow simulates (none for a lab's dataset): its descriptions, written
+#: after every session (workflow/rules/simulate.smk). Every group rule whose other inputs may be none (a
 #: manifest without closed loops, without task recordings) names it, so no scheduler can start that job
-#: before the simulator, which must find the folder empty, has written the dataset whole.
+#: before the simulated dataset is whole.
 SIMULATED = ([str(MANIFEST.root / "dataset_description.json"),
               str(MANIFEST.root / "derivatives" / "simulation" / "dataset_description.json")]
              if MANIFEST.simulate is not None else [])

@@ -11,7 +11,7 @@ table ``OUT/scaling.md`` are drawn from all that is stored.
   both per minute of recording.
 - ``--part workflow``: the whole workflow on the first 4, 8 and 14 participants
   of the paper preset. The dataset is simulated once (the workflow's own
-  ``simulate`` rule, on a manifest of all 14); each size is then a fresh
+  simulation jobs, up to ``simulated_dataset``, on a manifest of all 14); each size is then a fresh
   Snakemake run, in its own folder, on a manifest that lists only its
   participants and its own derivatives folder (``--config derivatives=…``; the
   same simulated files; the ``simulate:`` block is kept, so the cleaning is
@@ -81,7 +81,7 @@ def clean_part(out: Path, minutes: list[float], repeats: int, cpu: int) -> dict:
 
 def write_manifest(path: Path, root: Path, n_participants: int) -> Path:
     """The paper preset's manifest, its dataset at ``root`` (absolute), listing its first ``n_participants``."""
-    from pipeline.simulate.dataset import dataset_manifest
+    from pipeline.simulate.study import dataset_manifest
     from pipeline.simulate.presets import PRESETS
 
     manifest = dataset_manifest(PRESETS["paper"], SEED)
@@ -111,7 +111,7 @@ def workflow_part(out: Path, participants: list[int], cores: int, dry_run: bool 
     root = out / "simulated-paper"
     extra = ("-n",) if dry_run else ()
     full = write_manifest(out / "simulate" / "data_manifest.yaml", root, max(participants))
-    simulate_s = snakemake(out / "simulate", full, root / "derivatives", cores, *extra, "simulate")
+    simulate_s = snakemake(out / "simulate", full, root / "derivatives", cores, *extra, "simulated_dataset")
     sizes = {}
     for n in participants:
         folder = out / f"workflow-{n:02d}"

@@ -126,8 +126,11 @@ def main() -> None:
         local, manifest, wall = args.reuse_local, args.reuse_local / "data_manifest.yaml", float("nan")
     derivatives = local / f"simulated-{args.preset}" / "derivatives" / "neuroadapt"
     local_rules = rule_table(local)
-    simulation = ["simulate", "train_conflict_net"]
-    rows = [{"run": "local", "wall_s": wall - local_rules.loc[simulation, "max_s"].sum(),
+    # the cluster runs start from the local run's simulated dataset: the local run's wall less the cores' time
+    # its simulation jobs took (they ran beside the other jobs, so this is an estimate)
+    simulation = [rule for rule in ("train_conflict_net", "simulate_first_half", "simulate_closed_loop",
+                                    "simulated_dataset") if rule in local_rules.index]
+    rows = [{"run": "local", "wall_s": wall - local_rules.loc[simulation, "total_s"].sum() / args.cores,
              "jobs": int(local_rules.drop(index=simulation)["jobs"].sum())}]
 
     for name, profile in (("slurm, grouped", ROOT / "profiles" / "slurm"),

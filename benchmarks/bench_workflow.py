@@ -2,13 +2,16 @@
 
 Runs the project's Snakefile on a fresh simulated dataset of a preset (the
 simulation is the workflow's first steps), then reads the records Snakemake's
-``benchmark:`` directive wrote for every job (wall seconds, CPU seconds, peak RSS)
-and prints them per rule: jobs, total and longest wall time, CPU time, largest peak
-memory. The CPU time of the whole run (Snakemake and every process it waited for)
-less the jobs' own is the CPU spent outside the jobs: Snakemake's scheduling, job
-start-up before the benchmark's first sample, and what the benchmark's sampling
-(once a second) misses at a job's end, so it is an upper bound; the main process's
-own CPU time (read from ``/proc`` while it runs) is printed beside it.
+``benchmark:`` directive wrote for every job (wall seconds, peak RSS) and the
+last line of every job's log, where ``pipeline.logs.job_log`` records what the
+job's process used since it started by the kernel's account (``getrusage``:
+start-up included), and prints them per rule: jobs, total and longest wall time,
+CPU time by both accounts, largest peak memory. Snakemake's own ``cpu_time``
+samples the job's processes once a second and counted half of what the kernel
+did for a clean job (15.0 s of 30.5 s), so the CPU outside the jobs is the
+whole run's CPU (Snakemake and every process it waited for) less the jobs'
+rusage: Snakemake's scheduling and what it runs between jobs. The main
+process's own CPU time (read from ``/proc`` while it runs) is printed beside it.
 
 Usage::
 
@@ -38,7 +41,7 @@ def write_manifest(out: Path, preset: str, seed: int, settings: list[str]) -> Pa
     """A manifest naming the preset's dataset under ``out`` (the simulator's own participant list), with the
     parameters ``settings`` names (``SECTION.FIELD=VALUE``, the value read as YAML)."""
     sys.path.insert(0, str(ROOT))
-    from pipeline.simulate.dataset import dataset_manifest
+    from pipeline.simulate.study import dataset_manifest
     from pipeline.simulate.presets import PRESETS
 
     manifest = dataset_manifest(PRESETS[preset], seed)
@@ -52,8 +55,26 @@ def write_manifest(out: Path, preset: str, seed: int, settings: list[str]) -> Pa
     return path
 
 
+def logged_cpu(out: Path) -> pd.Series:
+    """Per rule: the CPU seconds its jobs' logs record (``pipeline.logs.job_log``'s last line)."""
+    sys.path.insert(0, str(ROOT))
+    from pipeline.logs import logged_resources
+
+    rows = []
+    for log in out.rglob("*.log"):
+        folders = {parent.name for parent in log.parents}
+        if not folders & {"logs", "neuroadapt-logs"} or ".snakemake" in folders:
+            continue
+        usage = logged_resources(log)
+        if usage is not None:
+            rows.append({"rule": log.stem if log.parent.name in ("logs", "neuroadapt-logs") else log.parent.name,
+                         "cpu_s": usage["cpu"]})
+    return pd.DataFrame(rows).groupby("rule")["cpu_s"].sum()
+
+
 def rule_table(out: Path) -> pd.DataFrame:
-    """Per rule: jobs, total and longest wall time (s), largest peak RSS (MB), from the benchmark records."""
+    """Per rule: jobs, total and longest wall time (s), CPU (s) by Snakemake's benchmark and by the jobs' logs,
+    largest peak RSS (MB)."""
     rows = []
     folders = ("benchmarks", "neuroadapt-benchmarks")  # the simulation's, beside the dataset; the workflow's
     for record in (path for folder in folders for path in out.rglob(f"{folder}/**/*.tsv")):
@@ -63,6 +84,7 @@ def rule_table(out: Path) -> pd.DataFrame:
                      "max_rss_mb": float(frame["max_rss"].iloc[0])})
     table = pd.DataFrame(rows).groupby("rule").agg(jobs=("s", "size"), total_s=("s", "sum"), max_s=("s", "max"),
                                                    cpu_s=("cpu_s", "sum"), peak_rss_mb=("max_rss_mb", "max"))
+    table.insert(4, "rusage_cpu_s", logged_cpu(out).reindex(table.index))
     return table.sort_values("total_s", ascending=False)
 
 
@@ -107,12 +129,13 @@ def main() -> None:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     table = rule_table(args.out)
-    outside = cpu - table["cpu_s"].sum()
+    in_jobs = table["rusage_cpu_s"].sum()
+    outside = cpu - in_jobs
     print(f"\n{args.preset} preset, {args.cores} cores: {wall:.0f} s wall end to end "
           f"(largest job peak RSS {table['peak_rss_mb'].max():.0f} MB)")
-    print(f"CPU {cpu:.0f} s in all (system {after.ru_stime - before.ru_stime:.0f} s), {table['cpu_s'].sum():.0f} s "
-          f"in the jobs, {outside:.0f} s outside them ({100 * outside / cpu:.1f} %); Snakemake's main process "
-          f"{main_cpu[0]:.0f} s")
+    print(f"CPU {cpu:.0f} s in all (system {after.ru_stime - before.ru_stime:.0f} s), {in_jobs:.0f} s in the jobs "
+          f"by their rusage ({table['cpu_s'].sum():.0f} s by Snakemake's benchmark records), {outside:.0f} s outside "
+          f"them ({100 * outside / cpu:.1f} %); Snakemake's main process {main_cpu[0]:.0f} s")
     print(table.round(1).to_string())
 
 

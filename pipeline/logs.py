@@ -10,14 +10,20 @@ from __future__ import annotations
 
 import logging
 import re
+import resource
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from os import PathLike
 from pathlib import Path
 
+logger = logging.getLogger(__name__)
+
 #: The format of a job log's lines.
 JOB_LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
+#: The last line :func:`job_log` writes: what the job's process has used since it started.
+_RESOURCES = re.compile(r"process resources: (?P<cpu>[\d.]+) s CPU \((?P<user>[\d.]+) user, (?P<system>[\d.]+) system\)"
+                        r", (?P<rss>[\d.]+) MB peak RSS")
 #: A warning (or worse) line of a job log; continuation lines (a traceback) follow it unprefixed.
 _LOGGED = re.compile(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3} (?P<level>WARNING|ERROR|CRITICAL) "
                      r"(?P<logger>\S+): (?P<message>.*)$")
@@ -62,7 +68,9 @@ def job_log(path: str | PathLike, level: int = logging.INFO) -> Iterator[None]:
     -----
     Warnings still reach the terminal: where no handler is installed (a job that
     Snakemake spawned), one on stderr takes WARNING and above, as Python's last-resort
-    handler would have.
+    handler would have. The log's last line is what the process has used since it
+    started (start-up included) by the kernel's account (:func:`process_resources`),
+    which ``benchmarks/bench_workflow.py`` reads.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -84,10 +92,27 @@ def job_log(path: str | PathLike, level: int = logging.INFO) -> Iterator[None]:
         with through_logging(max(level, logging.WARNING)):
             yield
     finally:
+        logger.info(process_resources())
         for handler in added:
             root.removeHandler(handler)
             handler.close()
         root.setLevel(previous)
+
+
+def process_resources() -> str:
+    """What this process and the children it waited for have used since it started, as :func:`job_log` logs it."""
+    own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    user, system = own.ru_utime + children.ru_utime, own.ru_stime + children.ru_stime
+    return (f"process resources: {user + system:.2f} s CPU ({user:.2f} user, {system:.2f} system), "
+            f"{max(own.ru_maxrss, children.ru_maxrss) / 1024:.0f} MB peak RSS")  # Linux counts ru_maxrss in KiB
+
+
+def logged_resources(log: Path) -> dict[str, float] | None:
+    """The CPU seconds (``cpu``, ``user``, ``system``) and peak RSS (``rss``, MB) a job log's last line records;
+    None for a log without one (a job still running, or killed)."""
+    lines = log.read_text(encoding="utf-8", errors="replace").splitlines() if log.is_file() else []
+    found = _RESOURCES.search(lines[-1]) if lines else None
+    return None if found is None else {key: float(value) for key, value in found.groupdict().items()}
 
 
 @dataclass(frozen=True)

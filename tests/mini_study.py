@@ -78,7 +78,7 @@ def copy_study(dataset: Path, folder: Path, roles: dict[str, tuple[str, ...]]) -
 def to_simulate(folder: Path, roles: dict[str, tuple[str, ...]]) -> Path:
     """A manifest ``folder / "m.yaml"`` as :func:`copy_study` writes it, with a ``simulate:`` block instead of a
     dataset: the workflow simulates the mini preset into ``folder / "dataset"`` first."""
-    from pipeline.simulate.dataset import dataset_manifest  # torch with it: not at every worker's collection
+    from pipeline.simulate.study import dataset_manifest  # torch with it: not at every worker's collection
 
     simulated = dataset_manifest(PRESETS[PRESET], SEED)
     listed = {entry["id"]: entry["recordings"] for entry in simulated["participants"]}

@@ -16,6 +16,11 @@ from pipeline.parameters import Parameters
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
 
 
+#: A simulated participant's files, as the simulator names them (``pipeline.simulate.presets.recording_paths``).
+EO = "sub-01/eeg/sub-01_task-rest_acq-eyesopen_eeg.vhdr"
+CL = "sub-01/eeg/sub-01_task-singularity_acq-closedloop_eeg.vhdr"
+CL_ROBOT = "sub-01/beh/sub-01_task-singularity_acq-closedloop_robot.mcap"
+
 def write_manifest(folder: Path, text: str, name: str = "manifest.yaml") -> Path:
     path = folder / name
     path.write_text(textwrap.dedent(text))
@@ -248,32 +253,58 @@ def test_missing_files_are_fine_when_they_will_be_simulated(tmp_path):
         participants:
           - id: "01"
             recordings:
-              eyesopen: {eeg: sub-01/eo.vhdr}
-              closedloop: {eeg: sub-01/cl.vhdr, robot: sub-01/cl.mcap}
+              eyesopen: {eeg: sub-01/eeg/sub-01_task-rest_acq-eyesopen_eeg.vhdr}
+              closedloop: {eeg: sub-01/eeg/sub-01_task-singularity_acq-closedloop_eeg.vhdr,
+                           robot: sub-01/beh/sub-01_task-singularity_acq-closedloop_robot.mcap}
         questionnaire: phenotype/questionnaire.tsv
     """)
     manifest = load_manifest(path)
     assert manifest.simulate.seed == 7
     assert manifest.missing_files() == [tmp_path / "sim" / name for name in
-                                        ("sub-01/eo.vhdr", "sub-01/cl.vhdr", "sub-01/cl.mcap",
-                                         "phenotype/questionnaire.tsv")]
+                                        (EO, CL, CL_ROBOT, "phenotype/questionnaire.tsv")]
     described = describe_manifest(manifest)
     assert "4 of 4 input files are missing (sub-01 and the questionnaire)" in described
     assert "`snakemake` or `neuroadapt run` will simulate them" in described
     assert "preset quick, seed 7" in described
 
-    touch(tmp_path / "sim", "sub-01/eo.vhdr", "sub-01/cl.vhdr", "sub-01/cl.mcap")
+    touch(tmp_path / "sim", EO, CL, CL_ROBOT)
     assert "1 of 4 input files are missing (the questionnaire)" in describe_manifest(load_manifest(path))
     touch(tmp_path / "sim", "phenotype/questionnaire.tsv")
     assert "all 4 input files exist" in describe_manifest(load_manifest(path))
 
     # Without the simulate block the same manifest is an error naming each file.
     path.write_text(path.read_text().replace("simulate: {preset: quick, seed: 7}\n", ""))
-    (tmp_path / "sim" / "sub-01" / "cl.mcap").unlink()
+    (tmp_path / "sim" / CL_ROBOT).unlink()
     problems = problems_of(path)
     assert len(problems) == 1
-    assert str(tmp_path / "sim" / "sub-01" / "cl.mcap") in problem_at(
-        problems, "participants[0].recordings.closedloop.robot")
+    assert str(tmp_path / "sim" / CL_ROBOT) in problem_at(problems, "participants[0].recordings.closedloop.robot")
+
+
+def test_files_to_simulate_are_those_the_simulator_writes(tmp_path):
+    """The simulation's jobs write the simulator's own names for its own participants: a manifest that expects
+    other files from it is refused before any work, each such file named with what the simulator writes."""
+    path = write_manifest(tmp_path, """
+        dataset: {root: sim}
+        simulate: {preset: mini, seed: 7}
+        participants:
+          - id: "01"
+            recordings:
+              eyesopen: {eeg: sub-01/eo.vhdr}
+              closedloop: {eeg: sub-01/eeg/sub-01_task-singularity_acq-closedloop_eeg.vhdr}
+          - id: "A1"
+            recordings: {eyesclosed: {eeg: sub-A1/ec.vhdr}}
+        questionnaire: answers.tsv
+    """)
+    problems = problems_of(path)
+    assert len(problems) == 3, problems
+    assert "the simulator writes the eyesopen eeg file as " + EO in problem_at(
+        problems, "participants[0].recordings.eyesopen.eeg")
+    assert "the mini preset simulates no participant 'A1' (it has 01…03)" in problem_at(
+        problems, "participants[1].recordings.eyesclosed.eeg")
+    assert "the simulator writes the questionnaire as phenotype/questionnaire.tsv" in problem_at(
+        problems, "questionnaire")
+    touch(tmp_path / "sim", "sub-01/eo.vhdr", "sub-A1/ec.vhdr", "answers.tsv")  # files that exist are read as they are
+    assert load_manifest(path).simulate.preset == "mini"
 
 
 def test_unknown_simulation_preset(tmp_path):

@@ -15,8 +15,8 @@ from conftest import PROJECT_ROOT
 
 from pipeline.cli import build_parser
 from pipeline.errors import InputError
-from pipeline.simulate import dataset
-from pipeline.simulate.presets import PRESETS, Preset
+from pipeline.simulate import dataset, workflow_jobs
+from pipeline.simulate.presets import PRESETS, Preset, recording_paths
 
 TINY = Preset("tiny", n_participants=2, n_female=1, age_range=(20, 30), n_corrupted=1, baseline_s=10.0,
               openloop_s=20.0, closedloop_trials=2, flat_channel_participants=1, noisy_channel_participants=1,
@@ -55,7 +55,7 @@ def test_dataset_bytes_do_not_depend_on_n_jobs(tiny, conflict_net, tmp_path):
         hashes[n_jobs] = file_hashes(manifest.parent)
     files = set(hashes[1])
     for participant in ("01", "02"):
-        for paths in dataset.recording_paths(participant).values():
+        for paths in recording_paths(participant).values():
             assert set(paths.values()) <= files
         assert f"derivatives/simulation/sub-{participant}/sub-{participant}_traits.json" in files
     assert {"participants.tsv", "phenotype/questionnaire.tsv", "README", "dataset_description.json"} <= files
@@ -84,9 +84,9 @@ def test_participant_failure_is_named_and_leaves_no_partial_folder(tiny, conflic
 def test_failure_after_writing_removes_the_participants_files(tiny, conflict_net, tmp_path, monkeypatch):
     simulate_participant = dataset._simulate_participant
 
-    def fail_after_writing(participant, *args):
-        trials = simulate_participant(participant, *args)
-        if participant == "02":
+    def fail_after_writing(plan, *args):
+        trials = simulate_participant(plan, *args)
+        if plan.participant == "02":
             raise OSError("disk full")
         return trials
 
@@ -151,3 +151,29 @@ def test_cli_passes_jobs():
     parser = build_parser()
     assert parser.parse_args(["simulate", "--out", "x", "--jobs", "-1"]).jobs == -1
     assert parser.parse_args(["simulate", "--out", "x"]).jobs == 1
+
+
+def test_the_workflows_jobs_write_the_same_dataset(tiny, conflict_net, tmp_path):
+    """Each session in two jobs, in an order a scheduler may pick, then the dataset's files: the same bytes as
+    the dataset written whole, with nothing of the jobs left in it. A first half interrupted and run again
+    starts afresh from its own stage."""
+    whole = dataset.simulate_dataset(tiny, tmp_path / "whole", seed=SEED, conflict_net=conflict_net).parent
+    root = tmp_path / "jobs"
+    interrupted = workflow_jobs.first_half_record(root, "02").parent / ".sub-02_first-half.partial"
+    interrupted.mkdir(parents=True)
+    (interrupted / "README").write_text("left by a killed job")
+    for participant in ("02", "01"):
+        workflow_jobs.run_first_half(root, tiny, SEED, participant)
+    workflow_jobs.run_closed_loop(root, tiny, SEED, "01", conflict_net)
+    assert not (root / "sub-02" / "sub-02_scans.tsv").exists()  # a participant's scans come with their closed loop
+    workflow_jobs.run_closed_loop(root, tiny, SEED, "02", conflict_net)
+    workflow_jobs.run_dataset_files(root, tiny, SEED)
+    assert file_hashes(root) == file_hashes(whole)
+    assert sorted(path.name for path in interrupted.parent.iterdir()) == [
+        "sub-01_closedloop.json", "sub-01_first-half.json", "sub-02_closedloop.json", "sub-02_first-half.json"]
+
+
+def test_a_workflow_job_refuses_a_participant_the_preset_has_not(tiny, tmp_path):
+    with pytest.raises(InputError, match=r"the tiny preset has no participant '07' \(it has 01, 02\)"):
+        workflow_jobs.run_first_half(tmp_path, tiny, SEED, "07")
+    assert not tmp_path.joinpath("sub-07").exists()

@@ -29,7 +29,7 @@ def test_snakemake_dry_run_plans_at_the_repository_root():
     manifest = load_manifest(PROJECT_ROOT / "data_manifest.yaml")
     last_import = recording_output(manifest, "desc-import_eeg.json", "05", "closedloop")
     if manifest.missing_files():  # a fresh checkout: the bundled dataset is generated first
-        assert "rule simulate:" in result.stdout
+        assert "rule simulate_first_half:" in result.stdout
     if not Path(last_import).exists():
         assert "rule import_raw:" in result.stdout and last_import in result.stdout
 
@@ -73,17 +73,18 @@ def test_run_workflow_validates_the_manifest_first(tmp_path, monkeypatch):
 
 
 def test_run_workflow_plans_a_simulated_dataset_from_another_folder(tmp_path, monkeypatch, capfd):
-    """The working directory is the caller's; the manifest's simulate block puts `simulate` first."""
+    """The working directory is the caller's; the manifest's simulate block puts the simulation first."""
     path = tmp_path / "study" / "m.yaml"
     path.parent.mkdir()
     path.write_text(textwrap.dedent("""
         dataset: {root: sim}
         simulate: {preset: quick, seed: 3}
         participants:
-          - id: "A1"
+          - id: "02"
             recordings:
-              eyesopen: {eeg: sub-A1/eeg/eo.vhdr}
-              openloop: {eeg: sub-A1/eeg/ol.vhdr, robot: sub-A1/beh/ol.mcap}
+              eyesopen: {eeg: sub-02/eeg/sub-02_task-rest_acq-eyesopen_eeg.vhdr}
+              openloop: {eeg: sub-02/eeg/sub-02_task-singularity_acq-openloop_eeg.vhdr,
+                         robot: sub-02/beh/sub-02_task-singularity_acq-openloop_robot.mcap}
     """))
     work = tmp_path / "work"
     work.mkdir()
@@ -100,9 +101,9 @@ def test_run_workflow_plans_a_simulated_dataset_from_another_folder(tmp_path, mo
 def _check_plan(capfd, tmp_path: Path, work: Path) -> None:
     planned = capfd.readouterr()
     planned = planned.out + planned.err
-    assert "simulate" in planned and "import_raw" in planned
-    assert str(tmp_path / "study" / "sim" / "derivatives" / "neuroadapt" / "sub-A1" / "eeg"
-               / "sub-A1_task-singularity_acq-openloop_desc-import_eeg.json") in planned
+    assert "simulate_first_half" in planned and "import_raw" in planned
+    assert str(tmp_path / "study" / "sim" / "derivatives" / "neuroadapt" / "sub-02" / "eeg"
+               / "sub-02_task-singularity_acq-openloop_desc-import_eeg.json") in planned
     assert (work / ".snakemake").is_dir()
     assert not (tmp_path / "study" / "sim").exists()  # a dry run writes nothing
 

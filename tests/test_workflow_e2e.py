@@ -36,10 +36,13 @@ def outputs(manifest) -> Path:
 
 
 def test_simulates_the_quick_dataset_first_and_prints_the_outputs(quick_run):
+    """The classifier trains beside the first sessions' first halves, and cleaning starts while the
+    simulation goes on (each participant's recordings wait for their own session only)."""
     _, _, result, manifest = quick_run
     log = result.stderr + result.stdout
     started = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", log, flags=re.M)
-    assert started[:2] == ["train_conflict_net", "simulate"]
+    assert sorted(started[:2]) == ["simulate_first_half", "train_conflict_net"]
+    assert started.index("clean") < started.index("simulated_dataset")
     assert all(path.is_file() for path in manifest.input_files())
     assert f"{outputs(manifest) / 'report.html'}" in result.stdout
 

@@ -18,21 +18,29 @@ from conftest import PROJECT_ROOT, README_SNAKEMAKE, SNAKEMAKE, fresh_clone, rea
 from mini_study import ONE, SEED, to_simulate
 
 from pipeline.errors import InputError
-from pipeline.simulate.dataset import dataset_manifest, simulate_dataset
+from pipeline.simulate.dataset import simulate_dataset
+from pipeline.simulate.study import dataset_manifest
 from pipeline.simulate.presets import PRESETS
 
 #: The jobs that make a simulated dataset; every other job writes into its folder.
-SIMULATING = {"train_conflict_net", "simulate"}
+SIMULATING = {"train_conflict_net", "simulate_first_half", "simulate_closed_loop", "simulated_dataset"}
+#: The jobs of the group stages, which read every participant's outputs.
+GROUP = {"exclusions", "group_tables", "rl_table", "dipoles", "group_stats", "figures", "validation", "report",
+         "bids_description", "all"}
 
 
-def _job_graph(workdir: Path, *args: str) -> tuple[dict[str, str], set[tuple[str, str]]]:
-    """The jobs Snakemake plans in ``workdir`` (its rule, by node) and their edges (from, to)."""
+def _job_graph(workdir: Path, *args: str) -> tuple[dict[str, tuple[str, dict[str, str]]], set[tuple[str, str]]]:
+    """The jobs Snakemake plans in ``workdir`` (their rule and the wildcards its graph shows, by node) and their
+    edges (from, to)."""
     result = subprocess.run([*SNAKEMAKE, "--cores", "2", "--dag", *args], cwd=workdir, capture_output=True,
                             text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr[-4000:]
-    rules = dict(re.findall(r'^\s*(\d+)\[label = "(\w+)', result.stdout, flags=re.M))
+    jobs = {}
+    for node, label in re.findall(r'^\s*(\d+)\[label = "([^"]+)"', result.stdout, flags=re.M):
+        rule, *wildcards = label.split("\\n")
+        jobs[node] = (rule, dict(line.split(": ", 1) for line in wildcards))
     edges = set(re.findall(r"^\s*(\d+) -> (\d+)", result.stdout, flags=re.M))
-    return rules, edges
+    return jobs, edges
 
 
 def _ancestors(node: str, edges: set[tuple[str, str]]) -> set[str]:
@@ -45,16 +53,28 @@ def _ancestors(node: str, edges: set[tuple[str, str]]) -> set[str]:
 
 @pytest.mark.parametrize("study", [None, {"01": ("eyesopen", "openloop")}, {"01": ("eyesopen",), "02": ("eyesclosed",)}],
                          ids=["default manifest", "no closed loop", "no task recording"])
-def test_every_job_waits_for_the_simulated_dataset(tmp_path, study):
-    """Every job but the simulation's own comes after the simulation, in a fresh clone's default manifest and
-    in manifests that leave some group rules without other inputs: no order a scheduler may pick writes into
-    the dataset's folder before the simulator has written it whole."""
+def test_every_job_waits_for_the_simulation_of_what_it_reads(tmp_path, study):
+    """In a fresh clone's default manifest and in manifests that leave some group rules without other inputs: no
+    order a scheduler may pick reads a simulated file before it is written. A participant's recordings wait for
+    that participant's simulation only, the group stages for the whole dataset, and the baselines and open
+    loops do not wait for the classifier's training."""
     clone = fresh_clone(tmp_path / "clone")
     manifest = [] if study is None else ["--config", f"manifest={to_simulate(tmp_path / 'study', study)}"]
-    rules, edges = _job_graph(clone, *manifest)
-    (simulate,) = [node for node, rule in rules.items() if rule == "simulate"]
-    early = sorted(rule for node, rule in rules.items() if rule not in SIMULATING and simulate not in _ancestors(node, edges))
-    assert len(rules) > 5 and early == []
+    jobs, edges = _job_graph(clone, *manifest)
+    simulation = {node for node, (rule, _) in jobs.items() if rule in SIMULATING}
+    (dataset,) = [node for node, (rule, _) in jobs.items() if rule == "simulated_dataset"]
+    assert len(jobs) > 5
+    for node, (rule, wildcards) in jobs.items():
+        ancestors = _ancestors(node, edges)
+        if rule not in SIMULATING:
+            assert ancestors & simulation, rule
+        if rule in GROUP:
+            assert dataset in ancestors, rule
+        if rule == "import_raw":
+            sessions = {jobs[a][1]["simulated"] for a in ancestors & simulation if "simulated" in jobs[a][1]}
+            assert sessions == {wildcards["participant"]}, (rule, wildcards)
+        if rule == "simulate_first_half":
+            assert not ancestors, wildcards
 
 
 def _planned(result: subprocess.CompletedProcess) -> list[str]:
@@ -77,7 +97,7 @@ def test_the_readmes_two_invocations_plan_the_same_jobs(tmp_path):
     theirs = subprocess.run([*SNAKEMAKE, *README_SNAKEMAKE, "-n"], cwd=fresh_clone(tmp_path / "b"),
                             capture_output=True, text=True, timeout=300, check=False)
     assert _planned(ours) == _planned(theirs)
-    assert "simulate 1" in _planned(ours) and "bids_description 1" in _planned(ours)
+    assert "simulated_dataset 1" in _planned(ours) and "bids_description 1" in _planned(ours)
 
 
 def _order(result: subprocess.CompletedProcess) -> list[str]:
@@ -92,14 +112,15 @@ def _group_tables(manifest: Path) -> dict[str, bytes]:
 @pytest.mark.slow
 def test_both_schedulers_simulate_first_and_agree(mini_from_nothing, tmp_path):
     """The mini preset from nothing, with ``neuroadapt run``'s greedy scheduler (``mini_from_nothing``) and
-    with Snakemake's ILP scheduler: both simulate before anything else and write the same group tables."""
+    with Snakemake's ILP scheduler: both start the classifier's training and a first half of a session
+    first, and write the same group tables."""
     greedy_manifest, greedy = mini_from_nothing
     ilp_manifest = to_simulate(tmp_path, ONE)
     ilp = readme_command("run", "--manifest", "m.yaml", "--scheduler", "ilp", cwd=tmp_path, timeout=1500)
     assert ilp.returncode == 0, ilp.stdout[-4000:] + ilp.stderr[-4000:]
     assert "falling back to greedy" not in (ilp.stdout + ilp.stderr).lower()  # the ILP solver did schedule
     for result in (greedy, ilp):
-        assert _order(result)[:2] == ["train_conflict_net", "simulate"]
+        assert sorted(_order(result)[:2]) == ["simulate_first_half", "train_conflict_net"]
         assert "bids_description" in _order(result)
     ours, theirs = _group_tables(greedy_manifest), _group_tables(ilp_manifest)
     assert len(ours) >= 8 and ours == theirs
@@ -157,5 +178,6 @@ def test_the_paper_preset_is_one_command(tmp_path):
         pytest.skip("this checkout holds a paper run: the plan would be what is left of it")
     result = readme_command("run", "--preset", "paper", "-n", cwd=tmp_path, timeout=300)
     planned = dict(line.split() for line in _planned(result))
-    assert planned["simulate"] == "1" and planned["clean"] == "42" and planned["report"] == "1"
+    assert planned["simulate_first_half"] == planned["simulate_closed_loop"] == "14"
+    assert planned["simulated_dataset"] == "1" and planned["clean"] == "42" and planned["report"] == "1"
     assert str(PROJECT_ROOT / "data" / "simulated-paper" / "derivatives" / "neuroadapt" / "report.html") in result.stdout

@@ -105,7 +105,8 @@ def test_runs_every_job_through_slurm_in_its_group_and_writes_every_output(slurm
     assert any(folder.startswith("group_spectra_") and "epochs" in folder and "psd" in folder
                for folder in folders), folders
     assert "rule_behaviour" in folders and any(folder.startswith("group_group_") for folder in folders), folders
-    assert {"rule_train_conflict_net", "rule_simulate"} <= folders, folders
+    assert {"rule_train_conflict_net", "rule_simulate_first_half", "rule_simulate_closed_loop",
+            "rule_simulated_dataset"} <= folders, folders
     # Every job the local run did ran through SLURM, and nothing else.
     assert set(_job_records(manifest)) == set(_job_records(local)) and len(_job_records(manifest)) > 10
     out = manifest.derivatives / "neuroadapt"

@@ -32,6 +32,7 @@ from pipeline.io.robot_source import CSV_COLUMNS, ROBOT_KEYS, RobotSource
 from pipeline.markers import ROLES as MARKER_ROLES
 from pipeline.markers import MarkerMapping, MarkerRule, mapping_problems
 from pipeline.parameters import Parameters, field_names, parameters_from_mapping, section_names
+from pipeline.simulate.presets import PRESETS, QUESTIONNAIRE_PATH, participant_ids, recording_paths
 
 #: Participant ids are BIDS labels: letters and digits only.
 _ID_PATTERN = re.compile(r"[A-Za-z0-9]+")
@@ -117,6 +118,8 @@ class _Checker:
         root, derivatives = self.dataset(top.get("dataset"), top.key_lines.get("dataset"), simulated)
         participants = self.participants(top.get("participants"), top.key_lines.get("participants"), root,
                                          simulated)
+        if simulate is not None and root is not None:
+            self.simulated_files(participants, root, simulate)
         if participants and all(participant.exclude is not None for participant in participants):
             self.problem("participants", "every participant is excluded: nothing would be analysed",
                          top.key_lines["participants"])
@@ -126,6 +129,10 @@ class _Checker:
             questionnaire = self.relative_path(top["questionnaire"], "questionnaire", root, line)
             if questionnaire is not None:
                 self.existing_file(questionnaire, "questionnaire", line, simulated)
+            if simulate is not None and questionnaire is not None and not questionnaire.exists() \
+                    and questionnaire != (root / QUESTIONNAIRE_PATH).resolve():
+                self.problem("questionnaire", f"{questionnaire} does not exist, and the simulator writes the "
+                                              f"questionnaire as {QUESTIONNAIRE_PATH}", line)
         parameters = self.parameters(top.get("parameters"), top.key_lines.get("parameters"))
         if self.problems:
             return None
@@ -136,6 +143,26 @@ class _Checker:
         return Manifest(path=self.path.resolve(), root=root, derivatives=derivatives,
                         participants=tuple(participants), simulate=simulate, parameters=parameters,
                         questionnaire=questionnaire, robot=robot, sources=sources)
+
+    def simulated_files(self, participants: list[Participant], root: Path, simulate: Simulation) -> None:
+        """Every file still to be simulated must be one the simulator writes: the workflow's simulation jobs
+        write the simulator's names (``pipeline.simulate.presets.recording_paths``), for its participants."""
+        ids = participant_ids(PRESETS[simulate.preset])
+        for index, participant in enumerate(participants):
+            for role, recording in participant.recordings.items():
+                for kind in _RECORDING_KEYS:
+                    path, keypath = getattr(recording, kind), f"participants[{index}].recordings.{role}.{kind}"
+                    if path is None or path.exists():
+                        continue
+                    if participant.id not in ids:
+                        self.problem(keypath, f"{path} does not exist, and the {simulate.preset} preset simulates "
+                                              f"no participant {participant.id!r} (it has {ids[0]}…{ids[-1]})",
+                                     self.file_lines.get(keypath))
+                        continue
+                    written = (root / recording_paths(participant.id)[role].get(kind, "")).resolve()
+                    if path != written:
+                        self.problem(keypath, f"{path} does not exist, and the simulator writes the {role} {kind} "
+                                              f"file as {written.relative_to(root.resolve())}", self.file_lines.get(keypath))
 
     def simulate(self, value: Any, line: int) -> Simulation | None:
         block = self.mapping(value, "simulate", _SIMULATE_KEYS, line, required=("preset",))

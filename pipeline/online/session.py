@@ -38,12 +38,13 @@ from pipeline.online import latency, lsl
 from pipeline.online.loop import LoopParams, run_loop
 from pipeline.online.processes import ProcessGroup, cpu_time
 from pipeline.online.sources import eeg_source, replay_source, robot_source
-from pipeline.simulate.dataset import _prepare_output, recording_paths
+from pipeline.simulate.dataset import _prepare_output
 from pipeline.simulate.eeg.bids import write_bids_eeg
 from pipeline.simulate.eeg.head import head_model
 from pipeline.simulate.eeg.recording import MEAS_DATE_ORIGIN
 from pipeline.simulate.eeg.traits import EEGTraits
 from pipeline.simulate.operator import OperatorParams, OperatorTraits
+from pipeline.simulate.presets import recording_paths
 
 logger = logging.getLogger(__name__)
 

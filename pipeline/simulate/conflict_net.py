@@ -46,11 +46,12 @@ from torch import nn
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json
 from pipeline.simulate.determinism import deterministic_torch
+from pipeline.simulate.operator import CONFLICT_LEVELS
 
 logger = logging.getLogger(__name__)
 
-CONFLICT_CLASSES: tuple[str, ...] = ("none", "slow", "sudden")
-"""Class names by index (contracts: none = 0, slow = 1, sudden = 2)."""
+CONFLICT_CLASSES: tuple[str, ...] = CONFLICT_LEVELS
+"""Class names by index: the operator's conflict levels (contracts: none = 0, slow = 1, sudden = 2)."""
 
 R_CNN: dict[str, float] = {"none": 100.0, "slow": 50.0, "sudden": -100.0}
 """The study's reward for each classified conflict level."""

@@ -1,7 +1,8 @@
-"""The sizes of simulated studies (``neuroadapt simulate --preset``).
+"""The sizes of simulated studies (``neuroadapt simulate --preset``) and the files a simulated dataset holds.
 
 Kept apart from :mod:`pipeline.simulate.dataset` so that the manifest and the
-command line can name the presets without importing the simulator.
+command line can name the presets and check a simulated dataset's paths without
+importing the simulator.
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+
+from pipeline.naming import DEFAULT_TASKS
 
 
 @dataclass(frozen=True)
@@ -82,8 +85,21 @@ PRESET_MANIFESTS: dict[str, Path] = {name: Path(__file__).resolve().parents[2] /
                                      for name, file in (("quick", "data_manifest.yaml"), ("paper", "paper_manifest.yaml"))}
 
 
+def simulation_workspace(out: str | os.PathLike) -> Path:
+    """The folder beside a simulated dataset where its simulation keeps what is not the dataset's: the
+    DeepConvNet, the simulation jobs' logs and benchmark records, and the workflow's sessions in progress.
+
+    Parameters
+    ----------
+    out : path-like
+        The dataset's root.
+    """
+    out = Path(out)
+    return out.parent / f"{out.name}-conflict-net"
+
+
 def conflict_net_path(out: str | os.PathLike, preset: str, seed: int) -> Path:
-    """Where the DeepConvNet of a simulated dataset is cached: beside the dataset folder.
+    """Where the DeepConvNet of a simulated dataset is cached: in its :func:`simulation_workspace`.
 
     Parameters
     ----------
@@ -92,5 +108,24 @@ def conflict_net_path(out: str | os.PathLike, preset: str, seed: int) -> Path:
     preset, seed
         What the network was trained for (the earlier study depends on both).
     """
-    out = Path(out)
-    return out.parent / f"{out.name}-conflict-net" / f"conflict_net_{preset}_seed-{seed}.pt"
+    return simulation_workspace(out) / f"conflict_net_{preset}_seed-{seed}.pt"
+
+
+QUESTIONNAIRE_PATH = "phenotype/questionnaire.tsv"
+"""Where a simulated dataset's questionnaire is, relative to its root."""
+
+
+def participant_ids(preset: Preset) -> list[str]:
+    """The participants' BIDS labels, ``01`` … ``NN``."""
+    return [f"{index + 1:02d}" for index in range(preset.n_participants)]
+
+
+def recording_paths(participant: str) -> dict[str, dict[str, str]]:
+    """Each role's files relative to a simulated dataset's root (DESIGN §3), in the session's order."""
+    paths: dict[str, dict[str, str]] = {}
+    for role in ("eyesopen", "eyesclosed", "openloop", "closedloop"):
+        base = f"sub-{participant}_task-{DEFAULT_TASKS[role]}_acq-{role}"
+        paths[role] = {"eeg": f"sub-{participant}/eeg/{base}_eeg.vhdr"}
+        if DEFAULT_TASKS[role] == "singularity":
+            paths[role]["robot"] = f"sub-{participant}/beh/{base}_robot.mcap"
+    return paths

@@ -32,7 +32,7 @@ from scipy.stats import norm
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_json, write_tsv
-from pipeline.simulate.conflict_net import CONFLICT_CLASSES
+from pipeline.simulate.operator import CONFLICT_LEVELS
 
 logger = logging.getLogger(__name__)
 
@@ -124,7 +124,7 @@ def experience_burdens(trials: pd.DataFrame, params: QuestionnaireParams = Quest
         raise ValueError(f"trial table lacks columns {missing}")
     if trials.empty:
         raise ValueError("trial table is empty")
-    unknown = set(trials["conflict"]) - set(CONFLICT_CLASSES)
+    unknown = set(trials["conflict"]) - set(CONFLICT_LEVELS)
     if unknown:
         raise ValueError(f"unknown conflict levels {sorted(unknown)}")
     level = trials["conflict"].map({"none": 0.0, "slow": 0.5, "sudden": 1.0})

@@ -53,10 +53,10 @@ default-resources:
   runtime: 20                  # minutes
   cpus_per_task: 1
 set-resources:
-  simulate:
-    mem_mb: 4000
-    runtime: 120
-    cpus_per_task: 2
+  simulate_first_half:         # a participant's baselines and open loop (the simulation's jobs are not grouped:
+    mem_mb: 2500               # the first halves run while the classifier trains)
+  simulate_closed_loop:
+    mem_mb: 2500
   train_conflict_net:
     mem_mb: 3000
     runtime: 30
@@ -78,6 +78,5 @@ set-resources:
     mem_mb: 4000
     cpus_per_task: 2
 set-threads:
-  simulate: 2
-  train_conflict_net: 2
+  train_conflict_net: 2        # one thread or two, the same weights
   report: 2                    # processes drawing the recordings' sections

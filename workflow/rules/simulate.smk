@@ -1,16 +1,40 @@
-# Generate the bundled simulated dataset when the manifest has a `simulate:` block.
-# The DeepConvNet is trained first on a simulated "earlier study" and cached beside
-# the dataset; the dataset's outputs are every input file the manifest lists, with
-# each recording's companion files (so the workflow simulates exactly when one is
-# missing, and the imports' inputs are the same before and after), and the dataset's and the
-# ground-truth folder's descriptions (`SIMULATED`). Every other job reads one of these, so none
-# writes into the dataset's folder before the simulator has written it whole (it must find the
-# folder empty). The simulation's log and benchmark record stay outside the dataset.
+# Generate the bundled simulated dataset when the manifest has a `simulate:` block
+# (pipeline/simulate/workflow_jobs.py). The DeepConvNet is trained on a simulated "earlier study" and
+# cached beside the dataset; meanwhile each participant's baselines and open loop are simulated (they do
+# not need it), then each closed loop; the last job writes what describes the dataset. A job's outputs are
+# the files it writes that a manifest lists, with each recording's companion files, so the workflow
+# simulates exactly what is missing and the imports' inputs are the same before and after (a manifest
+# listing a recording under another name than the simulator's is refused when the workflow is planned): each
+# participant's recordings are imported and cleaned while the others are still being simulated. Every
+# other job reads one of these outputs (a group rule whose other inputs may be none names `SIMULATED`, the
+# last job's). The sessions' records, logs and benchmark records stay in the simulation's workspace, outside
+# the dataset.
 
 if MANIFEST.simulate is not None:
-    from pipeline.simulate.presets import conflict_net_path
+    from pipeline.simulate.participant import FIRST_HALF_ROLES
+    from pipeline.simulate.presets import PRESETS, conflict_net_path, participant_ids, recording_paths, simulation_workspace
+    from pipeline.simulate.workflow_jobs import closed_loop_record, first_half_record
 
     CONFLICT_NET = str(conflict_net_path(MANIFEST.root, MANIFEST.simulate.preset, MANIFEST.simulate.seed))
+    SIMULATION_WORKSPACE = simulation_workspace(MANIFEST.root)
+    #: Every participant of the preset: the questionnaire reads every session, listed in the manifest or not.
+    SIMULATED_PARTICIPANTS = participant_ids(PRESETS[MANIFEST.simulate.preset])
+    def session_files(roles):
+        """The files the simulator writes of these roles of the session of participant ``{simulated}``, with each
+        recording's companion files: the paths a simulated dataset's manifest lists."""
+        paths = recording_paths("{simulated}")
+        return [path for role in roles
+                for path in (*recording_files(MANIFEST.root / paths[role]["eeg"], with_events=role in TASK_ROLES),
+                             *([str(MANIFEST.root / paths[role]["robot"])] if "robot" in paths[role] else []))]
+
+    def simulation_job(name, participant="{simulated}"):
+        """A simulation job's log and benchmark record, in the workspace."""
+        stem = name if participant is None else f"{name}/sub-{participant}"
+        return (str(SIMULATION_WORKSPACE / "logs" / f"{stem}.log"),
+                str(SIMULATION_WORKSPACE / "benchmarks" / f"{stem}.tsv"))
+
+    wildcard_constraints:
+        simulated="|".join(SIMULATED_PARTICIPANTS),
 
     rule train_conflict_net:
         output:
@@ -18,36 +42,69 @@ if MANIFEST.simulate is not None:
         params:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
-        threads: MAX_THREADS
+        threads: 1  # one core trains while the other simulates first halves; one thread or two, the same weights
+        priority: 10  # the closed loops wait for it
         log:
-            str(Path(CONFLICT_NET).parent / "logs" / "train_conflict_net.log")
+            simulation_job("train_conflict_net", None)[0]
         benchmark:
-            str(Path(CONFLICT_NET).parent / "benchmarks" / "train_conflict_net.tsv")
+            simulation_job("train_conflict_net", None)[1]
         run:
             with job_log(log[0]):
                 from pipeline.simulate.dataset import train_or_load_conflict_net
-                from pipeline.simulate.presets import PRESETS
 
-                train_or_load_conflict_net(output.net, PRESETS[params.preset], params.seed)
+                train_or_load_conflict_net(output.net, PRESETS[params.preset], params.seed, n_threads=threads)
 
-    rule simulate:
-        input:
-            net=CONFLICT_NET,
+    rule simulate_first_half:
         output:
-            list(dict.fromkeys([*(str(path) for path in MANIFEST.input_files()),
-                                *(path for files in EEG_FILES.values() for path in files)])),
-            descriptions=SIMULATED,
+            session_files(FIRST_HALF_ROLES),
+            record=str(first_half_record(MANIFEST.root, "{simulated}")),
         params:
+            root=str(MANIFEST.root),
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
-        threads: MAX_THREADS
+        resources:
+            mem_mb=2000,
         log:
-            str(Path(CONFLICT_NET).parent / "logs" / "simulate.log")
+            simulation_job("simulate_first_half")[0]
         benchmark:
-            str(Path(CONFLICT_NET).parent / "benchmarks" / "simulate.tsv")
-        run:
-            with job_log(log[0]):
-                from pipeline.simulate.dataset import simulate_dataset
+            simulation_job("simulate_first_half")[1]
+        script:
+            "../scripts/simulate_first_half.py"
 
-                simulate_dataset(params.preset, MANIFEST.root, seed=params.seed, conflict_net=input.net,
-                                 n_jobs=threads)
+    rule simulate_closed_loop:
+        input:
+            net=CONFLICT_NET,
+            first_half=rules.simulate_first_half.output.record,
+        output:
+            session_files(("closedloop",)),
+            record=str(closed_loop_record(MANIFEST.root, "{simulated}")),
+        params:
+            root=str(MANIFEST.root),
+            preset=MANIFEST.simulate.preset,
+            seed=MANIFEST.simulate.seed,
+        resources:
+            mem_mb=2000,
+        log:
+            simulation_job("simulate_closed_loop")[0]
+        benchmark:
+            simulation_job("simulate_closed_loop")[1]
+        script:
+            "../scripts/simulate_closed_loop.py"
+
+    rule simulated_dataset:
+        input:
+            first_halves=expand(rules.simulate_first_half.output.record, simulated=SIMULATED_PARTICIPANTS),
+            closed_loops=expand(rules.simulate_closed_loop.output.record, simulated=SIMULATED_PARTICIPANTS),
+        output:
+            [str(path) for path in ([MANIFEST.questionnaire] if MANIFEST.questionnaire else [])],
+            descriptions=SIMULATED,
+        params:
+            root=str(MANIFEST.root),
+            preset=MANIFEST.simulate.preset,
+            seed=MANIFEST.simulate.seed,
+        log:
+            simulation_job("simulated_dataset", None)[0]
+        benchmark:
+            simulation_job("simulated_dataset", None)[1]
+        script:
+            "../scripts/simulated_dataset.py"
