@@ -4,9 +4,10 @@ Runs the project's Snakefile on a fresh simulated dataset of a preset (the
 simulation is the workflow's first steps), then reads the records Snakemake's
 ``benchmark:`` directive wrote for every job (wall seconds, peak RSS) and the
 last line of every job's log, where ``pipeline.logs.job_log`` records what the
-job's process used since it started by the kernel's account (``getrusage``:
-start-up included), and prints them per rule: jobs, total and longest wall time,
-CPU time by both accounts, largest peak memory. Snakemake's own ``cpu_time``
+job's process used since it started by the kernel's account (``getrusage``),
+with its start-up (the CPU before the job's log opened: the interpreter, the
+imports, Snakemake's preamble), and prints them per rule: jobs, total and longest
+wall time, CPU time by both accounts, start-up, largest peak memory. Snakemake's own ``cpu_time``
 samples the job's processes once a second and counted half of what the kernel
 did for a clean job (15.0 s of 30.5 s), so the CPU outside the jobs is the
 whole run's CPU (Snakemake and every process it waited for) less the jobs'
@@ -55,8 +56,9 @@ def write_manifest(out: Path, preset: str, seed: int, settings: list[str]) -> Pa
     return path
 
 
-def logged_cpu(out: Path) -> pd.Series:
-    """Per rule: the CPU seconds its jobs' logs record (``pipeline.logs.job_log``'s last line)."""
+def logged_cpu(out: Path) -> pd.DataFrame:
+    """Per rule: the CPU seconds its jobs' logs record (``pipeline.logs.job_log``'s last line), in all
+    (``rusage_cpu_s``) and before each job's log opened (``startup_s``)."""
     sys.path.insert(0, str(ROOT))
     from pipeline.logs import logged_resources
 
@@ -68,8 +70,8 @@ def logged_cpu(out: Path) -> pd.Series:
         usage = logged_resources(log)
         if usage is not None:
             rows.append({"rule": log.stem if log.parent.name in ("logs", "neuroadapt-logs") else log.parent.name,
-                         "cpu_s": usage["cpu"]})
-    return pd.DataFrame(rows).groupby("rule")["cpu_s"].sum()
+                         "rusage_cpu_s": usage["cpu"], "startup_s": usage["startup"]})
+    return pd.DataFrame(rows).groupby("rule")[["rusage_cpu_s", "startup_s"]].sum()
 
 
 def rule_table(out: Path) -> pd.DataFrame:
@@ -84,7 +86,9 @@ def rule_table(out: Path) -> pd.DataFrame:
                      "max_rss_mb": float(frame["max_rss"].iloc[0])})
     table = pd.DataFrame(rows).groupby("rule").agg(jobs=("s", "size"), total_s=("s", "sum"), max_s=("s", "max"),
                                                    cpu_s=("cpu_s", "sum"), peak_rss_mb=("max_rss_mb", "max"))
-    table.insert(4, "rusage_cpu_s", logged_cpu(out).reindex(table.index))
+    logged = logged_cpu(out).reindex(table.index)
+    table.insert(4, "rusage_cpu_s", logged["rusage_cpu_s"])
+    table.insert(5, "startup_s", logged["startup_s"])
     return table.sort_values("total_s", ascending=False)
 
 
@@ -135,7 +139,8 @@ def main() -> None:
           f"(largest job peak RSS {table['peak_rss_mb'].max():.0f} MB)")
     print(f"CPU {cpu:.0f} s in all (system {after.ru_stime - before.ru_stime:.0f} s), {in_jobs:.0f} s in the jobs "
           f"by their rusage ({table['cpu_s'].sum():.0f} s by Snakemake's benchmark records), {outside:.0f} s outside "
-          f"them ({100 * outside / cpu:.1f} %); Snakemake's main process {main_cpu[0]:.0f} s")
+          f"them ({100 * outside / cpu:.1f} %); Snakemake's main process {main_cpu[0]:.0f} s; the jobs' start-up "
+          f"(before each job's log opened) {table['startup_s'].sum():.0f} s")
     print(table.round(1).to_string())
 
 

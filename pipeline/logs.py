@@ -23,7 +23,7 @@ logger = logging.getLogger(__name__)
 JOB_LOG_FORMAT = "%(asctime)s %(levelname)s %(name)s: %(message)s"
 #: The last line :func:`job_log` writes: what the job's process has used since it started.
 _RESOURCES = re.compile(r"process resources: (?P<cpu>[\d.]+) s CPU \((?P<user>[\d.]+) user, (?P<system>[\d.]+) system\)"
-                        r", (?P<rss>[\d.]+) MB peak RSS")
+                        r", (?P<startup>[\d.]+) s of it before the job's log opened, (?P<rss>[\d.]+) MB peak RSS")
 #: A warning (or worse) line of a job log; continuation lines (a traceback) follow it unprefixed.
 _LOGGED = re.compile(r"^\d{4}-\d\d-\d\d \d\d:\d\d:\d\d,\d{3} (?P<level>WARNING|ERROR|CRITICAL) "
                      r"(?P<logger>\S+): (?P<message>.*)$")
@@ -69,8 +69,8 @@ def job_log(path: str | PathLike, level: int = logging.INFO) -> Iterator[None]:
     Warnings still reach the terminal: where no handler is installed (a job that
     Snakemake spawned), one on stderr takes WARNING and above, as Python's last-resort
     handler would have. The log's last line is what the process has used since it
-    started (start-up included) by the kernel's account (:func:`process_resources`),
-    which ``benchmarks/bench_workflow.py`` reads.
+    started by the kernel's account, and how much of it came before the log opened (the
+    job's start-up: :func:`process_resources`), which ``benchmarks/bench_workflow.py`` reads.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -88,28 +88,45 @@ def job_log(path: str | PathLike, level: int = logging.INFO) -> Iterator[None]:
     for handler in added:
         root.addHandler(handler)
     root.setLevel(min(previous, level))
+    startup = _cpu_seconds()
     try:
         with through_logging(max(level, logging.WARNING)):
             yield
     finally:
-        logger.info(process_resources())
+        logger.info(process_resources(startup))
         for handler in added:
             root.removeHandler(handler)
             handler.close()
         root.setLevel(previous)
 
 
-def process_resources() -> str:
-    """What this process and the children it waited for have used since it started, as :func:`job_log` logs it."""
-    own, children = (resource.getrusage(who) for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+def _usage() -> tuple[resource.struct_rusage, resource.struct_rusage]:
+    return resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+
+
+def _cpu_seconds() -> float:
+    return sum(usage.ru_utime + usage.ru_stime for usage in _usage())
+
+
+def process_resources(startup: float) -> str:
+    """What this process and the children it waited for have used since it started, as :func:`job_log` logs it.
+
+    Parameters
+    ----------
+    startup : float
+        The CPU seconds it had used when the job's log opened: the interpreter, the imports and Snakemake's
+        preamble, the job's start-up.
+    """
+    own, children = _usage()
     user, system = own.ru_utime + children.ru_utime, own.ru_stime + children.ru_stime
     return (f"process resources: {user + system:.2f} s CPU ({user:.2f} user, {system:.2f} system), "
+            f"{startup:.2f} s of it before the job's log opened, "
             f"{max(own.ru_maxrss, children.ru_maxrss) / 1024:.0f} MB peak RSS")  # Linux counts ru_maxrss in KiB
 
 
 def logged_resources(log: Path) -> dict[str, float] | None:
-    """The CPU seconds (``cpu``, ``user``, ``system``) and peak RSS (``rss``, MB) a job log's last line records;
-    None for a log without one (a job still running, or killed)."""
+    """The CPU seconds (``cpu``, ``user``, ``system``, ``startup``) and peak RSS (``rss``, MB) a job log's last
+    line records; None for a log without one (a job still running, or killed)."""
     lines = log.read_text(encoding="utf-8", errors="replace").splitlines() if log.is_file() else []
     found = _RESOURCES.search(lines[-1]) if lines else None
     return None if found is None else {key: float(value) for key, value in found.groupdict().items()}

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import logging
+import subprocess
+import sys
 import warnings
 
 import mne
+import pytest
+from conftest import PROJECT_ROOT
 
-from pipeline.logs import job_log, logged_warnings
+from pipeline.logs import job_log, logged_resources, logged_warnings
 
 
 def test_job_log_takes_the_stages_messages_mne_warnings_and_python_warnings(tmp_path):
@@ -40,3 +44,24 @@ def test_job_log_is_started_anew_and_ends_with_the_job(tmp_path):
         logging.getLogger("stats.group").warning("one participant left out")
     logging.getLogger("stats.group").warning("after the job")
     assert [w.message for w in logged_warnings([log])] == ["one participant left out"]
+
+
+def test_job_log_ends_with_what_the_process_used_by_the_kernels_account(tmp_path):
+    """The last line: the process's CPU since it started (children it waited for included), how much of it came
+    before the log opened (the job's start-up) and its peak memory, as the workflow's benchmark reads it."""
+    log = tmp_path / "job.log"
+    script = ("import subprocess, sys, time\n"
+              "import numpy\n"  # start-up: an import before the log opens
+              "from pipeline.logs import job_log\n"
+              f"with job_log({str(log)!r}):\n"
+              "    end = time.process_time() + 0.3\n"
+              "    while time.process_time() < end: pass\n"
+              "    subprocess.run([sys.executable, '-c', 'import time; end = time.process_time() + 0.3\\n"
+              "while time.process_time() < end: pass'], check=True)\n")
+    subprocess.run([sys.executable, "-c", script], check=True, cwd=PROJECT_ROOT, timeout=120)
+    usage = logged_resources(log)
+    assert usage is not None
+    assert 0.05 < usage["startup"] < usage["cpu"] - 0.55  # the block's own 0.3 s and its child's 0.3 s come after
+    assert usage["cpu"] == pytest.approx(usage["user"] + usage["system"], abs=0.02) and usage["rss"] > 10
+    log.write_text(log.read_text() + "Traceback (most recent call last):\n")  # a job killed mid-way has no such line
+    assert logged_resources(log) is None

@@ -1,14 +1,13 @@
 # Generate the bundled simulated dataset when the manifest has a `simulate:` block
-# (pipeline/simulate/workflow_jobs.py). The DeepConvNet is trained on a simulated "earlier study" and
-# cached beside the dataset; meanwhile each participant's baselines and open loop are simulated (they do
-# not need it), then each closed loop; the last job writes what describes the dataset. A job's outputs are
-# the files it writes that a manifest lists, with each recording's companion files, so the workflow
-# simulates exactly what is missing and the imports' inputs are the same before and after (a manifest
-# listing a recording under another name than the simulator's is refused when the workflow is planned): each
-# participant's recordings are imported and cleaned while the others are still being simulated. Every
-# other job reads one of these outputs (a group rule whose other inputs may be none names `SIMULATED`, the
-# last job's). The sessions' records, logs and benchmark records stay in the simulation's workspace, outside
-# the dataset.
+# (pipeline/simulate/workflow_jobs.py, docs/speed.md). The DeepConvNet trains on a simulated "earlier study"
+# while each participant's baselines and open loop are simulated (they do not need it); then each closed loop;
+# the last job writes what describes the dataset. A session job's outputs are the files the simulator writes
+# for it, each recording with its companion files, so the workflow simulates exactly what is missing, the
+# imports' inputs are the same before and after, and each participant's recordings are imported and cleaned
+# while the others are still being simulated (a manifest that expects other names from the simulator is
+# refused before the workflow starts). A group rule whose other inputs may be none names `SIMULATED`, the last
+# job's outputs. The sessions' records, the jobs' logs and benchmark records stay in the simulation's
+# workspace, beside the dataset.
 
 if MANIFEST.simulate is not None:
     from pipeline.simulate.participant import FIRST_HALF_ROLES
@@ -19,6 +18,7 @@ if MANIFEST.simulate is not None:
     SIMULATION_WORKSPACE = simulation_workspace(MANIFEST.root)
     #: Every participant of the preset: the questionnaire reads every session, listed in the manifest or not.
     SIMULATED_PARTICIPANTS = participant_ids(PRESETS[MANIFEST.simulate.preset])
+
     def session_files(roles):
         """The files the simulator writes of these roles of the session of participant ``{simulated}``, with each
         recording's companion files: the paths a simulated dataset's manifest lists."""
@@ -27,9 +27,9 @@ if MANIFEST.simulate is not None:
                 for path in (*recording_files(MANIFEST.root / paths[role]["eeg"], with_events=role in TASK_ROLES),
                              *([str(MANIFEST.root / paths[role]["robot"])] if "robot" in paths[role] else []))]
 
-    def simulation_job(name, participant="{simulated}"):
-        """A simulation job's log and benchmark record, in the workspace."""
-        stem = name if participant is None else f"{name}/sub-{participant}"
+    def simulation_job(name, per_participant=True):
+        """A simulation job's log and benchmark record, in the workspace (one per participant, or one)."""
+        stem = f"{name}/sub-{{simulated}}" if per_participant else name
         return (str(SIMULATION_WORKSPACE / "logs" / f"{stem}.log"),
                 str(SIMULATION_WORKSPACE / "benchmarks" / f"{stem}.tsv"))
 
@@ -45,9 +45,9 @@ if MANIFEST.simulate is not None:
         threads: 1  # one core trains while the other simulates first halves; one thread or two, the same weights
         priority: 10  # the closed loops wait for it
         log:
-            simulation_job("train_conflict_net", None)[0]
+            simulation_job("train_conflict_net", per_participant=False)[0]
         benchmark:
-            simulation_job("train_conflict_net", None)[1]
+            simulation_job("train_conflict_net", per_participant=False)[1]
         run:
             with job_log(log[0]):
                 from pipeline.simulate.dataset import train_or_load_conflict_net
@@ -103,8 +103,8 @@ if MANIFEST.simulate is not None:
             preset=MANIFEST.simulate.preset,
             seed=MANIFEST.simulate.seed,
         log:
-            simulation_job("simulated_dataset", None)[0]
+            simulation_job("simulated_dataset", per_participant=False)[0]
         benchmark:
-            simulation_job("simulated_dataset", None)[1]
+            simulation_job("simulated_dataset", per_participant=False)[1]
         script:
             "../scripts/simulated_dataset.py"
