@@ -169,7 +169,7 @@ def run_closed_loop(root: str | os.PathLike, preset: str, seed: int, participant
     conflict_net : path-like
         The trained DeepConvNet.
     """
-    import torch  # noqa: PLC0415 (the closed loop is the only job of the simulation that needs torch)
+    import torch  # here: the closed loop is the only job of the simulation that needs torch
 
     from pipeline.simulate.conflict_net import load_conflict_net
 
