@@ -9,7 +9,7 @@ with its start-up (the CPU before the job's log opened: the interpreter, the
 imports, Snakemake's preamble), and prints them per rule: jobs, total and longest
 wall time, CPU time by both accounts, start-up, largest peak memory. Snakemake's own ``cpu_time``
 samples the job's processes once a second and counted half of what the kernel
-did for a clean job (15.0 s of 30.5 s), so the CPU outside the jobs is the
+did for a clean job (15.3 s of 33.5 s), so the CPU outside the jobs is the
 whole run's CPU (Snakemake and every process it waited for) less the jobs'
 rusage: Snakemake's scheduling and what it runs between jobs. The main
 process's own CPU time (read from ``/proc`` while it runs) is printed beside it.
