@@ -38,7 +38,7 @@ from pipeline.io.atomic import current_umask
 from pipeline.naming import WORKFLOW_FOLDERS
 from pipeline.simulate.conflict_net import ConflictClassifier, ConflictNetParams, load_conflict_net
 from pipeline.simulate.participant import ParticipantPlan, simulate_closed_loop, simulate_first_half
-from pipeline.simulate.presets import PRESETS, Preset, conflict_net_path
+from pipeline.simulate.presets import Preset, conflict_net_path, preset_named
 from pipeline.simulate.pretraining import PretrainingParams, run_pretraining
 from pipeline.simulate.study import plan_study, write_dataset_files
 from pipeline.threads import single_threaded_numerics
@@ -263,9 +263,7 @@ def simulate_dataset(preset: str, out: str | os.PathLike, *, seed: int = 42,
     Path
         The dataset's ``data_manifest.yaml``.
     """
-    if preset not in PRESETS:
-        raise InputError(None, f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
-    spec = PRESETS[preset]
+    spec = preset_named(preset)
     out = Path(out).resolve()
     n_jobs = min(effective_n_jobs(n_jobs), spec.n_participants)
     conflict_net = Path(conflict_net or conflict_net_path(out, preset, seed)).resolve()

@@ -11,6 +11,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from pipeline.errors import InputError
 from pipeline.naming import DEFAULT_TASKS
 
 
@@ -109,6 +110,19 @@ def conflict_net_path(out: str | os.PathLike, preset: str, seed: int) -> Path:
         What the network was trained for (the earlier study depends on both).
     """
     return simulation_workspace(out) / f"conflict_net_{preset}_seed-{seed}.pt"
+
+
+def preset_named(name: str) -> Preset:
+    """The preset called ``name``.
+
+    Raises
+    ------
+    InputError
+        If there is none.
+    """
+    if name not in PRESETS:
+        raise InputError(None, f"unknown preset {name!r}; choose one of {sorted(PRESETS)}")
+    return PRESETS[name]
 
 
 QUESTIONNAIRE_PATH = "phenotype/questionnaire.tsv"

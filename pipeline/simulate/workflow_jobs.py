@@ -34,8 +34,8 @@ from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json
 from pipeline.simulate.participant import (FirstHalf, ParticipantPlan, simulate_closed_loop, simulate_first_half,
                                            trial_summary_json)
-from pipeline.simulate.presets import PRESETS, simulation_workspace
-from pipeline.simulate.study import StudyPlan, plan_study, write_dataset_files
+from pipeline.simulate.presets import preset_named, simulation_workspace
+from pipeline.simulate.study import plan_study, write_dataset_files
 
 logger = logging.getLogger(__name__)
 
@@ -56,14 +56,8 @@ def closed_loop_record(root: str | os.PathLike, participant: str) -> Path:
     return simulation_workspace(root) / "sessions" / f"sub-{participant}_closedloop.json"
 
 
-def _plan(preset: str, seed: int) -> StudyPlan:
-    if preset not in PRESETS:
-        raise InputError(None, f"unknown preset {preset!r}; choose one of {sorted(PRESETS)}")
-    return plan_study(PRESETS[preset], seed)
-
-
 def _participant_plan(preset: str, seed: int, participant: str) -> ParticipantPlan:
-    plan = _plan(preset, seed)
+    plan = plan_study(preset_named(preset), seed)
     if participant not in plan.participants:
         raise InputError(None, f"the {preset} preset has no participant {participant!r} "
                                f"(it has {', '.join(plan.participants)})")
@@ -197,7 +191,7 @@ def run_dataset_files(root: str | os.PathLike, preset: str, seed: int) -> None:
         The study (:func:`~pipeline.simulate.study.plan_study`).
     """
     root = Path(root)
-    plan = _plan(preset, seed)
+    plan = plan_study(preset_named(preset), seed)
     experiences: dict[str, dict[str, pd.DataFrame]] = {}
     kept: dict[str, str] = {}
     for participant in plan.participants:
