@@ -19,7 +19,7 @@ Per-recording rules declare the stage's JSON record as their output (import_raw:
 screening's, one reading of the recording for both), and run a
 script (``workflow/scripts/<rule>.py``: a fresh Python, without Snakemake's
 start-up and the workflow parsed anew, which a ``run:`` block pays in every job)
-through ``pipeline.workflow.run_recording_stage``: a stage that fails writes a
+through ``pipeline.stage_record.run_recording_stage``: a stage that fails writes a
 ``failed`` record (and no data), what depends on it a ``skipped`` one, so one
 bad recording costs only itself and the DAG never depends on the data. The
 group rules read every record and take what is ``ok``; ``group/exclusions.tsv``
@@ -46,10 +46,9 @@ from pipeline.threads import single_threaded_numerics
 single_threaded_numerics()
 keep_freed_memory()
 
-from pipeline.logs import job_log
 from pipeline.manifest import ROLES, load_manifest
-from pipeline.workflow import (failures, group_output, is_ok, job_output, read_record, recording_files,
-                               recording_output, recording_tasks, simulation_truth, usable_outputs)
+from pipeline.workflow import (failures, group_output, job_output, recording_files, recording_output,
+                               recording_tasks, simulation_truth)
 
 MANIFEST = load_manifest(config.get("manifest", "data_manifest.yaml"), derivatives=config.get("derivatives"))
 PARAMS = MANIFEST.parameters
@@ -127,11 +126,6 @@ def robot_log(wildcards):
     """A task recording's robot log, in a list: empty when the manifest lists none."""
     key = (wildcards.participant, wildcards.role)
     return [ROBOT_INPUTS[key]] if key in ROBOT_INPUTS else []
-
-
-def usable(what, units, record, datatype="eeg"):
-    """``what`` of each unit whose ``record`` says ``ok`` (read in a ``run:`` block, once records exist)."""
-    return usable_outputs(records(what, units, datatype), records(record, units, datatype))
 
 
 def markers(wildcards):

@@ -19,7 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from figures.report import build_report  # noqa: E402
-from pipeline.workflow import is_ok  # noqa: E402
+from pipeline.stage_record import is_ok  # noqa: E402
 
 
 def peak_rss_mb() -> float:
@@ -27,7 +27,8 @@ def peak_rss_mb() -> float:
 
 
 def main(outputs: Path) -> None:
-    qc_files = sorted(path for path in outputs.glob("sub-*/eeg/*_qc.json") if is_ok(path))
+    qc_files = sorted(path for pattern in ("sub-*/eeg/*_desc-clean_eeg.json", "sub-*/eeg/*_qc.json")
+                      for path in outputs.glob(pattern) if is_ok(path))  # the workflow's, or neuroadapt clean's
     validation = outputs / "group" / "validation.json"
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()

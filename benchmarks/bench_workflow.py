@@ -112,7 +112,7 @@ def own_cpu_seconds(process: subprocess.Popen, clock_ticks: int) -> list[float]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", choices=("quick", "paper"), default="quick")
+    parser.add_argument("--preset", choices=("mini", "quick", "paper"), default="quick")
     parser.add_argument("--cores", type=int, default=2)
     parser.add_argument("--seed", type=int, default=42)
     parser.add_argument("--out", type=Path, required=True, help="an empty folder for the dataset and its outputs")

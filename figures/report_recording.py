@@ -22,6 +22,7 @@ from typing import Any
 import mne
 import numpy as np
 import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
@@ -33,6 +34,8 @@ from pipeline.errors import InputError
 ICLABEL_KEEP = ("brain", "other")
 #: Frequencies shown in the spectra, Hz.
 SPECTRUM_HZ = (1.0, 45.0)
+#: How far below its peak a component's spectrum is shown, dB.
+SPECTRUM_RANGE_DB = 40.0
 #: Points of a component's time course (min/max envelope bins over the whole recording).
 COURSE_BINS = 600
 #: Where a component strip's scalp map, spectrum and time course sit (figure fractions: left, bottom, width, height).
@@ -90,15 +93,12 @@ def read_fif(path: Path) -> mne.io.BaseRaw | None:
         raise InputError(path, f"cannot read the recording: {err}") from err
 
 
-def figure_to_img(figure: Figure, dpi: int = STRIP_DPI) -> str:
-    """An ``<img>`` of a figure, embedded as lossy WebP (a tenth of a PNG's size for these plots)."""
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=dpi)
+def image_to_img(image: Image.Image) -> str:
+    """An ``<img>`` of an image, embedded as lossy WebP (a tenth of a PNG's size for these plots)."""
     out = io.BytesIO()
-    Image.open(buffer).convert("RGB").save(out, format="webp", quality=STRIP_QUALITY, method=4)
-    width, height = Image.open(out).size
+    image.convert("RGB").save(out, format="webp", quality=STRIP_QUALITY, method=4)
     data = base64.b64encode(out.getvalue()).decode("ascii")
-    return f'<img src="data:image/webp;base64,{data}" width="{width}" height="{height}" alt="component">'
+    return f'<img src="data:image/webp;base64,{data}" width="{image.width}" height="{image.height}" alt="component">'
 
 
 def qc_facts_html(record: dict[str, Any]) -> str:
@@ -159,52 +159,62 @@ def _iclabel_text(component: dict[str, Any]) -> str:
 
 
 class ComponentStrip:
-    """One figure that draws, in turn, each component as MNE's ICA report does: scalp map, spectrum (dB) and
-    time course.
+    """One figure that draws, in turn, each component as MNE's ICA report does: scalp map, spectrum and time
+    course.
 
-    The figure and its axes are made once per recording and only their contents change from one component
-    to the next: axes, with their ticks, are most of what a figure costs to make and draw (a new figure per
-    component took twice the time, half of the whole report's). Fixed places, no layout engine, for the
-    same reason.
+    What is the same for every component of a recording (the axes with their ticks, labels and titles) is
+    drawn once, and each component draws only its own artists over a copy of that (Matplotlib's blitting):
+    its spectrum in dB below its peak and its time course scaled to its largest excursion, so that no axis
+    limit changes. Drawing the ticks again for each component was half of what a strip cost. Fixed places,
+    no layout engine, for the same reason.
     """
 
     def __init__(self, ica: mne.preprocessing.ICA, info: mne.Info, sources: np.ndarray | None, sfreq: float) -> None:
         self.maps = ica.get_components()
         self.info, self.sources, self.sfreq = info, sources, sfreq
-        self.figure = Figure(figsize=(6.6, 1.45))
+        self.figure = Figure(figsize=(6.6, 1.45), dpi=STRIP_DPI)
+        self.canvas = FigureCanvasAgg(self.figure)
         places = STRIP_AXES if sources is not None else STRIP_AXES[:1]
         self.axes = [self.figure.add_axes(place) for place in places]
+        self.axes[0].set_axis_off()
         if sources is not None:
             spectrum, course = self.axes[1:]
+            spectrum.set(xlim=SPECTRUM_HZ, ylim=(-SPECTRUM_RANGE_DB, 0.0))
             spectrum.set_xlabel("Hz", fontsize=7, labelpad=0)
-            spectrum.set_ylabel("dB", fontsize=7, labelpad=0)
+            spectrum.set_ylabel("dB re peak", fontsize=7, labelpad=0)
             spectrum.set_title("spectrum", fontsize=8, pad=2)
+            course.set(xlim=(0.0, sources.shape[1] / sfreq / 60), ylim=(-1.05, 1.05), yticks=[])
             course.set_xlabel("min", fontsize=7, labelpad=0)
             course.set_title("time course (whole recording, a.u.)", fontsize=8, pad=2)
-            course.set_yticks([])
             for ax in (spectrum, course):
                 ax.tick_params(labelsize=6, pad=1, length=2)
+        self.canvas.draw()
+        self.background = self.canvas.copy_from_bbox(self.figure.bbox)
 
-    def draw(self, index: int) -> Figure:
-        """The figure, showing component ``index`` (until the next call)."""
+    def draw(self, index: int) -> Image.Image:
+        """The strip of component ``index``."""
+        self.canvas.restore_region(self.background)
         scalp = self.axes[0]
-        scalp.clear()
+        # the previous map's artists, not scalp.clear(): clearing makes the axes anew (a third of a strip's cost)
+        for artist in [*scalp.images, *scalp.collections, *scalp.lines, *scalp.patches, *scalp.texts]:
+            artist.remove()
         plot_values_topomap(self.maps[:, index], scalp, info=self.info)
         scalp.set_title(f"IC {index}", fontsize=8, pad=2)
+        self.figure.draw_artist(scalp)
         if self.sources is not None:
             spectrum, course = self.axes[1:]
-            for artist in [*spectrum.lines, *course.collections]:
-                artist.remove()
             freqs, power = _spectrum(self.sources[index], self.sfreq)
-            spectrum.plot(freqs, 10 * np.log10(power), color="k", linewidth=0.8)
+            decibels = np.maximum(10 * np.log10(power / power.max()), -SPECTRUM_RANGE_DB)
+            (line,) = spectrum.plot(freqs, decibels, color="k", linewidth=0.8)
             low, high = _envelope(self.sources[index])
+            scale = max(float(np.abs(low).max()), float(np.abs(high).max())) or 1.0
             minutes = np.linspace(0, self.sources[index].size / self.sfreq / 60, low.size)
-            course.fill_between(minutes, low, high, color="#4c72b0", linewidth=0)
-            for ax in (spectrum, course):
-                ax.relim()
-                ax.autoscale_view()
-            course.set_xlim(minutes[0], minutes[-1])
-        return self.figure
+            band = course.fill_between(minutes, low / scale, high / scale, color="#4c72b0", linewidth=0)
+            for ax, artist in ((spectrum, line), (course, band)):
+                ax.draw_artist(artist)
+                artist.remove()
+        width, height = self.canvas.get_width_height()
+        return Image.frombuffer("RGBA", (width, height), self.canvas.buffer_rgba(), "raw", "RGBA", 0, 1).convert("RGB")
 
 
 def _spectrum(course: np.ndarray, sfreq: float) -> tuple[np.ndarray, np.ndarray]:
@@ -237,11 +247,11 @@ def components_html(record: dict[str, Any], ica: mne.preprocessing.ICA, raw: mne
     rows = []
     for component in components:
         index = int(component["index"])
-        figure = strip.draw(index)
+        image = strip.draw(index)
         agree = agreement(component)
         adjust = ", ".join(component.get("adjust_labels") or []) or "none"
         klass = ' class="na-ic-rejected"' if component.get("rejected") else ""
-        rows.append(f"<tr{klass}><td>IC {index}</td><td>{figure_to_img(figure)}</td>"
+        rows.append(f"<tr{klass}><td>IC {index}</td><td>{image_to_img(image)}</td>"
                     f"<td>{escape(adjust)}</td><td>{escape(_iclabel_text(component))}</td>"
                     f"<td>{escape(number(agree))}</td><td>{escape(_decision(component))}</td></tr>")
     removed = sum(bool(c.get("rejected")) for c in components)

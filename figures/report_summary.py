@@ -46,11 +46,12 @@ def git_commit(folder: PathLike) -> str | None:
 _PROGRAMS = ("snakemake", "neuroadapt")
 
 
-def invoking_command() -> list[str]:
-    """The command a user ran: this process's, or, in a job Snakemake started (``--target-jobs``), that of
-    the outermost ``snakemake`` or ``neuroadapt`` process above it (read from ``/proc`` where there is one)."""
+def invoking_command(in_job: bool = False) -> list[str]:
+    """The command a user ran: this process's, or, in a job Snakemake started (``in_job``, as a rule's script
+    is, or ``--target-jobs`` on the command line), that of the outermost ``snakemake`` or ``neuroadapt``
+    process above it (read from ``/proc`` where there is one)."""
     command = [Path(sys.argv[0]).name, *sys.argv[1:]]
-    if "--target-jobs" not in command:
+    if not in_job and "--target-jobs" not in command:
         return command
     pid, found = os.getppid(), None
     for _ in range(8):  # a few generations: the job, Snakemake, `neuroadapt run`, the shell

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from os import PathLike
 from pathlib import Path
 
@@ -32,12 +32,13 @@ import numpy as np
 import pandas as pd
 
 from pipeline.io.atomic import write_json
-from pipeline.manifest import Manifest
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
-from pipeline.workflow import simulation_truth
 
 logger = logging.getLogger(__name__)
+
+#: The simulator's ground truth file of each recording, by (participant, role).
+Truths = Mapping[tuple[str, str], str | PathLike]
 
 BLINK_MIN_ABS_R = 0.8
 """A blink component must correlate at least this well with the planted blink (issue 6)."""
@@ -63,12 +64,12 @@ def _read_json(path: str | PathLike) -> dict:
         return json.load(handle)
 
 
-def score_screening(manifest: Manifest, screen_files: Iterable[str | PathLike]) -> dict:
+def score_screening(truths: Truths, screen_files: Iterable[str | PathLike]) -> dict:
     """The corrupted recordings against those that screening excluded."""
     rows = []
     for path in screen_files:
         participant, role = names_from_path(path)
-        truth = _read_json(simulation_truth(manifest, participant, role))
+        truth = _read_json(truths[participant, role])
         rows.append({"participant": participant, "condition": role, "corrupted": bool(truth["corrupted"]),
                      "excluded": not _read_json(path)["usable"]})
     table = pd.DataFrame(rows)
@@ -120,7 +121,7 @@ def score_cleaning_runs(score_files: Iterable[str | PathLike]) -> dict:
     }
 
 
-def score_dipoles(manifest: Manifest, score_files: Iterable[str | PathLike], dipoles_tsv: str | PathLike) -> dict:
+def score_dipoles(truths: Truths, score_files: Iterable[str | PathLike], dipoles_tsv: str | PathLike) -> dict:
     """Distance of each cingulate component's dipole from the planted source, and its ACC flag."""
     dipoles = pd.read_csv(dipoles_tsv, sep="\t", dtype={"participant": str})
     rows = []
@@ -131,7 +132,7 @@ def score_dipoles(manifest: Manifest, score_files: Iterable[str | PathLike], dip
         if not conflict or role not in ("openloop", "closedloop"):
             continue
         matched = conflict["map_abs_r"] >= MATCH_MIN_MAP_ABS_R
-        planted = np.array(_read_json(simulation_truth(manifest, participant, role))["conflict_source"]["pos_mni_mm"])
+        planted = np.array(_read_json(truths[participant, role])["conflict_source"]["pos_mni_mm"])
         match = dipoles[(dipoles["participant"] == participant) & (dipoles["condition"] == role)
                         & (dipoles["ic"] == conflict["component"])]
         if match.empty:  # the component was rejected: nothing was fitted
@@ -179,15 +180,16 @@ def score_effects(posthoc_tsv: str | PathLike, params: Parameters) -> dict:
     return {"bands": verdicts, "statement": statement, "passed": all(closed) and not any(opened)}
 
 
-def run_validation(manifest: Manifest, score_files: Iterable[str | PathLike], screen_files: Iterable[str | PathLike],
+def run_validation(truths: Truths, score_files: Iterable[str | PathLike], screen_files: Iterable[str | PathLike],
                    dipoles_tsv: str | PathLike, posthoc_tsv: str | PathLike, out_json: str | PathLike,
                    params: Parameters) -> dict:
     """Write ``group/validation.json``: every stage scored against the simulator's ground truth.
 
     Parameters
     ----------
-    manifest : Manifest
-        A manifest of a simulated dataset (``simulate:`` block), which locates the truth.
+    truths : mapping
+        The simulator's ground truth of each recording (:func:`pipeline.workflow.simulation_truth`), by
+        (participant, role).
     score_files, screen_files : iterable of path-like
         The ``score`` stage's records (``{"validation": …}``) and the screening records.
     dipoles_tsv, posthoc_tsv : path-like
@@ -198,8 +200,8 @@ def run_validation(manifest: Manifest, score_files: Iterable[str | PathLike], sc
         The run's parameters.
     """
     score_files = [Path(p) for p in score_files]
-    record = {"screening": score_screening(manifest, screen_files), "cleaning": score_cleaning_runs(score_files),
-              "dipoles": score_dipoles(manifest, score_files, dipoles_tsv),
+    record = {"screening": score_screening(truths, screen_files), "cleaning": score_cleaning_runs(score_files),
+              "dipoles": score_dipoles(truths, score_files, dipoles_tsv),
               "effects": score_effects(posthoc_tsv, params)}
     logger.info("validation: %s", {name: part.get("passed") for name, part in record.items()})
     write_json(out_json, record)

@@ -19,7 +19,7 @@ from pipeline.io.robot import RL_TOPIC, read_robot_log
 from pipeline.naming import names_from_path
 from pipeline.parameters import Parameters
 from pipeline.tables import BANDPOWER, BEHAVIOUR, BEHAVIOUR_SAMPLES, EXCLUSIONS, RL_TRIALS, Table, write_table
-from pipeline.workflow import read_record
+from pipeline.stage_record import read_record
 from stats.group import collect_bandpower, collect_behaviour, collect_behaviour_samples
 
 EXCLUSION_COLUMNS = EXCLUSIONS.names

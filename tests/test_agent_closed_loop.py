@@ -15,10 +15,12 @@ from scipy.stats import mannwhitneyu
 
 from pipeline.simulate.agent import AgentParams, CCDDPGPolicy, trial_reward
 from pipeline.simulate.closed_loop import make_closed_loop_hook
-from pipeline.simulate.conflict_net import CONFLICT_CLASSES
-from pipeline.simulate.eeg import EEGTraits
+from pipeline.simulate.conflict_net import CONFLICT_CLASSES, ConflictNetParams, load_conflict_net, train_conflict_net
+from pipeline.simulate.eeg import EEGTraits, conflict_epoch
 from pipeline.simulate.operator import OperatorTraits
 from pipeline.simulate.policy import OpenLoopPolicy, Policy, TrialObservation
+from pipeline.simulate.presets import conflict_net_path
+from pipeline.simulate.pretraining import PretrainingParams, simulate_pretraining_set
 from pipeline.simulate.session import simulate_condition
 
 N_TRIALS = 100
@@ -43,11 +45,11 @@ def closed_loop(seed: int, preferred: float, hook=true_conflict_hook, n_trials: 
 
 
 @pytest.fixture(scope="module")
-def classifier(tmp_path_factory):
-    """The DeepConvNet the workflow trains: the default earlier study, a fixed seed."""
-    from pipeline.simulate.pretraining import run_pretraining
-
-    return run_pretraining(tmp_path_factory.mktemp("net") / "conflict_net.pt", seed=11)
+def classifier(quick_run):
+    """The DeepConvNet the README's run trained for the quick preset (the default earlier study, its seed),
+    read from that run's files (training another of the same size would double the tests' longest setup)."""
+    manifest = quick_run[3]
+    return load_conflict_net(conflict_net_path(manifest.root, manifest.simulate.preset, manifest.simulate.seed))
 
 
 @pytest.fixture(scope="module")
@@ -65,6 +67,9 @@ def runs(classifier):
 
 def test_classifier_held_out_balanced_accuracy(classifier):
     report = classifier.report
+    default = PretrainingParams()
+    assert (report["pretraining"]["n_participants"], report["pretraining"]["n_per_class"]) == (
+        default.n_participants, default.n_per_class)  # the default earlier study, not a reduced one
     assert set(report["test_participants"]).isdisjoint(report["train_participants"])
     assert report["test_balanced_accuracy"] >= 0.8, report["test_confusion"]
 
@@ -147,17 +152,12 @@ def test_same_seed_same_actions():
 @pytest.fixture(scope="module")
 def small_classifier():
     """A DeepConvNet trained briefly on the real EEG generator's epochs (mechanics, not accuracy)."""
-    from pipeline.simulate.conflict_net import ConflictNetParams, train_conflict_net
-    from pipeline.simulate.pretraining import PretrainingParams, simulate_pretraining_set
-
     data = simulate_pretraining_set(np.random.default_rng(0), PretrainingParams(n_participants=3, n_per_class=6))
     classifier, _ = train_conflict_net(data.X, data.y, data.groups, rng=np.random.default_rng(0), params=ConflictNetParams(epochs=1))
     return classifier
 
 
 def test_closed_loop_hook_reads_the_eeg(small_classifier):
-    from pipeline.simulate.eeg import conflict_epoch
-
     traits = EEGTraits.draw(np.random.default_rng(4))
     hook = make_closed_loop_hook(small_classifier, traits, np.random.default_rng(8))
     result = closed_loop(3, 0.42, hook=hook, n_trials=6)

@@ -22,7 +22,7 @@ from PIL import Image  # noqa: E402
 from figures.output import save_figure  # noqa: E402
 from figures.report import build_report, figure_caption  # noqa: E402
 from figures.report_format import number, percent, table  # noqa: E402
-from figures.report_recording import agreement, qc_facts_html  # noqa: E402
+from figures.report_recording import ComponentStrip, agreement, ica_sources, qc_facts_html  # noqa: E402
 from figures.report_summary import describe_run, verdict_lines  # noqa: E402
 from pipeline.errors import InputError  # noqa: E402
 from pipeline.io.atomic import write_json, write_tsv  # noqa: E402
@@ -157,6 +157,12 @@ def test_the_run_is_described_with_the_command_that_started_it(tmp_path, monkeyp
     out = subprocess.run(["snakemake", "-c", parent, "--cores", "2"], executable=sys.executable, capture_output=True,
                          text=True, check=True, cwd=str(Path(__file__).resolve().parents[1])).stdout
     assert out.startswith("snakemake -c ") and out.strip().endswith("--cores 2"), out
+    # A rule's script (a plain Python under Snakemake) says it is a job.
+    script = "from figures.report_summary import invoking_command; print(' '.join(invoking_command(in_job=True)))"
+    parent = f"import subprocess; subprocess.run([{sys.executable!r}, '-c', {script!r}])"
+    out = subprocess.run(["snakemake", "-c", parent, "--cores", "2"], executable=sys.executable, capture_output=True,
+                         text=True, check=True, cwd=str(Path(__file__).resolve().parents[1])).stdout
+    assert out.startswith("snakemake -c ") and out.strip().endswith("--cores 2"), out
     bench = tmp_path / "benchmarks" / "clean"
     bench.mkdir(parents=True)
     (bench / "a.tsv").write_text("s\th:m:s\n12.5\t0:00:12\n")
@@ -282,3 +288,18 @@ def test_sections_drawn_by_two_processes_equal_one_process(tmp_path, inputs):
     (second / "sub-02_acq-openloop_qc.json").write_text("[]")
     with pytest.raises(InputError, match="sub-02_acq-openloop_qc.json: the QC record is not a JSON object"):
         build_report(tmp_path / "broken.html", qc_files=qc_files, n_jobs=2)
+
+
+def test_a_component_strip_shows_only_its_component(recording):
+    """Each strip is drawn over the same background (blitting): nothing of the strip drawn before it remains."""
+    raw, ica = recording
+    strip = ComponentStrip(ica, ica.info, ica_sources(ica, raw), raw.info["sfreq"])
+    first = np.asarray(strip.draw(0))
+    other = np.asarray(strip.draw(1))
+    again = np.asarray(strip.draw(0))
+    assert first.shape == (104, 475, 3)
+    assert np.array_equal(first, again) and not np.array_equal(first, other)
+    scalp_only = ComponentStrip(ica, ica.info, None, raw.info["sfreq"])  # no data beside the record
+    scalp_only.draw(0)
+    fresh = ComponentStrip(ica, ica.info, None, raw.info["sfreq"])
+    assert np.array_equal(np.asarray(scalp_only.draw(1)), np.asarray(fresh.draw(1)))

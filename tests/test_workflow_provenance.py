@@ -21,7 +21,8 @@ import pytest
 
 from pipeline.errors import InputError
 from pipeline.parameters import Parameters, UndeclaredParameterError
-from pipeline.workflow import SNAKEFILE, read_record, recording_files, run_recording_stage
+from pipeline.stage_record import read_record, run_recording_stage
+from pipeline.workflow import SNAKEFILE, recording_files
 from stats.tables import NO_ROBOT_LOG_REASON, exclusions_table
 
 PARTICIPANTS = ("01", "02")

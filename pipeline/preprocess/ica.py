@@ -14,9 +14,7 @@ import picard
 
 from pipeline.errors import InputError
 from pipeline.parameters import ICAParams
-from pipeline.preprocess.fused_picard import fused_picard
 from pipeline.preprocess.recording import source_of
-from pipeline.preprocess.tanh_density import TanhDensity
 
 logger = logging.getLogger(__name__)
 
@@ -56,6 +54,25 @@ class LeanTanh:
         derivative *= self.alpha
         np.subtract(self.alpha, derivative, out=derivative)
         return score, derivative
+
+
+def _density_and_solver(density: str) -> tuple[object, contextlib.AbstractContextManager]:
+    """picard's tanh density as ``ICAParams.density`` evaluates it, and the context in which MNE's ICA fits.
+
+    ``"numpy"``: :class:`LeanTanh` (the same bits as picard's own) in picard's loop; ``"compiled"``: the
+    project's compiled ``exp`` and ``log1p`` in picard's loop; ``"fused"``: the fused solver standing in for
+    the ``picard()`` that MNE's ICA looks up when it fits (MNE takes no solver of its own). The compiled
+    modules are imported here, so that only the fits that use them pay Numba's start-up (0.3 s a job).
+    """
+    if density == "numpy":
+        return LeanTanh(), contextlib.nullcontext()
+    if density == "compiled":
+        from pipeline.preprocess.tanh_density import TanhDensity
+
+        return TanhDensity(), contextlib.nullcontext()
+    from pipeline.preprocess.fused_picard import fused_picard
+
+    return LeanTanh(), mock.patch.object(picard, "picard", _without_density(fused_picard))
 
 
 def _without_density(solver):
@@ -124,12 +141,10 @@ def fit_ica(raw: mne.io.BaseRaw, params: ICAParams) -> tuple[mne.preprocessing.I
     ica = mne.preprocessing.ICA(n_components=n_components, method=params.method,
                                 fit_params=dict(ortho=False, extended=True), rng=params.random_state,
                                 max_iter=params.max_iter)
-    # picard's tanh density, computed leaner (LeanTanh: the same bits) or compiled (ICAParams.density); taken
-    # out again after the fit so that the ICA's recorded (and saved) fit_params are the plain ones. The fused
-    # solver stands in for the picard() that MNE's ICA looks up when it fits (MNE takes no solver of its own).
-    ica.fit_params.update(fun=TanhDensity() if params.density == "compiled" else LeanTanh(), check_fun=False)
-    solver = (mock.patch.object(picard, "picard", _without_density(fused_picard)) if params.density == "fused"
-              else contextlib.nullcontext())
+    # picard's tanh density, taken out again after the fit so that the ICA's recorded (and saved) fit_params
+    # are the plain ones
+    density, solver = _density_and_solver(params.density)
+    ica.fit_params.update(fun=density, check_fun=False)
     try:
         with warnings.catch_warnings(), solver:
             # picard warns of any density it does not recognise as its own tanh

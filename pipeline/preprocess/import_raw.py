@@ -10,7 +10,6 @@ stage sees what the import recorded.
 
 from __future__ import annotations
 
-import hashlib
 import logging
 from collections import Counter
 from os import PathLike
@@ -26,11 +25,9 @@ from pipeline.io.atomic import write_json
 from pipeline.io.eeg import read_raw, recording_format
 from pipeline.io.xdf import BOUNDARY_LABELS
 from pipeline.markers import MarkerMapping, map_annotations, role_counts
+from pipeline.stage_record import sha256_file
 
 logger = logging.getLogger(__name__)
-
-#: Bytes read at a time when computing checksums.
-_CHUNK = 1 << 20
 
 #: The precision every stage reads a recording's samples at: single, as EEGLAB holds ``EEG.data`` (its
 #: default ``option_single``) and as FIF's ``fmt="single"`` stores them (each channel's samples as 32-bit
@@ -38,15 +35,6 @@ _CHUNK = 1 << 20
 #: decomposition moves with input differences of 1e-7: read in double, the quick preset's results move
 #: (sub-05's closed-loop conflict component is then labelled a discontinuity by ADJUST).
 SAMPLE_DTYPE = np.float32
-
-
-def sha256_file(path: str | PathLike) -> str:
-    """The SHA-256 checksum of a file, as hex digits."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as stream:
-        while chunk := stream.read(_CHUNK):
-            digest.update(chunk)
-    return digest.hexdigest()
 
 
 def describe_raw(raw: mne.io.BaseRaw) -> dict[str, Any]:

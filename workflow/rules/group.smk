@@ -4,8 +4,7 @@
 # built (and, where those may be none, `SIMULATED`: a simulated dataset is written first): each stage reads them and takes the outputs of the recordings that are
 # `ok` (the outputs, in the records' order, are the rule's params). Who is left out
 # of what, and why, is `group/exclusions.tsv`. The stages run scripts
-# (workflow/scripts/<rule>.py), but for validation and the report, which read the
-# manifest itself.
+# (workflow/scripts/<rule>.py).
 
 #: Every per-recording record, in chain order per recording: what the exclusions table reads.
 ALL_RECORDS = [
@@ -157,18 +156,13 @@ if MANIFEST.simulate is not None:
             record=group_output(MANIFEST, "group/validation.json"),
         params:
             stage=stage_params("epochs", "stats", "channel"),
+            truths={key: simulation_truth(MANIFEST, *key) for key in EEG_INPUTS},
         log:
             job_log_file("validation", per_recording=False)
         benchmark:
             benchmark("validation", per_recording=False)
-        run:
-            with job_log(log[0]):
-                from pipeline.validation import run_validation
-
-                screened = [path for path in input.screens if read_record(path)["status"] in ("ok", "unusable")]
-                run_validation(MANIFEST, usable("desc-score_eeg.json", TASK_UNITS, "desc-score_eeg.json"), screened,
-                               input.dipoles,
-                               input.posthoc, output.record, params.stage)
+        script:
+            "../scripts/validation.py"
 
 
 rule report:
@@ -183,6 +177,9 @@ rule report:
         description=group_output(MANIFEST, "dataset_description.json"),
     output:
         html=group_output(MANIFEST, "report.html"),
+    params:
+        parameters=PARAMS,  # the report lists where they depart from the study's
+        benchmarks=str(Path(benchmark("report", False)).parents[1]),
     threads: MAX_THREADS
     resources:
         mem_mb=3000,
@@ -190,20 +187,8 @@ rule report:
         job_log_file("report", per_recording=False)
     benchmark:
         benchmark("report", per_recording=False)
-    run:
-        with job_log(log[0]):
-            from figures.report import build_report
-            from figures.report_summary import describe_run
-
-            run = describe_run(manifest=config.get("manifest", "data_manifest.yaml"), params=PARAMS,
-                               project_dir=workflow.basedir, benchmarks_dir=str(Path(benchmark("report", False)).parents[1]))
-            build_report(output.html, qc_files=[path for path in input.qc if is_ok(path)], stats_dir=Path(input.stats).parent,
-                         figure_files=[f for f in input.figures if f.endswith(".png")], exclusions=input.exclusions,
-                         validation_files=input.validation, run=run,
-                         # every other job's log (not read as inputs: a log changes only with its job's outputs)
-                         log_files=[path for path in sorted(Path(log[0]).parents[1].rglob("*.log"))
-                                    if path != Path(log[0])],
-                         n_jobs=threads)
+    script:
+        "../scripts/report.py"
 
 
 def source_description(wildcards):

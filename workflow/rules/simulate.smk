@@ -48,11 +48,8 @@ if MANIFEST.simulate is not None:
             simulation_job("train_conflict_net", per_participant=False)[0]
         benchmark:
             simulation_job("train_conflict_net", per_participant=False)[1]
-        run:
-            with job_log(log[0]):
-                from pipeline.simulate.dataset import train_or_load_conflict_net
-
-                train_or_load_conflict_net(output.net, PRESETS[params.preset], params.seed, n_threads=threads)
+        script:
+            "../scripts/train_conflict_net.py"
 
     rule simulate_first_half:
         output:

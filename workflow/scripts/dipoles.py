@@ -2,7 +2,7 @@
 
 from pipeline.dipoles import run_dipoles
 from pipeline.logs import job_log
-from pipeline.workflow import usable_outputs
+from pipeline.stage_record import usable_outputs
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 

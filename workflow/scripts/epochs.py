@@ -2,7 +2,7 @@
 
 from pipeline.logs import job_log
 from pipeline.preprocess.epochs import run_epochs
-from pipeline.workflow import run_recording_stage
+from pipeline.stage_record import run_recording_stage
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 params = job.params

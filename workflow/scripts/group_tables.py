@@ -1,7 +1,7 @@
 """Rule ``group_tables``: the band powers and behaviour of every usable recording, in long tables (Snakemake's script)."""
 
 from pipeline.logs import job_log
-from pipeline.workflow import usable_outputs
+from pipeline.stage_record import usable_outputs
 from stats.tables import write_group_tables
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)

@@ -7,7 +7,7 @@ The recording is read once, in the import stage; the screening takes that readin
 from pipeline.logs import job_log
 from pipeline.preprocess.import_raw import read_recording, run_import
 from pipeline.preprocess.screen import run_screen
-from pipeline.workflow import run_recording_stage
+from pipeline.stage_record import run_recording_stage
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 source, markers = job.input.files[0], job.params.markers[0]

@@ -4,7 +4,7 @@ from pipeline.errors import InputError
 from pipeline.logs import job_log
 from pipeline.preprocess.psd import run_psd
 from pipeline.tables import sidecar_path
-from pipeline.workflow import run_recording_stage
+from pipeline.stage_record import run_recording_stage
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 params = job.params

@@ -1,0 +1,12 @@
+"""Rule ``validation``: every stage of a simulated study scored against the simulator's truth (Snakemake's script)."""
+
+from pipeline.logs import job_log
+from pipeline.validation import run_validation
+from pipeline.stage_record import read_record, usable_outputs
+
+job = snakemake  # noqa: F821 (set by Snakemake's preamble)
+
+with job_log(job.log[0]):
+    screened = [path for path in job.input.screens if read_record(path)["status"] in ("ok", "unusable")]
+    run_validation(job.params.truths, usable_outputs(job.input.scores, job.input.scores), screened,
+                   job.input.dipoles, job.input.posthoc, job.output.record, job.params.stage)
