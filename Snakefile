@@ -53,7 +53,7 @@ from pipeline.workflow import (failures, group_output, job_output, recording_fil
 MANIFEST = load_manifest(config.get("manifest", "data_manifest.yaml"), derivatives=config.get("derivatives"))
 PARAMS = MANIFEST.parameters
 
-#: Threads of the rules that can use every CPU of the machine (simulate, train_conflict_net, report): a local
+#: Threads of the rule that can use every CPU of the machine (report: its drawing processes): a local
 #: run caps them at --cores; on a cluster the profile's set-threads decides (`workflow.cores` is undefined
 #: there, and Snakemake refuses to plan).
 MAX_THREADS = os.cpu_count() or 1

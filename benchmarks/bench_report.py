@@ -27,8 +27,7 @@ def peak_rss_mb() -> float:
 
 
 def main(outputs: Path) -> None:
-    qc_files = sorted(path for pattern in ("sub-*/eeg/*_desc-clean_eeg.json", "sub-*/eeg/*_qc.json")
-                      for path in outputs.glob(pattern) if is_ok(path))  # the workflow's, or neuroadapt clean's
+    qc_files = sorted(path for path in outputs.glob("sub-*/eeg/*_desc-clean_eeg.json") if is_ok(path))
     validation = outputs / "group" / "validation.json"
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()

@@ -58,10 +58,17 @@ def save_figure(figure: Figure, stem: str | os.PathLike, dpi: int = 150, caption
     """
     stem = Path(stem)
     paths = []
-    for suffix in (".png", ".pdf"):
-        path = stem.with_name(stem.name + suffix)
-        with atomic_path(path) as tmp:
-            figure.savefig(tmp, format=suffix[1:], dpi=dpi, bbox_inches="tight",
-                           metadata={CAPTION_METADATA[suffix]: caption} if caption else None)
-        paths.append(path)
+    engine = figure.get_layout_engine()
+    try:
+        for suffix in (".png", ".pdf"):
+            path = stem.with_name(stem.name + suffix)
+            with atomic_path(path) as tmp:
+                figure.savefig(tmp, format=suffix[1:], dpi=dpi, bbox_inches="tight",
+                               metadata={CAPTION_METADATA[suffix]: caption} if caption else None)
+            paths.append(path)
+            # The PNG's drawing settled the layout: the PDF keeps it instead of solving it twice more (a
+            # constrained layout is solved before the tight box is measured and again for the drawing)
+            figure.set_layout_engine("none")
+    finally:
+        figure.set_layout_engine(engine)
     return paths

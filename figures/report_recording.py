@@ -1,9 +1,10 @@
 """The report's part per recording (baselines included): what the cleaning did and what epoching kept.
 
 Per cleaned recording: its input, bad channels and why, ASR's share, the time per stage; the
-spectrum before and after cleaning; every ICA component (scalp map, spectrum, time course, as MNE's
-ICA report shows them) with its ADJUST and ICLabel labels side by side and whether they agree; for
-a task recording, its epochs (counts per third and label, drop reasons) and the EEG–robot offset.
+spectrum before and after cleaning; every ICA component (scalp map, spectrum in dB below its peak,
+time course, as MNE's ICA report shows them) with its ADJUST and ICLabel labels side by side and
+whether they agree; for a task recording, its epochs (counts per third and label, drop reasons) and
+the EEG–robot offset.
 
 The files are found beside the QC record, as the cleaning and epoching stages name them
 (:func:`beside`): the ICA, ``…_desc-filt_eeg.fif`` (before ASR), ``…_desc-asr_eeg.fif`` (what ICA
@@ -179,7 +180,7 @@ class ComponentStrip:
         self.axes[0].set_axis_off()
         if sources is not None:
             spectrum, course = self.axes[1:]
-            spectrum.set(xlim=SPECTRUM_HZ, ylim=(-SPECTRUM_RANGE_DB, 0.0))
+            spectrum.set(xlim=SPECTRUM_HZ, ylim=(-SPECTRUM_RANGE_DB, 3.0))  # room above the peak's 0 dB
             spectrum.set_xlabel("Hz", fontsize=7, labelpad=0)
             spectrum.set_ylabel("dB re peak", fontsize=7, labelpad=0)
             spectrum.set_title("spectrum", fontsize=8, pad=2)

@@ -47,7 +47,8 @@ def closed_loop(seed: int, preferred: float, hook=true_conflict_hook, n_trials: 
 @pytest.fixture(scope="module")
 def classifier(quick_run):
     """The DeepConvNet the README's run trained for the quick preset (the default earlier study, its seed),
-    read from that run's files (training another of the same size would double the tests' longest setup)."""
+    read from that run's files (training another of the same size would double the tests' longest setup):
+    these tests wait for the quick run, and fail with it."""
     manifest = quick_run[3]
     return load_conflict_net(conflict_net_path(manifest.root, manifest.simulate.preset, manifest.simulate.seed))
 

@@ -72,7 +72,7 @@ def test_every_job_logs_and_the_report_lists_the_warnings(quick_run):
     clean = next(logs.glob("clean/sub-02_*_acq-openloop.log")).read_text()
     assert "INFO pipeline.preprocess.chain: stage resample" in clean
     # sub-01's corrupted closed loop: its clean job warns that it was skipped, and the report says so
-    assert "WARNING pipeline.workflow: clean skipped: corrupted recording" in next(
+    assert "WARNING pipeline.stage_record: clean skipped: corrupted recording" in next(
         logs.glob("clean/sub-01_*_acq-closedloop.log")).read_text()
     html = (outputs(manifest) / "report.html").read_text()
     found = re.search(r"Warnings logged by the jobs: (\d+)", html)

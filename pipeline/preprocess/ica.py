@@ -70,6 +70,8 @@ def _density_and_solver(density: str) -> tuple[object, contextlib.AbstractContex
         from pipeline.preprocess.tanh_density import TanhDensity
 
         return TanhDensity(), contextlib.nullcontext()
+    if density != "fused":
+        raise ValueError(f"unknown ICA density {density!r}: numpy, compiled or fused")
     from pipeline.preprocess.fused_picard import fused_picard
 
     return LeanTanh(), mock.patch.object(picard, "picard", _without_density(fused_picard))

@@ -2,8 +2,8 @@
 
 from pipeline.behaviour import run_behaviour
 from pipeline.logs import job_log
-from pipeline.tables import sidecar_path
 from pipeline.stage_record import run_recording_stage
+from pipeline.tables import sidecar_path
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 params = job.params

@@ -6,10 +6,14 @@ from figures.report import build_report
 from figures.report_summary import describe_run, invoking_command
 from pipeline.logs import job_log
 from pipeline.stage_record import is_ok
+from pipeline.threads import single_threaded_numerics
 
 # The report's worker processes (spawned) run this file again as their main module, without Snakemake's
 # preamble: only the imports above are theirs.
 if __name__ == "__main__":
+    # Snakemake gives a script job's BLAS and OpenMP its thread count: one, as in every job (the report's
+    # threads are its drawing processes)
+    single_threaded_numerics()
     job = snakemake  # noqa: F821 (set by Snakemake's preamble)
     log = Path(job.log[0])
     PROJECT_DIR = Path(__file__).resolve().parents[2]  # Snakemake's preamble sets __file__ to this script's path
