@@ -4,6 +4,7 @@ and the mini preset's dataset and runs."""
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -53,29 +54,50 @@ def real_data() -> Path:
 
 
 def pytest_collection_modifyitems(config, items):
-    """Share the work of ``pytest -n`` (pytest-xdist, ``--dist loadgroup``) without repeating any of it.
+    """Share the work of ``pytest -n`` (pytest-xdist, ``--dist loadgroup --no-loadscope-reorder``) without
+    repeating any of it, and without a worker waiting while there is other work.
 
-    Each test module runs on one worker, so its module fixtures are made once, and the modules that use
-    the mini dataset (:func:`mini_dataset`, :func:`mini_completed`) run on one worker, so it is
-    simulated and run once. The quick run and the mini preset's run from nothing are shared between workers
-    (:func:`once_for_all_workers`): for the quick run (:func:`quick_run`), the module with the most
-    tests of it is put first and the other modules reading it last, so that no worker waits for it while
-    there is other work. (pytest-xdist's default ``--loadscope-reorder`` then queues the groups by their
-    number of tests, so this order only decides among groups of equal size.)
+    Each test module is a group, run on one worker, so its module fixtures are made once. The README's
+    quick run (:func:`quick_run`) and the mini preset's run from nothing (:func:`mini_from_nothing`) are
+    made once for all workers (:func:`once_for_all_workers`). The groups are queued in this order:
+
+    1. the module with the most tests of the quick run, which makes it (the longest piece of work);
+    2. the modules marked ``start_early`` (by their ``rank``: one that mostly waits for SLURM's status
+       checks, one that makes the mini preset's run that others read), one on each other worker;
+    3. the other modules that read the quick run, as one group: pytest-xdist hands each worker its
+       second group at the start, so this one runs on the quick run's worker, right after it;
+    4. the other ``start_early`` modules, then the ``slow`` ones, then the rest.
     """
+    n_workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     items_of_module: dict[str, list] = {}
     for item in items:
         items_of_module.setdefault(item.module.__name__, []).append(item)
-    uses = {module: {name for item in module_items for name in item.fixturenames}
-            for module, module_items in items_of_module.items()}
-    quick_readers = sorted((module for module in items_of_module if "quick_run" in uses[module]),
-                           key=lambda module: -sum("quick_run" in item.fixturenames for item in items_of_module[module]))
+
+    def uses(module: str, fixture: str) -> int:
+        return sum(fixture in item.fixturenames for item in items_of_module[module])
+
+    def marked(module: str, name: str) -> bool:
+        return any(item.get_closest_marker(name) for item in items_of_module[module])
+
+    def early_rank(module: str) -> int:
+        return min(marker.kwargs.get("rank", 0) for item in items_of_module[module]
+                   for marker in item.iter_markers("start_early"))
+
+    quick_readers = sorted((module for module in items_of_module if uses(module, "quick_run")),
+                           key=lambda module: -uses(module, "quick_run"))
+    early = sorted((module for module in items_of_module
+                    if module not in quick_readers and marked(module, "start_early")), key=early_rank)
+    slow = [module for module in items_of_module
+            if module not in quick_readers and module not in early and marked(module, "slow")]
+    rest = [module for module in items_of_module if module not in {*quick_readers, *early, *slow}]
+    first_round = max(n_workers - 1, 0)
+    queue = [*quick_readers[:1], *early[:first_round], *quick_readers[1:], *early[first_round:], *slow, *rest]
     for module, module_items in items_of_module.items():
+        group = "quick-readers" if module in quick_readers[1:] else module
         for item in module_items:
-            item.add_marker(pytest.mark.xdist_group("mini_dataset" if "mini_dataset" in uses[module] else module))
-    order = {module: 0 if quick_readers[:1] == [module] else 2 if module in quick_readers else 1
-             for module in items_of_module}
-    items.sort(key=lambda item: order[item.module.__name__])
+            item.add_marker(pytest.mark.xdist_group(group))
+    position = {module: index for index, module in enumerate(queue)}
+    items.sort(key=lambda item: position[item.module.__name__])
 
 
 def fresh_clone(target: Path) -> Path:
@@ -168,7 +190,8 @@ def quick_run(tmp_path_factory, worker_id):
 def mini_from_nothing(tmp_path_factory, worker_id):
     """One participant of the mini preset (``mini_study.ONE``), simulated by the workflow from nothing and run
     to the end by ``neuroadapt run`` with its own (greedy) scheduler, once for all workers; the scheduler
-    and SLURM tests compare their runs with it. Returns the manifest and the result."""
+    and SLURM tests compare their runs with it, and :func:`mini_dataset` and :func:`mini_completed` are made
+    from it. Returns the manifest and the result."""
     def make(folder: Path) -> subprocess.CompletedProcess:
         mini_study.to_simulate(folder, mini_study.ONE)
         return readme_command("run", "--manifest", "m.yaml", cwd=folder, timeout=1500)
@@ -180,16 +203,20 @@ def mini_from_nothing(tmp_path_factory, worker_id):
 
 
 @pytest.fixture(scope="session")
-def mini_dataset(tmp_path_factory) -> Path:
-    """The mini preset, simulated once (``tests/mini_study.py``)."""
-    return mini_study.simulate(tmp_path_factory.mktemp("mini"))
+def mini_dataset(mini_from_nothing, tmp_path_factory) -> Path:
+    """The mini preset's dataset (``tests/mini_study.py``), as the workflow simulated it for
+    :func:`mini_from_nothing` (the bytes ``neuroadapt simulate`` writes: ``tests/test_simulate_dataset.py``),
+    copied without its derivatives."""
+    manifest, _ = mini_from_nothing
+    target = tmp_path_factory.mktemp("mini") / "dataset"
+    shutil.copytree(manifest.parent / "dataset", target, ignore=shutil.ignore_patterns("derivatives"))
+    return target
 
 
 @pytest.fixture(scope="session")
-def mini_completed(mini_dataset, tmp_path_factory) -> Path:
-    """One participant's three recordings of the mini preset, run to the end without interruption (the
-    interrupted runs are compared with it; no test may change it)."""
-    folder = mini_study.copy_study(mini_dataset, tmp_path_factory.mktemp("completed"), mini_study.ONE)
-    status, output = mini_study.run(folder)
-    assert status == 0, output[-4000:]
-    return folder
+def mini_completed(mini_from_nothing) -> Path:
+    """The folder of :func:`mini_from_nothing`: one participant's three recordings of the mini preset,
+    simulated and run to the end without interruption (the interrupted runs are compared with it; no
+    test may change it: each works on a copy). Its manifest is ``m.yaml``."""
+    manifest, _ = mini_from_nothing
+    return manifest.parent

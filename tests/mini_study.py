@@ -1,10 +1,11 @@
 """Test helper: the mini simulated preset as a lab's study, run with ``neuroadapt run``.
 
-The workflow's fault and interrupt tests share one simulation of the mini
-preset and one uninterrupted run of one participant (the session fixtures
-``mini_dataset`` and ``mini_completed`` of ``conftest.py``); each test works on
-its own copy. The scheduler and SLURM tests start instead from a manifest whose
-``simulate:`` block has the workflow simulate the dataset (:func:`to_simulate`).
+One participant's study of the mini preset (:data:`ONE`) is simulated by the
+workflow and run to the end once for all tests (``conftest.mini_from_nothing``,
+from a manifest with a ``simulate:`` block, :func:`to_simulate`). The scheduler
+and SLURM tests compare their runs with it; the interrupt tests work on copies
+of it; the fault tests and the BIDS validator read copies of its dataset
+(``conftest.mini_dataset``), listed by a lab's manifest (:func:`copy_study`).
 """
 
 from __future__ import annotations
@@ -42,15 +43,6 @@ def run(folder: Path, timeout: float = 1500) -> tuple[int, str]:
             process.kill()
             pytest.fail(f"neuroadapt run did not end within {timeout} s")
     return process.returncode, output
-
-
-def simulate(folder: Path) -> Path:
-    """The mini preset simulated into ``folder / "dataset"``."""
-    with neuroadapt("simulate", "--preset", PRESET, "--seed", str(SEED), "--jobs", "2", "--out",
-                    str(folder / "dataset"), cwd=folder) as process:
-        output, _ = process.communicate(timeout=900)
-    assert process.returncode == 0, output
-    return folder / "dataset"
 
 
 def _study_manifest(listed: dict, roles: dict[str, tuple[str, ...]], questionnaire: str) -> dict:

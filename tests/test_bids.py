@@ -1,8 +1,8 @@
 """BIDS: the official validator on the simulated raw dataset, and the derivative rules our own checker applies.
 
 The validator (the npm package ``bids-validator``, 1.15, run with node; ``.ci/run``
-installs it) checks the raw dataset (the mini preset as ``neuroadapt simulate`` writes it:
-``conftest.mini_dataset``, shared with the workflow's fault tests): every file name, sidecar and TSV. It does not
+installs it) checks the raw dataset (the mini preset as the workflow simulates it, the bytes
+``neuroadapt simulate`` writes: ``conftest.mini_dataset``): every file name, sidecar and TSV. It does not
 look inside ``derivatives/``, so the derivative dataset's description, names and
 sidecars are checked by ``tests/bids_names.py`` against the BIDS schema's rules
 (bidsschematools): here on hand-made trees that break each rule, and on the

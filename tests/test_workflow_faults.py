@@ -1,19 +1,18 @@
 """`neuroadapt run` on damaged data and under interrupts, on the mini simulated preset.
 
-The session fixtures of ``conftest.py`` simulate the dataset once and run one
-participant to the end once (``tests/mini_study.py``); each test runs the workflow
-on its own copy (the manifest lists only the recordings the test needs, and no
-``simulate:`` block, as a lab's would not):
+Each test runs the workflow on its own copy of what the session fixtures of
+``conftest.py`` made once (``tests/mini_study.py``):
 
-- one participant's closed-loop ``.eeg`` cut in half and another's eyes-open
+- on the simulated dataset, listed by a lab's manifest (no ``simulate:`` block), one
+  participant's closed-loop ``.eeg`` cut in half and another's eyes-open
   baseline made worthless: the rest is analysed, the report lists both, and
   the exit status says that something failed;
-- SIGINT, then SIGTERM, sent to ``neuroadapt run`` while it cleans a recording
-  whose outputs were lost: it stops Snakemake and waits for it (no process
-  left, no stale lock), and running again completes the outputs, byte for
-  byte those of an uninterrupted run;
-- Snakemake itself killed while it redoes a recording whose outputs were lost:
-  running again makes what was missing, and nothing else.
+- on the uninterrupted run of one participant (its manifest simulates the
+  dataset, which is there and up to date), SIGINT, then SIGTERM, sent to
+  ``neuroadapt run`` while it cleans a recording whose outputs were lost:
+  it stops Snakemake and waits for it (no process left, no stale lock); then
+  Snakemake itself killed while it cleans that recording; running again makes
+  what was missing and nothing else, byte for byte the uninterrupted run's.
 """
 
 from __future__ import annotations
@@ -33,7 +32,7 @@ import pytest
 from conftest import SNAKEFILE
 from mini_study import ALL_ROLES, copy_study, eeg_file, neuroadapt, outputs, run
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.start_early(rank=2)]  # the longest after the quick run
 
 def read_tsv(path: Path) -> pd.DataFrame:
     return pd.read_csv(path, sep="\t", dtype={"participant": str}, keep_default_na=False)
@@ -149,8 +148,9 @@ def lose_a_recording(mini_completed: Path, folder: Path) -> list[Path]:
     out = outputs(folder)
     stem = eeg_file(folder, "01", "closedloop", ".vhdr").name.removesuffix("_eeg.vhdr")
     lost = [next(out.glob(f"sub-01/eeg/{stem}_{what}")) for what in
-            ("desc-clean_eeg.fif", "desc-clean_ica.fif", "desc-clean_eeg.json", "desc-clean_epo.fif",
-             "desc-epochs_eeg.json", "desc-clean_psd.tsv", "desc-clean_psd.json", "desc-psd_eeg.json")]
+            ("desc-clean_eeg.fif", "desc-clean_ica.fif", "desc-clean_eeg.json", "desc-score_eeg.json",
+             "desc-clean_epo.fif", "desc-epochs_eeg.json", "desc-clean_psd.tsv", "desc-clean_psd.json",
+             "desc-psd_eeg.json")]
     for file in lost:
         file.unlink()
     for group in ("group", "figures"):
@@ -159,34 +159,9 @@ def lose_a_recording(mini_completed: Path, folder: Path) -> list[Path]:
     return lost
 
 
-def test_sigint_and_sigterm_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(mini_completed, tmp_path):
-    """Each signal lands while the lost recording is cleaned (its clean job is killed, so the second run
-    cleans it again); the third run completes what was lost, byte for byte the uninterrupted run's."""
-    reference = mini_completed
-    folder = tmp_path / "stopped"
-    lose_a_recording(mini_completed, folder)
-    interrupt(folder, signal.SIGINT)
-    interrupt(folder, signal.SIGTERM)  # the first stop left nothing in the way (lock, incomplete jobs)
-    status, output = run(folder)
-    assert status == 0, output[-4000:]
-    assert "LockException" not in output and "Traceback" not in output
-    ran = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", output, flags=re.M)
-    assert "clean" in ran and not {"import_raw", "behaviour"} & set(ran)
-    expected, got = group_files(reference), group_files(folder)
-    assert sorted(got) == sorted(expected) and len(got) >= 8
-    assert [name for name in expected if got[name] != expected[name]] == []
-
-
-def test_a_killed_snakemake_is_completed_by_running_again(mini_completed, tmp_path):
-    """Lose one recording's chain from cleaning on (its records and data) and every group output, kill
-    Snakemake itself (SIGTERM, as a scheduler or ``kill`` sends) while it cleans that recording, then
-    run again: what was missing is made, nothing else.
-
-    Snakemake lets a running job finish its stage when killed, so the cleaned files may already be back;
-    what follows them is not, until the second run."""
-    folder = tmp_path / "killed"
-    lost = lose_a_recording(mini_completed, folder)
-    out = outputs(folder)
+def kill_snakemake(folder: Path) -> None:
+    """Start Snakemake itself on ``folder`` and kill it (SIGTERM, as a scheduler or ``kill`` sends) once a clean
+    job is under way; it must leave nothing half-written."""
     # The greedy scheduler: Snakemake's SIGTERM handler takes the scheduler's lock, so a signal that lands
     # while the main thread holds it deadlocks Snakemake; the ILP scheduler holds it for the whole solver
     # run (a cbc subprocess), the greedy one for milliseconds. Seen once in CI: the test then hung.
@@ -199,6 +174,8 @@ def test_a_killed_snakemake_is_completed_by_running_again(mini_completed, tmp_pa
                 time.sleep(3)  # the job is under way
                 snakemake.send_signal(signal.SIGTERM)
                 break
+        else:
+            pytest.fail("no clean job started")
         try:
             snakemake.communicate(timeout=300)
         except subprocess.TimeoutExpired:
@@ -206,10 +183,26 @@ def test_a_killed_snakemake_is_completed_by_running_again(mini_completed, tmp_pa
             snakemake.communicate()
             pytest.fail("Snakemake did not stop within 300 s of SIGTERM")
     assert snakemake.returncode != 0
-    assert not list(out.rglob(".tmp-*"))  # nothing half-written is left behind
+    assert not list(outputs(folder).rglob(".tmp-*"))  # nothing half-written is left behind
+
+
+def test_interrupts_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(mini_completed, tmp_path):
+    """Lose one recording's chain from cleaning on and every group output; stop ``neuroadapt run`` with SIGINT,
+    then with SIGTERM, each while it cleans that recording, then kill Snakemake itself while it cleans it
+    (Snakemake lets a running job finish its stage, so the cleaned files may be back). Running again makes what was missing, nothing else, byte for byte the
+    uninterrupted run's."""
+    folder = tmp_path / "stopped"
+    lost = lose_a_recording(mini_completed, folder)
+    interrupt(folder, signal.SIGINT)
+    interrupt(folder, signal.SIGTERM)  # the first stop left nothing in the way (lock, incomplete jobs)
+    kill_snakemake(folder)
     status, output = run(folder)
     assert status == 0, output[-4000:]
+    assert "LockException" not in output and "Traceback" not in output
     ran = re.findall(r"^(?:local)?(?:rule|checkpoint) (\w+):", output, flags=re.M)
     assert {"epochs", "psd", "group_tables", "report"} <= set(ran)
     assert not {"import_raw", "behaviour"} & set(ran)
-    assert all(file.is_file() for file in lost) and (out / "report.html").is_file()
+    assert all(file.is_file() for file in lost) and (outputs(folder) / "report.html").is_file()
+    expected, got = group_files(mini_completed), group_files(folder)
+    assert sorted(got) == sorted(expected) and len(got) >= 8
+    assert [name for name in expected if got[name] != expected[name]] == []

@@ -110,6 +110,7 @@ def _group_tables(manifest: Path) -> dict[str, bytes]:
 
 
 @pytest.mark.slow
+@pytest.mark.start_early(rank=1)  # it makes mini_from_nothing, which the SLURM and fault tests read
 def test_both_schedulers_simulate_first_and_agree(mini_from_nothing, tmp_path):
     """The mini preset from nothing, with ``neuroadapt run``'s greedy scheduler (``mini_from_nothing``) and
     with Snakemake's ILP scheduler: both start the classifier's training and a first half of a session

@@ -33,7 +33,7 @@ from slurm_cluster import missing, single_node_cluster
 from pipeline.manifest import load_manifest
 from pipeline.simulate.presets import conflict_net_path
 
-pytestmark = [pytest.mark.slow, pytest.mark.skipif(missing() is not None, reason=str(missing()))]
+pytestmark = [pytest.mark.slow, pytest.mark.start_early(rank=0), pytest.mark.skipif(missing() is not None, reason=str(missing()))]
 
 PROFILE = PROJECT_ROOT / "profiles" / "slurm"
 #: The group tables a SLURM run must write exactly as a local run does.
@@ -66,8 +66,9 @@ class _CancelOneCleanJob(threading.Thread):
 
 
 @pytest.fixture(scope="module")
-def slurm_run(mini_from_nothing, tmp_path_factory):
-    local_manifest, _ = mini_from_nothing
+def slurm_run(request, tmp_path_factory):
+    # The SLURM run goes first, while another worker makes the local run: it mostly waits (queueing, the
+    # plugin's status checks), and the local run is read only to compare.
     clone = fresh_clone(tmp_path_factory.mktemp("clone"))
     manifest = to_simulate(tmp_path_factory.mktemp("slurm"), ONE)
     command = [*SNAKEMAKE, "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
@@ -84,6 +85,7 @@ def slurm_run(mini_from_nothing, tmp_path_factory):
     log = result.stdout + result.stderr
     if result.returncode != 0:
         pytest.fail(f"the SLURM run failed:\n{log[-6000:]}")
+    local_manifest, _ = request.getfixturevalue("mini_from_nothing")
     return load_manifest(manifest), load_manifest(local_manifest), log, canceller.cancelled, elapsed
 
 
