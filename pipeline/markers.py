@@ -32,13 +32,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pipeline.preprocess.segments import TRIAL_END, TRIAL_START
-
 if TYPE_CHECKING:  # the manifest's model imports this module: keep MNE out of its import
     import mne
 
-#: The σ-threshold crossings that open an epoch.
+#: The σ-threshold crossings that open an epoch, from the first to the deepest (the simulator's marker labels).
 SIGMA_ROLES: tuple[str, ...] = ("sigma_q", "sigma_half", "sigma_quarter", "sigma_eighth")
+#: The bounds of a trial.
+TRIAL_START, TRIAL_END = "trial_start", "trial_end"
 #: Every marker role the stages read, in the order the manifest lists them.
 ROLES: tuple[str, ...] = (*SIGMA_ROLES, TRIAL_START, TRIAL_END)
 

@@ -7,7 +7,8 @@ import pandas as pd
 import pytest
 
 from pipeline.io.robot import read_robot_log, write_robot_log
-from pipeline.simulate.markers import THRESHOLD_LABELS, TRIAL_END, TRIAL_START
+from pipeline.markers import SIGMA_ROLES as THRESHOLD_LABELS
+from pipeline.markers import TRIAL_END, TRIAL_START
 from pipeline.simulate.operator import CONFLICT_LEVELS, OperatorTraits
 from pipeline.simulate.policy import (APPROACH_BOUNDS, AWAY_BOUNDS, DampingSetting, FixedPolicy, OpenLoopPolicy,
                                       Policy, TrialObservation)

@@ -40,12 +40,13 @@ import numpy as np
 
 from pipeline.io.atomic import atomic_path
 from pipeline.io.robot import STATE_COLUMNS
+from pipeline.markers import SIGMA_ROLES as THRESHOLD_LABELS
+from pipeline.markers import TRIAL_START
 from pipeline.online import lsl
 from pipeline.online.buffer import CutEpoch, EpochCutter, RingBuffer
 from pipeline.online.processes import Control
 from pipeline.simulate.agent import AgentParams, CCDDPGPolicy, RewardParams, r_cnn, trial_reward
 from pipeline.simulate.conflict_net import ConflictClassifier, ConflictNetParams, load_conflict_net, prepare_epochs
-from pipeline.simulate.markers import THRESHOLD_LABELS, TRIAL_START
 from pipeline.simulate.policy import TrialObservation
 from pipeline.simulate.pretraining import PretrainingParams
 from pipeline.simulate.session import trial_summary

@@ -34,6 +34,7 @@ from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from os import PathLike
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import mne
 import numpy as np
@@ -41,7 +42,6 @@ from tqdm.auto import tqdm
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path, write_json
-from pipeline.manifest import ComponentOverride
 from pipeline.markers import MarkerMapping
 from pipeline.parameters import Parameters
 from pipeline.preprocess.adjust import AdjustResult, run_adjust
@@ -53,6 +53,9 @@ from pipeline.preprocess.import_raw import read_recording
 from pipeline.preprocess.iclabel import ICLABEL_CLASSES, iclabel_probabilities
 from pipeline.preprocess.recording import channel_positions, source_of
 from pipeline.preprocess.resample import resample_raw
+
+if TYPE_CHECKING:  # the manifest's model brings pydantic and pandas: not at a clean job's start
+    from pipeline.config.model import ComponentOverride
 
 logger = logging.getLogger(__name__)
 

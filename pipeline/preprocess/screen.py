@@ -18,7 +18,6 @@ from os import PathLike
 
 import mne
 import numpy as np
-from scipy.signal import detrend
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import write_json
@@ -27,6 +26,16 @@ from pipeline.parameters import Parameters, ScreenParams
 from pipeline.preprocess.import_raw import read_recording
 
 logger = logging.getLogger(__name__)
+
+
+def without_linear_trend(windows: np.ndarray) -> np.ndarray:
+    """``windows`` less each one's least-squares line along the last axis (what ``scipy.signal.detrend``
+    removes, without importing ``scipy.signal``: an import job's start-up)."""
+    n = windows.shape[-1]
+    t = np.arange(n) - (n - 1) / 2  # centred, so the line's intercept is the window's mean
+    centred = windows - windows.mean(axis=-1, keepdims=True)
+    slope = centred @ t / (t @ t)
+    return centred - slope[..., np.newaxis] * t
 
 
 def screen_recording(raw: mne.io.BaseRaw, params: ScreenParams = ScreenParams()) -> dict:
@@ -60,7 +69,7 @@ def screen_recording(raw: mne.io.BaseRaw, params: ScreenParams = ScreenParams())
         raise InputError(source, f"shorter than one {params.window_s:g}-s screening window")
     data = raw.get_data(picks=picks, stop=n_windows * n_window)
     windows = data.reshape(len(picks), n_windows, n_window)
-    rms_uv = 1e6 * np.sqrt(np.mean(detrend(windows, axis=-1) ** 2, axis=-1))
+    rms_uv = 1e6 * np.sqrt(np.mean(without_linear_trend(windows) ** 2, axis=-1))
     median_rms = np.median(rms_uv, axis=0)
     loud = median_rms > params.max_rms_uv
     flat = median_rms < params.min_rms_uv

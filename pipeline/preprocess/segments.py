@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-TRIAL_START = "trial_start"
-TRIAL_END = "trial_end"
+from pipeline.markers import TRIAL_END, TRIAL_START
+
 SPANS = ("trials", "recording")
 
 

@@ -21,10 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-TRIAL_START = "trial_start"
-TRIAL_END = "trial_end"
-THRESHOLD_LABELS = ("sigma_q", "sigma_half", "sigma_quarter", "sigma_eighth")
-"""Labels of the four σ-threshold markers, from the first to the deepest."""
+from pipeline.markers import SIGMA_ROLES as THRESHOLD_LABELS
+
 THRESHOLD_FRACTIONS = (1.0, 0.5, 0.25, 0.125)
 """Position of each level in the band [σ̄0, σ̄1], as a fraction of its width above σ̄0."""
 

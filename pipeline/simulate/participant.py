@@ -26,6 +26,7 @@ import pandas as pd
 from pipeline.channels import CH_NAMES_32
 from pipeline.io.atomic import write_json
 from pipeline.io.robot import write_robot_log
+from pipeline.markers import TRIAL_END, TRIAL_START
 from pipeline.naming import DEFAULT_TASKS
 from pipeline.simulate.eeg import EEGTraits, simulate_recording, write_recording
 from pipeline.simulate.eeg.bids import single_precision_on_disk
@@ -122,8 +123,8 @@ def _condition_events(result: ConditionResult) -> pd.DataFrame:
     """The EEG generator's events: the σ-threshold events plus the trials' start and end markers."""
     trials = result.trials
     bounds = pd.concat([
-        pd.DataFrame({"t": trials["t_start"], "label": "trial_start", "trial": trials["trial"]}),
-        pd.DataFrame({"t": trials["t_end"], "label": "trial_end", "trial": trials["trial"]}),
+        pd.DataFrame({"t": trials["t_start"], "label": TRIAL_START, "trial": trials["trial"]}),
+        pd.DataFrame({"t": trials["t_end"], "label": TRIAL_END, "trial": trials["trial"]}),
     ])
     bounds["conflict"] = None
     bounds["prediction_error"] = np.nan

@@ -20,8 +20,9 @@ import pandas as pd
 
 from pipeline import __version__
 from pipeline.io.robot import STATE_COLUMNS, RobotLog, empty_rl_trials
+from pipeline.markers import TRIAL_END, TRIAL_START
 from pipeline.simulate.admittance import AdmittanceController, AdmittanceParams, DampingSetting
-from pipeline.simulate.markers import TRIAL_END, TRIAL_START, threshold_crossings
+from pipeline.simulate.markers import threshold_crossings
 from pipeline.simulate.operator import CONFLICT_LEVELS, Operator, OperatorParams, OperatorTraits, ReachPlan
 from pipeline.simulate.policy import Policy, TrialObservation, TrialOutcome
 

@@ -16,14 +16,12 @@ import numpy as np
 from mne_bids import BIDSPath, write_raw_bids
 
 from pipeline.io.atomic import atomic_path, write_json
+from pipeline.markers import SIGMA_ROLES, TRIAL_END, TRIAL_START
 
 logger = logging.getLogger(__name__)
 
 #: Marker codes in the ``.vmrk`` and ``events.tsv`` (fixed so files do not depend on which labels occur).
-EVENT_ID: dict[str, int] = {
-    "trial_start": 1, "trial_end": 2,
-    "sigma_q": 11, "sigma_half": 12, "sigma_quarter": 13, "sigma_eighth": 14,
-}
+EVENT_ID: dict[str, int] = {TRIAL_START: 1, TRIAL_END: 2, **dict(zip(SIGMA_ROLES, (11, 12, 13, 14), strict=True))}
 
 #: Folder of the ground truth under the BIDS root.
 TRUTH_FOLDER = Path("derivatives") / "simulation"

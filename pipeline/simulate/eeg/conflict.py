@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pipeline.markers import SIGMA_ROLES as THRESHOLD_LABELS
 from pipeline.simulate.eeg.background import simulate_background
 from pipeline.simulate.eeg.head import SFREQ, channel_weights, head_model
 from pipeline.simulate.eeg.planted import PlantedSource
@@ -51,9 +52,6 @@ from pipeline.simulate.eeg.traits import EEGTraits
 
 #: Conflict levels and their class codes (docs/contracts.md).
 CONFLICT_LEVELS = ("none", "slow", "sudden")
-
-#: Marker labels of the σ-threshold crossings; each evokes a response.
-THRESHOLD_LABELS = ("sigma_q", "sigma_half", "sigma_quarter", "sigma_eighth")
 
 #: Electrode the cingulate dipole points toward (before the participant's tilt).
 ACC_AIM_CHANNEL = "FCz"
