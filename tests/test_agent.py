@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 import torch
+from torch import nn
 
 from pipeline.simulate.agent import AgentParams, DDPGAgent, ReplayBuffer, r_cnn, r_prime, trial_reward
+from pipeline.simulate.determinism import deterministic_torch
 
 N_TRIALS = 100
 
@@ -70,6 +74,72 @@ def test_same_seed_same_actions(toy_runs):
     np.testing.assert_array_equal(again["action"], toy_runs[(0, 0.40)]["action"][:30])
     # the 30th trial is this run's last (no bootstrap), so its losses differ
     np.testing.assert_array_equal(again["critic_loss"][:29], toy_runs[(0, 0.40)]["critic_loss"][:29])
+
+
+def _reference_learning(agent: DDPGAgent, transitions: list[tuple]) -> tuple[list[tuple[float, float]], list]:
+    """DDPG as written out plainly (``nn.Sequential``, ``torch.optim.Adam``, a loop per parameter) from the
+    agent's initial weights and generator: each trial's mean losses, the four networks, the generator."""
+    p = agent.params
+
+    def sequential(network: nn.Module) -> nn.Sequential:
+        plain = nn.Sequential(*(copy.deepcopy(layer) for layer in network.net))
+        plain.load_state_dict({key.removeprefix("net."): value.clone() for key, value in network.state_dict().items()})
+        return plain
+
+    actor, critic = sequential(agent.actor), sequential(agent.critic)
+    actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
+    actor_optimiser = torch.optim.Adam(actor.parameters(), lr=p.actor_lr)
+    critic_optimiser = torch.optim.Adam(critic.parameters(), lr=p.critic_lr)
+    rng = np.random.default_rng()
+    rng.bit_generator.state = agent.rng.bit_generator.state
+    stored, losses = [], []
+    for state, sigma_1, reward, next_state, done in transitions:
+        stored.append(np.concatenate([state, [agent.to_unit(sigma_1)], [reward * p.reward_scale], next_state,
+                                      [float(done)]]).astype(np.float32))
+        actor_losses, critic_losses = [], []
+        with deterministic_torch(p.n_threads):
+            for _ in range(p.updates_per_trial):
+                n = len(stored)
+                index = np.arange(n) if n <= p.batch_size else rng.integers(0, n, size=p.batch_size)
+                batch = torch.from_numpy(np.stack(stored)[index])
+                s, a, r, s_next, d = batch[:, :4], batch[:, 4:5], batch[:, 5:6], batch[:, 6:10], batch[:, 10:]
+                s, a, r, s_next, d = (x.contiguous() for x in (s, a, r, s_next, d))
+                with torch.no_grad():
+                    q_next = critic_target(torch.cat([s_next, torch.tanh(actor_target(s_next))], dim=1))
+                    y = r + p.gamma * (1.0 - d) * q_next
+                critic_loss = torch.mean((y - critic(torch.cat([s, a], dim=1))) ** 2)
+                critic_optimiser.zero_grad()
+                critic_loss.backward()
+                critic_optimiser.step()
+                actor_loss = -torch.mean(critic(torch.cat([s, torch.tanh(actor(s))], dim=1)))
+                actor_optimiser.zero_grad()
+                actor_loss.backward()
+                actor_optimiser.step()
+                with torch.no_grad():
+                    for target, source in ((actor_target, actor), (critic_target, critic)):
+                        for target_param, param in zip(target.parameters(), source.parameters()):
+                            target_param.mul_(1.0 - p.tau).add_(param, alpha=p.tau)
+                actor_losses.append(float(actor_loss.detach()))
+                critic_losses.append(float(critic_loss.detach()))
+        losses.append((float(np.mean(actor_losses)), float(np.mean(critic_losses))))
+    return losses, [actor, critic, actor_target, critic_target], rng
+
+
+@pytest.mark.parametrize("n_threads", [1, 2])
+def test_learning_is_the_plain_computation_bit_for_bit(n_threads):
+    """The agent's fast update (flat buffers, its own Adam) gives the plain loop's floats exactly: the
+    simulated datasets' bytes depend on them."""
+    agent = DDPGAgent(4, np.random.default_rng(8), AgentParams(n_threads=n_threads))
+    rng = np.random.default_rng(9)
+    transitions = [(rng.uniform(0, 2, 4), rng.uniform(0.35, 0.45), float(rng.choice([100.0, 50.0, -100.0])
+                    - 40 * rng.random()), rng.uniform(0, 2, 4), trial == 39) for trial in range(40)]
+    expected, networks, reference_rng = _reference_learning(agent, transitions)
+    losses = [agent.learn(*transition) for transition in transitions]
+    assert [(loss["actor_loss"], loss["critic_loss"]) for loss in losses] == expected
+    for network, reference in zip((agent.actor, agent.critic, agent.actor_target, agent.critic_target), networks):
+        ours = [value for value in network.state_dict().values()]
+        assert all(torch.equal(a, b) for a, b in zip(ours, reference.state_dict().values()))
+    assert agent.rng.bit_generator.state == reference_rng.bit_generator.state
 
 
 def test_agent_leaves_global_torch_state_alone():

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from torch import nn
+from torch.nn import functional as F
 
 from pipeline.simulate.admittance import DampingSetting
 from pipeline.simulate.conflict_net import CONFLICT_CLASSES, R_CNN
@@ -110,8 +111,18 @@ def trial_reward(conflict_class: int, peak_jerk: float, params: RewardParams = R
     return prime + cnn, prime, cnn
 
 
-def _mlp(n_in: int, hidden: int, n_out: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, n_out))
+class _MLP(nn.Sequential):
+    """Linear, ReLU, linear, ReLU, linear: ``nn.Sequential``'s layers and operations, without its per-layer calls."""
+
+    def __init__(self, n_in: int, hidden: int, n_out: int) -> None:
+        super().__init__(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
+                         nn.Linear(hidden, n_out))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        first, _, second, _, output = self
+        x = torch.relu(F.linear(x, first.weight, first.bias))
+        x = torch.relu(F.linear(x, second.weight, second.bias))
+        return F.linear(x, output.weight, output.bias)
 
 
 class Actor(nn.Module):
@@ -129,7 +140,7 @@ class Actor(nn.Module):
 
     def __init__(self, state_dim: int, hidden: int, initial_action: float | None = None) -> None:
         super().__init__()
-        self.net = _mlp(state_dim, hidden, 1)
+        self.net = _MLP(state_dim, hidden, 1)
         if initial_action is not None:
             if not -1.0 < initial_action < 1.0:
                 raise ValueError(f"initial_action must lie strictly within (-1, 1), not {initial_action}")
@@ -147,7 +158,7 @@ class Critic(nn.Module):
 
     def __init__(self, state_dim: int, hidden: int) -> None:
         super().__init__()
-        self.net = _mlp(state_dim + 1, hidden, 1)
+        self.net = _MLP(state_dim + 1, hidden, 1)
 
     def forward(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         return self.net(torch.cat([state, action], dim=1))
@@ -178,7 +189,83 @@ class ReplayBuffer:
         n = len(self)
         index = np.arange(n) if n <= batch_size else rng.integers(0, n, size=batch_size)
         arrays = (self.states, self.actions, self.rewards, self.next_states, self.dones)
-        return tuple(torch.from_numpy(array[index]) for array in arrays)
+        return tuple(torch.from_numpy(array.take(index, axis=0)) for array in arrays)
+
+
+_BLOCK = 32
+"""Values per block of torch's vectorised elementwise loops, or a multiple of it: they run through a
+contiguous tensor in blocks of two vectors (16 floats with AVX2, 32 with AVX-512) and do the rest value
+by value, which may round differently (fused multiply-adds)."""
+
+
+def _flatten(parameters: list[nn.Parameter]) -> list[tuple[torch.Tensor, list[nn.Parameter]]]:
+    """Move ``parameters`` into contiguous buffers, each parameter a view of one; each buffer and its parameters.
+
+    A buffer holds parameters of a multiple of :data:`_BLOCK` values and ends with one of any size, so
+    that an elementwise operation on the buffer computes every value as the same operation on its own
+    parameter would (in a vectorised block, or value by value): the same bits in one call instead of one
+    per parameter.
+    """
+    groups, group = [], []
+    for parameter in parameters:
+        group.append(parameter)
+        if parameter.numel() % _BLOCK:
+            groups.append(group)
+            group = []
+    groups += [group] if group else []
+    flat = []
+    for group in groups:
+        buffer = torch.cat([parameter.detach().reshape(-1) for parameter in group])
+        for parameter, view in zip(group, _views(buffer, group)):
+            parameter.data = view
+        flat.append((buffer, group))
+    return flat
+
+
+def _views(buffer: torch.Tensor, parameters: list[nn.Parameter]) -> list[torch.Tensor]:
+    """Consecutive views of ``buffer`` shaped as ``parameters``."""
+    sizes = [parameter.numel() for parameter in parameters]
+    return [view.view_as(parameter) for view, parameter in zip(buffer.split(sizes), parameters)]
+
+
+class _Adam:
+    """``torch.optim.Adam(parameters, lr)`` (its defaults: β = (0.9, 0.999), ε = 1e-8, no weight decay) on
+    :func:`_flatten`'s buffers: its operations, in its order, in a few calls per step.
+
+    The gradients accumulate into zeroed buffers (0 + g is g; a gradient's −0 becomes +0, which changes
+    neither moment: the moments start at +0 and Adam's arithmetic keeps them the same for either zero).
+    Scalar operands are float32 tensors made once: a Python number is converted to one at every call,
+    to the same value.
+    """
+
+    def __init__(self, parameters: list[nn.Parameter], lr: float, betas: tuple[float, float] = (0.9, 0.999),
+                 eps: float = 1e-8) -> None:
+        self.parameters, self.lr, (self.beta1, self.beta2), self.eps = parameters, lr, betas, eps
+        flat = _flatten(parameters)
+        self.buffers = [buffer for buffer, _ in flat]
+        self.grads = [torch.zeros_like(buffer) for buffer in self.buffers]
+        for grad, (_, group) in zip(self.grads, flat):
+            for parameter, view in zip(group, _views(grad, group)):
+                parameter.grad = view
+        self.exp_avgs = [torch.zeros_like(buffer) for buffer in self.buffers]
+        self.exp_avg_sqs = [torch.zeros_like(buffer) for buffer in self.buffers]
+        self.n_steps = 0.0
+        self._beta2, self._eps, self._bias_correction2_sqrt = torch.tensor(self.beta2), torch.tensor(eps), torch.zeros(())
+
+    def step(self, loss: torch.Tensor) -> None:
+        """One step on ``loss``'s gradient with respect to the parameters (and no others)."""
+        torch._foreach_zero_(self.grads)
+        loss.backward(inputs=self.parameters)
+        with torch.no_grad():
+            self.n_steps += 1.0
+            torch._foreach_lerp_(self.exp_avgs, self.grads, 1 - self.beta1)
+            torch._foreach_mul_(self.exp_avg_sqs, self._beta2)
+            torch._foreach_addcmul_(self.exp_avg_sqs, self.grads, self.grads, 1 - self.beta2)
+            step_size = self.lr / (1 - self.beta1 ** self.n_steps)
+            denominators = torch._foreach_sqrt(self.exp_avg_sqs)
+            torch._foreach_div_(denominators, self._bias_correction2_sqrt.fill_((1 - self.beta2 ** self.n_steps) ** 0.5))
+            torch._foreach_add_(denominators, self._eps)
+            torch._foreach_addcdiv_(self.buffers, self.exp_avgs, denominators, -step_size)
 
 
 class DDPGAgent:
@@ -206,8 +293,12 @@ class DDPGAgent:
             self.actor = Actor(state_dim, params.hidden, initial)
             self.critic = Critic(state_dim, params.hidden)
         self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
-        self.actor_optimiser = torch.optim.Adam(self.actor.parameters(), lr=params.actor_lr)
-        self.critic_optimiser = torch.optim.Adam(self.critic.parameters(), lr=params.critic_lr)
+        self.actor_optimiser = _Adam(list(self.actor.parameters()), lr=params.actor_lr)
+        self.critic_optimiser = _Adam(list(self.critic.parameters()), lr=params.critic_lr)
+        self._targets = [buffer for network in (self.actor_target, self.critic_target)
+                         for buffer, _ in _flatten(list(network.parameters()))]
+        self._sources = self.actor_optimiser.buffers + self.critic_optimiser.buffers
+        self._keep = torch.tensor(1.0 - params.tau)
         self.buffer = ReplayBuffer(state_dim, params.buffer_size)
         self.n_trials = 0
 
@@ -270,27 +361,22 @@ class DDPGAgent:
                 with torch.no_grad():
                     y = r + p.gamma * (1.0 - d) * self.critic_target(s_next, self.actor_target(s_next))
                 critic_loss = torch.mean((y - self.critic(s, a)) ** 2)
-                self.critic_optimiser.zero_grad()
-                critic_loss.backward()
-                self.critic_optimiser.step()
-
+                self.critic_optimiser.step(critic_loss)
                 actor_loss = -torch.mean(self.critic(s, self.actor(s)))
-                self.actor_optimiser.zero_grad()
-                actor_loss.backward()
-                self.actor_optimiser.step()
-
-                self._soft_update(self.actor_target, self.actor)
-                self._soft_update(self.critic_target, self.critic)
-                critic_losses.append(float(critic_loss.detach()))
-                actor_losses.append(float(actor_loss.detach()))
+                self.actor_optimiser.step(actor_loss)
+                self._soft_update()
+                critic_losses.append(critic_loss.detach())
+                actor_losses.append(actor_loss.detach())
+            actor_losses, critic_losses = torch.stack(actor_losses).tolist(), torch.stack(critic_losses).tolist()
         losses = {"actor_loss": float(np.mean(actor_losses)), "critic_loss": float(np.mean(critic_losses))}
         logger.debug("trial %d: σ̄1 %.3f, reward %.1f, %s", self.n_trials, sigma_1, reward, losses)
         return losses
 
-    def _soft_update(self, target: nn.Module, source: nn.Module) -> None:
+    def _soft_update(self) -> None:
+        """θ′ ← (1 − τ) θ′ + τ θ for both target networks."""
         with torch.no_grad():
-            for target_param, param in zip(target.parameters(), source.parameters()):
-                target_param.mul_(1.0 - self.params.tau).add_(param, alpha=self.params.tau)
+            torch._foreach_mul_(self._targets, self._keep)
+            torch._foreach_add_(self._targets, self._sources, alpha=self.params.tau)
 
 
 class CCDDPGPolicy:
