@@ -111,18 +111,24 @@ def trial_reward(conflict_class: int, peak_jerk: float, params: RewardParams = R
     return prime + cnn, prime, cnn
 
 
-class _MLP(nn.Sequential):
-    """Linear, ReLU, linear, ReLU, linear: ``nn.Sequential``'s layers and operations, without its per-layer calls."""
+def _mlp(n_in: int, hidden: int, n_out: int) -> nn.Sequential:
+    return nn.Sequential(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, n_out))
 
-    def __init__(self, n_in: int, hidden: int, n_out: int) -> None:
-        super().__init__(nn.Linear(n_in, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
-                         nn.Linear(hidden, n_out))
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        first, _, second, _, output = self
-        x = torch.relu(F.linear(x, first.weight, first.bias))
-        x = torch.relu(F.linear(x, second.weight, second.bias))
-        return F.linear(x, output.weight, output.bias)
+Layers = tuple[tuple[nn.Parameter, nn.Parameter], ...]
+"""Weight and bias of each linear layer of an actor's or a critic's MLP, in order."""
+
+
+def _layers(network: nn.Module) -> Layers:
+    return tuple((layer.weight, layer.bias) for layer in network.net if isinstance(layer, nn.Linear))
+
+
+def _mlp_forward(layers: Layers, x: torch.Tensor) -> torch.Tensor:
+    """:func:`_mlp`'s output from its ``layers``: its operations, without a module call per layer."""
+    *hidden, (weight, bias) = layers
+    for hidden_weight, hidden_bias in hidden:
+        x = torch.relu(F.linear(x, hidden_weight, hidden_bias))
+    return F.linear(x, weight, bias)
 
 
 class Actor(nn.Module):
@@ -140,7 +146,7 @@ class Actor(nn.Module):
 
     def __init__(self, state_dim: int, hidden: int, initial_action: float | None = None) -> None:
         super().__init__()
-        self.net = _MLP(state_dim, hidden, 1)
+        self.net = _mlp(state_dim, hidden, 1)
         if initial_action is not None:
             if not -1.0 < initial_action < 1.0:
                 raise ValueError(f"initial_action must lie strictly within (-1, 1), not {initial_action}")
@@ -150,7 +156,12 @@ class Actor(nn.Module):
                 output.bias.fill_(float(np.arctanh(initial_action)))
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
-        return torch.tanh(self.net(state))
+        return self.evaluate(_layers(self), state)
+
+    @staticmethod
+    def evaluate(layers: Layers, state: torch.Tensor) -> torch.Tensor:
+        """The actor's output with the weights ``layers`` (:func:`_layers`)."""
+        return torch.tanh(_mlp_forward(layers, state))
 
 
 class Critic(nn.Module):
@@ -158,10 +169,15 @@ class Critic(nn.Module):
 
     def __init__(self, state_dim: int, hidden: int) -> None:
         super().__init__()
-        self.net = _MLP(state_dim + 1, hidden, 1)
+        self.net = _mlp(state_dim + 1, hidden, 1)
 
     def forward(self, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([state, action], dim=1))
+        return self.evaluate(_layers(self), state, action)
+
+    @staticmethod
+    def evaluate(layers: Layers, state: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """The critic's output with the weights ``layers`` (:func:`_layers`)."""
+        return _mlp_forward(layers, torch.cat([state, action], dim=1))
 
 
 class ReplayBuffer:
@@ -299,6 +315,7 @@ class DDPGAgent:
                          for buffer, _ in _flatten(list(network.parameters()))]
         self._sources = self.actor_optimiser.buffers + self.critic_optimiser.buffers
         self._keep = torch.tensor(1.0 - params.tau)
+        self._layers = {name: _layers(getattr(self, name)) for name in ("actor", "critic", "actor_target", "critic_target")}
         self.buffer = ReplayBuffer(state_dim, params.buffer_size)
         self.n_trials = 0
 
@@ -354,15 +371,16 @@ class DDPGAgent:
         p = self.params
         self.buffer.add(self._check_state(state), self.to_unit(sigma_1), reward * p.reward_scale, self._check_state(next_state), done)
         self.n_trials += 1
-        critic_losses, actor_losses = [], []
+        critic_losses, actor_losses, layers = [], [], self._layers
         with deterministic_torch(p.n_threads):
             for _ in range(p.updates_per_trial):
                 s, a, r, s_next, d = self.buffer.sample(p.batch_size, self.rng)
                 with torch.no_grad():
-                    y = r + p.gamma * (1.0 - d) * self.critic_target(s_next, self.actor_target(s_next))
-                critic_loss = torch.mean((y - self.critic(s, a)) ** 2)
+                    next_action = Actor.evaluate(layers["actor_target"], s_next)
+                    y = r + p.gamma * (1.0 - d) * Critic.evaluate(layers["critic_target"], s_next, next_action)
+                critic_loss = torch.mean((y - Critic.evaluate(layers["critic"], s, a)) ** 2)
                 self.critic_optimiser.step(critic_loss)
-                actor_loss = -torch.mean(self.critic(s, self.actor(s)))
+                actor_loss = -torch.mean(Critic.evaluate(layers["critic"], s, Actor.evaluate(layers["actor"], s)))
                 self.actor_optimiser.step(actor_loss)
                 self._soft_update()
                 critic_losses.append(critic_loss.detach())
