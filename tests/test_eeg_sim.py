@@ -12,8 +12,8 @@ import pytest
 from eeg_sim_events import synthetic_events
 from scipy.signal import hilbert
 
+from pipeline.markers import SIGMA_ROLES
 from pipeline.simulate.eeg import EEGTraits, simulate_recording, write_recording
-from pipeline.simulate.eeg.conflict import THRESHOLD_LABELS
 
 T0_ROBOT = 40.0
 TRAITS = EEGTraits(flat_channel="P8", noisy_channel="C4")
@@ -52,7 +52,7 @@ def rest(root):
 def _threshold_events(raw, truth):
     """Threshold markers found in the file that evoked a response, each with the conflict level the truth gives it."""
     by_sample = {round(e["t_eeg_s"] * raw.info["sfreq"]): e for e in truth["events"]}
-    events, _ = mne.events_from_annotations(raw, event_id={label: i for i, label in enumerate(THRESHOLD_LABELS)},
+    events, _ = mne.events_from_annotations(raw, event_id={label: i for i, label in enumerate(SIGMA_ROLES)},
                                             verbose=False)
     events = events[[by_sample[sample]["negativity_latency_s"] is not None for sample in events[:, 0]]]
     levels = np.array([by_sample[sample]["conflict"] for sample in events[:, 0]])

@@ -10,9 +10,10 @@ import pandas as pd
 import pytest
 
 from pipeline.errors import InputError
-from pipeline.parameters import Parameters, PSDParams
-from pipeline.preprocess.epochs import SIGMA_MARKERS, align_markers, make_epochs, markers_from_raw
+from pipeline.markers import SIGMA_ROLES
 from pipeline.naming import names_from_path
+from pipeline.parameters import Parameters, PSDParams
+from pipeline.preprocess.epochs import align_markers, make_epochs, markers_from_raw
 from pipeline.preprocess.psd import band_power, baseline_epochs, normalised_spectra, psd_array, run_psd
 from pipeline.preprocess.segments import assign_segments, segment_edges
 
@@ -27,7 +28,7 @@ def _session_markers(n_trials: int, rng: np.random.Generator) -> pd.DataFrame:
     for _ in range(n_trials):
         rows.append((t, "trial_start"))
         crossing = t + 1.0
-        for label in SIGMA_MARKERS:
+        for label in SIGMA_ROLES:
             crossing += rng.uniform(0.5, 0.9)
             rows.append((crossing, label))
         t = crossing + 1.5
@@ -94,7 +95,7 @@ def test_thirds_split_the_trial_span():
 def test_epochs_are_assigned_to_their_third(session):
     raw, markers, robot = session
     epochs, record = make_epochs(raw, robot, Parameters())
-    sigma = markers[markers["label"].isin(SIGMA_MARKERS)]
+    sigma = markers[markers["label"].isin(SIGMA_ROLES)]
     assert len(epochs) == len(sigma) == 120
     assert epochs.get_data().shape[-1] == 100  # [0, 400) ms at 250 Hz
     start = markers.loc[markers["label"] == "trial_start", "t"].min()

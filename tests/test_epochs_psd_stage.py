@@ -12,8 +12,9 @@ import pytest
 from pipeline.behaviour import behaviour_by_segment, behaviour_samples, run_behaviour
 from pipeline.errors import InputError
 from pipeline.io.robot import STATE_COLUMNS, RobotLog, write_robot_log
+from pipeline.markers import SIGMA_ROLES
 from pipeline.parameters import Parameters
-from pipeline.preprocess.epochs import SIGMA_MARKERS, run_epochs
+from pipeline.preprocess.epochs import run_epochs
 
 SFREQ = 250.0
 ROBOT_RATE = 125.0
@@ -24,7 +25,7 @@ def _markers(n_trials: int) -> pd.DataFrame:
     rows, t = [], 2.0
     for trial in range(n_trials):
         rows.append((t, "trial_start"))
-        for k, label in enumerate(SIGMA_MARKERS):
+        for k, label in enumerate(SIGMA_ROLES):
             rows.append((t + 1.0 + 0.6 * k + 0.01 * trial, label))
         t += 5.0
         rows.append((t - 0.5, "trial_end"))
@@ -69,7 +70,7 @@ def test_run_epochs_writes_epochs_and_the_offset(files):
     assert record["alignment"]["offset_s"] == pytest.approx(OFFSET_S, abs=1e-6)
     assert record["alignment"]["n_matched"] == 12 * 6
     assert record["n_epochs"] == 48
-    assert record["counts"] == {f"{label}/{seg}": 4 for label in SIGMA_MARKERS for seg in ("T1", "T2", "T3")}
+    assert record["counts"] == {f"{label}/{seg}": 4 for label in SIGMA_ROLES for seg in ("T1", "T2", "T3")}
     epochs = mne.read_epochs(out["epochs"], verbose="error")
     assert epochs.metadata["segment"].value_counts().to_dict() == {"T1": 16, "T2": 16, "T3": 16}
     assert epochs.get_data().shape == (48, 3, 100)

@@ -25,9 +25,9 @@ import pytest
 
 from pipeline.io.eeg import read_raw
 from pipeline.io.robot import read_robot_log
+from pipeline.markers import SIGMA_ROLES
 from pipeline.online.latency import STAGE_COLUMNS
 from pipeline.simulate.conflict_net import ConflictNetParams, load_conflict_net, prepare_epochs
-from pipeline.simulate.markers import THRESHOLD_LABELS
 from pipeline.simulate.pretraining import PretrainingParams, run_pretraining
 
 N_TRIALS = 10
@@ -73,7 +73,7 @@ def _offline_epochs(vhdr: Path, first_per_trial: bool) -> tuple[np.ndarray, np.n
     for onset, label in zip(onsets, labels):
         if label == "trial_start":
             armed = True
-        elif label in THRESHOLD_LABELS and armed:
+        elif label in SIGMA_ROLES and armed:
             chosen.append(onset)
             armed = not first_per_trial
     sfreq = raw.info["sfreq"]

@@ -5,12 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.simulate.markers import THRESHOLD_LABELS, threshold_crossings, threshold_levels
+from pipeline.markers import SIGMA_ROLES
+from pipeline.simulate.markers import threshold_crossings, threshold_levels
 
 
 def test_levels_descend_from_sigma_1_into_the_band():
     levels = threshold_levels(0.3, 0.46)
-    assert list(levels) == list(THRESHOLD_LABELS)
+    assert list(levels) == list(SIGMA_ROLES)
     assert list(levels.values()) == pytest.approx([0.46, 0.38, 0.34, 0.32])
 
 
@@ -20,7 +21,7 @@ def test_crossings_fire_once_each_while_approaching_only():
     sigma = np.concatenate([down, up, down])
     approaching = np.concatenate([np.ones(60, bool), np.zeros(60, bool), np.ones(60, bool)])
     crossings = threshold_crossings(sigma, approaching, 0.3, 0.46)
-    assert [label for _, label in crossings] == list(THRESHOLD_LABELS)
+    assert [label for _, label in crossings] == list(SIGMA_ROLES)
     indices = [i for i, _ in crossings]
     assert indices == sorted(indices) and indices[-1] < 60
     for (i, label), level in zip(crossings, threshold_levels(0.3, 0.46).values()):

@@ -7,8 +7,7 @@ import pandas as pd
 import pytest
 
 from pipeline.io.robot import read_robot_log, write_robot_log
-from pipeline.markers import SIGMA_ROLES as THRESHOLD_LABELS
-from pipeline.markers import TRIAL_END, TRIAL_START
+from pipeline.markers import SIGMA_ROLES, TRIAL_END, TRIAL_START
 from pipeline.simulate.operator import CONFLICT_LEVELS, OperatorTraits
 from pipeline.simulate.policy import (APPROACH_BOUNDS, AWAY_BOUNDS, DampingSetting, FixedPolicy, OpenLoopPolicy,
                                       Policy, TrialObservation)
@@ -42,14 +41,14 @@ def test_fifteen_minute_condition_writes_a_125_hz_log_with_ordered_markers(fifte
     markers = log.markers
     assert np.all(np.diff(markers["t"].to_numpy()) >= 0)
     assert markers["t"].min() >= t[0] and markers["t"].max() <= t[-1]
-    assert set(markers["label"]) == {TRIAL_START, TRIAL_END, *THRESHOLD_LABELS}
+    assert set(markers["label"]) == {TRIAL_START, TRIAL_END, *SIGMA_ROLES}
     n_trials = len(result.trials)
     assert 90 <= n_trials <= 115
     assert (markers["label"] == TRIAL_START).sum() == n_trials == (markers["label"] == TRIAL_END).sum()
     pd.testing.assert_frame_equal(log.state, result.log.state, check_exact=True)
     assert log.metadata["condition"] == "openloop" and log.rl_trials.empty
     # Every threshold marker is an event, with its trial's conflict level.
-    thresholds = markers[markers["label"].isin(THRESHOLD_LABELS)].reset_index(drop=True)
+    thresholds = markers[markers["label"].isin(SIGMA_ROLES)].reset_index(drop=True)
     np.testing.assert_array_equal(thresholds["t"], result.events["t"])
     np.testing.assert_array_equal(thresholds["label"], result.events["label"])
     per_trial = result.trials.set_index("trial")["conflict"]
@@ -142,7 +141,7 @@ def test_events_carry_the_prediction_error_after_each_marker():
                                 n_trials=2, rng=rng)
     events = result.events
     assert list(events.columns) == ["t", "label", "trial", "conflict", "prediction_error"]
-    assert list(events["label"][:4]) == list(THRESHOLD_LABELS)
+    assert list(events["label"][:4]) == list(SIGMA_ROLES)
     signals = result.signals
     for _, event in events.iterrows():
         window = signals[(signals["t"] >= event["t"] - 1e-9) & (signals["t"] < event["t"] + 0.4 - 1e-9)]

@@ -29,7 +29,6 @@ def _eeg_problems(path: Path, role: str, params: Parameters, mapping: MarkerMapp
 
     from pipeline.io.eeg import read_raw
     from pipeline.preprocess.chain import minimum_duration_s
-    from pipeline.preprocess.epochs import SIGMA_MARKERS
 
     try:
         raw = read_raw(path, preload=False)
@@ -56,7 +55,7 @@ def _eeg_problems(path: Path, role: str, params: Parameters, mapping: MarkerMapp
         return
     if role in TASK_ROLES and not any(counts[role] for role in SIGMA_ROLES):
         seen = sorted(set(raw.annotations.description))
-        yield (f"{path}: no σ-threshold markers {list(SIGMA_MARKERS)}, which the epochs are cut after "
+        yield (f"{path}: no σ-threshold markers {list(SIGMA_ROLES)}, which the epochs are cut after "
                f"(found {seen[:8]}{' …' if len(seen) > 8 else ''}; a lab's labels are mapped in markers:)")
 
 

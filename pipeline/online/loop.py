@@ -40,8 +40,7 @@ import numpy as np
 
 from pipeline.io.atomic import atomic_path
 from pipeline.io.robot import STATE_COLUMNS
-from pipeline.markers import SIGMA_ROLES as THRESHOLD_LABELS
-from pipeline.markers import TRIAL_START
+from pipeline.markers import SIGMA_ROLES, TRIAL_START
 from pipeline.online import lsl
 from pipeline.online.buffer import CutEpoch, EpochCutter, RingBuffer
 from pipeline.online.processes import Control
@@ -73,7 +72,7 @@ class LoopParams:
     """Epoch length (s) when no classifier fixes it (the study's 1.2-s buffer)."""
     buffer_s: float = 10.0
     """Seconds of EEG and robot state the ring buffers hold (far more than an epoch)."""
-    epoch_labels: tuple[str, ...] = THRESHOLD_LABELS
+    epoch_labels: tuple[str, ...] = SIGMA_ROLES
     """Marker labels that arm an epoch."""
     idle_s: float = 0.0005
     """Sleep when no inlet had anything new (s)."""

@@ -36,7 +36,6 @@ from pipeline.preprocess.segments import assign_segments, segment_edges, segment
 logger = logging.getLogger(__name__)
 
 #: The σ-threshold crossings that open an epoch (docs/contracts.md).
-SIGMA_MARKERS: tuple[str, ...] = SIGMA_ROLES
 #: Every marker label shared by the EEG and the robot log.
 MARKER_LABELS: tuple[str, ...] = MARKER_ROLES
 
@@ -175,10 +174,10 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame | None, params:
         markers = markers_from_raw(raw, mapping=markers)
     except ValueError as err:
         raise InputError(path, str(err)) from None
-    sigma = markers[markers["label"].isin(SIGMA_MARKERS)].reset_index(drop=True)
+    sigma = markers[markers["label"].isin(SIGMA_ROLES)].reset_index(drop=True)
     if sigma.empty:
         seen = sorted(set(raw.annotations.description))
-        raise InputError(path, f"no σ-threshold markers {SIGMA_MARKERS} in the annotations (found {seen})")
+        raise InputError(path, f"no σ-threshold markers {SIGMA_ROLES} in the annotations (found {seen})")
     alignment = None if robot_markers is None else align_markers(markers, robot_markers, p.alignment_tolerance_s,
                                                                  path)
     offset = np.nan if alignment is None else alignment.offset_s
@@ -203,7 +202,7 @@ def make_epochs(raw: mne.io.BaseRaw, robot_markers: pd.DataFrame | None, params:
         "t_robot": sigma["t"] + offset,
         "segment": names[index[inside]],
     })
-    event_id = {label: code for code, label in enumerate(SIGMA_MARKERS, start=1)}
+    event_id = {label: code for code, label in enumerate(SIGMA_ROLES, start=1)}
     events = np.column_stack([sigma["sample"] + raw.first_samp, np.zeros(len(sigma), int),
                               sigma["label"].map(event_id)]).astype(int)
     n_times = int(round((p.tmax - p.tmin) * sfreq))

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.markers import SIGMA_ROLES as THRESHOLD_LABELS
+from pipeline.markers import SIGMA_ROLES
 
 THRESHOLD_FRACTIONS = (1.0, 0.5, 0.25, 0.125)
 """Position of each level in the band [σ̄0, σ̄1], as a fraction of its width above σ̄0."""
@@ -30,7 +30,7 @@ THRESHOLD_FRACTIONS = (1.0, 0.5, 0.25, 0.125)
 def threshold_levels(sigma_0: float, sigma_1: float) -> dict[str, float]:
     """The σ level of each threshold marker for the approaching pair (σ̄0, σ̄1)."""
     return {label: sigma_0 + fraction * (sigma_1 - sigma_0)
-            for label, fraction in zip(THRESHOLD_LABELS, THRESHOLD_FRACTIONS)}
+            for label, fraction in zip(SIGMA_ROLES, THRESHOLD_FRACTIONS)}
 
 
 def threshold_crossings(sigma: np.ndarray, approaching: np.ndarray, sigma_0: float,
@@ -50,7 +50,7 @@ def threshold_crossings(sigma: np.ndarray, approaching: np.ndarray, sigma_0: flo
     -------
     crossings : list of (index, label)
         In time order (levels crossed at the same sample in the order of
-        :data:`THRESHOLD_LABELS`).
+        :data:`~pipeline.markers.SIGMA_ROLES`).
     """
     sigma = np.asarray(sigma, dtype=float)
     approaching = np.asarray(approaching, dtype=bool)

@@ -16,8 +16,9 @@ import numpy as np
 
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path
+from pipeline.markers import SIGMA_ROLES
 from pipeline.simulate.admittance import DampingSetting
-from pipeline.simulate.markers import THRESHOLD_LABELS, threshold_levels
+from pipeline.simulate.markers import threshold_levels
 from pipeline.simulate.operator import OperatorParams, OperatorTraits
 from pipeline.simulate.policy import AWAY_BOUNDS, FixedPolicy
 from pipeline.simulate.session import simulate_condition
@@ -80,7 +81,7 @@ def plot_trial(out: str | os.PathLike, *, sigma_0: float, sigma_1: float, seed: 
     axes[4].set_xlabel("time (s)")
     axes[4].legend(loc="upper right", fontsize="small")
     for _, marker in result.log.markers.iterrows():
-        if marker["label"] in THRESHOLD_LABELS:
+        if marker["label"] in SIGMA_ROLES:
             for ax in axes:
                 ax.axvline(marker["t"], color="0.6", lw=0.6)
     fig.suptitle(f"σ̄0 = {sigma_0:.3f}, σ̄1 = {sigma_1:.3f}, preferred σ̄1 = {traits.preferred_sigma_1:.3f}: "

@@ -44,7 +44,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipeline.markers import SIGMA_ROLES as THRESHOLD_LABELS
 from pipeline.simulate.eeg.background import simulate_background
 from pipeline.simulate.eeg.head import SFREQ, channel_weights, head_model
 from pipeline.simulate.eeg.planted import PlantedSource

@@ -10,11 +10,11 @@ import mne
 import numpy as np
 import pandas as pd
 
+from pipeline.markers import SIGMA_ROLES
 from pipeline.simulate.eeg import artifacts
 from pipeline.simulate.eeg.artifacts import ArtifactParams
 from pipeline.simulate.eeg.background import EYES_CLOSED_KINDS, simulate_background
-from pipeline.simulate.eeg.conflict import (THRESHOLD_LABELS, ConflictParams, conflict_source,
-                                            conflict_source_record)
+from pipeline.simulate.eeg.conflict import ConflictParams, conflict_source, conflict_source_record
 from pipeline.simulate.eeg.head import SFREQ, head_model
 from pipeline.simulate.eeg.planted import PlantedSource
 from pipeline.simulate.eeg.traits import EEGTraits
@@ -105,7 +105,7 @@ def simulate_recording(kind: str, *, duration_s: float, events: pd.DataFrame | N
         The robot's events, columns ``t`` (robot/LSL clock, s), ``label``,
         ``trial``, ``conflict`` (none|slow|sudden), ``prediction_error``.
         Every event becomes a marker; the first σ-threshold event
-        (:data:`~pipeline.simulate.eeg.conflict.THRESHOLD_LABELS`) of each
+        (:data:`~pipeline.markers.SIGMA_ROLES`) of each
         trial, where the arm enters the damping band, also evokes that
         approach's conflict response (one per approach: the mismatch is
         detected once). Events outside the recording are dropped.
@@ -147,7 +147,7 @@ def simulate_recording(kind: str, *, duration_s: float, events: pd.DataFrame | N
     t_eeg = _marker_times(t_robot, t0_robot, traits, rng)
     inside = (t_eeg >= 0) & (t_eeg < n_times / SFREQ)
     table, t_robot, t_eeg = table[inside].reset_index(drop=True), t_robot[inside], t_eeg[inside]
-    evoking = table["label"].isin(THRESHOLD_LABELS).to_numpy().copy()
+    evoking = table["label"].isin(SIGMA_ROLES).to_numpy().copy()
     evoking[evoking] = ~table.loc[evoking, "trial"].duplicated().to_numpy()  # an approach's first crossing
     latencies = np.full(len(table), np.nan)
     if evoking.any():
