@@ -23,16 +23,13 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import os
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+from checkouts import ROOT, alternate  # benchmarks/checkouts.py, beside this script
 
 
 def session(n_trials: int, n_threads: int, seed: int = 0, preferred: float = 0.42) -> dict:
@@ -105,19 +102,12 @@ def main() -> None:
         return
     if args.baseline is None:
         parser.error("--baseline is needed (or --profile)")
-    checkouts = {"baseline": args.baseline.resolve(), "this": ROOT}
-    results: dict[str, list[dict]] = {name: [] for name in checkouts}
-    with tempfile.TemporaryDirectory() as folder:
-        for round_ in range(args.rounds):
-            for name, checkout in checkouts.items():
-                out = Path(folder) / f"{name}-{round_}.json"
-                env = {**os.environ, "PYTHONPATH": str(checkout), "OMP_NUM_THREADS": "1"}
-                subprocess.run([sys.executable, __file__, "--session", str(out), "--trials", str(args.trials),
-                                "--threads", str(args.threads)], env=env, check=True)
-                result = json.loads(out.read_text())
-                results[name].append(result)
-                print(f"round {round_ + 1}, {name:<8}: learn {quantiles_ms(result['learn_s'][args.warmup:])}",
-                      flush=True)
+    results = alternate(args.baseline, args.rounds, lambda name, out: [
+        __file__, "--session", str(out), "--trials", str(args.trials), "--threads", str(args.threads)],
+        lambda out: json.loads(out.read_text()), ".json")
+    for name, rows in results.items():
+        for round_, row in enumerate(rows):
+            print(f"round {round_ + 1}, {name:<8}: learn {quantiles_ms(row['learn_s'][args.warmup:])}")
     print(f"\n{args.trials} trials per session, the first {args.warmup} not timed, {args.rounds} sessions each, "
           f"AgentParams.n_threads={args.threads}")
     for name, rows in results.items():

@@ -22,17 +22,14 @@ Usage, from the project root::
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
 import sys
-import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+from checkouts import alternate  # benchmarks/checkouts.py, beside this script
 
 
 def fit(recording: Path, out: Path, density: str | None) -> None:
@@ -120,20 +117,16 @@ def main() -> None:
 
     keep_freed_memory()
 
-    checkouts = {"baseline": args.baseline.resolve(), "this": ROOT}
-    results: dict[str, list[dict]] = {name: [] for name in checkouts}
-    with tempfile.TemporaryDirectory() as folder:
-        for round_ in range(args.rounds):
-            for name, checkout in checkouts.items():
-                out = Path(folder) / f"{name}-{round_}.npz"
-                env = {**os.environ, "PYTHONPATH": str(checkout), "OMP_NUM_THREADS": "1"}
-                density = ["--density", args.density] if args.density and name == "this" else []
-                subprocess.run([sys.executable, __file__, str(args.recording), "--baseline", str(args.baseline),
-                                "--fit", str(out), *density], env=env, check=True)
-                with np.load(out) as loaded:
-                    results[name].append({key: loaded[key] for key in loaded.files})
-                print(f"round {round_ + 1}, {name}: {float(results[name][-1]['seconds']):.1f} s CPU, "
-                      f"{int(results[name][-1]['n_iter'])} iterations", flush=True)
+    def arguments(name: str, out: Path) -> list[str]:
+        density = ["--density", args.density] if args.density and name == "this" else []
+        return [__file__, str(args.recording.resolve()), "--baseline", str(args.baseline.resolve()), "--fit", str(out),
+                *density]
+
+    def read(out: Path) -> dict:
+        with np.load(out) as loaded:
+            return {key: loaded[key] for key in loaded.files}
+
+    results = alternate(args.baseline, args.rounds, arguments, read, ".npz")
     baseline, this = results["baseline"][0], results["this"][0]
     correlation = matched_correlations(this["sources"], baseline["sources"])
     print(f"\n{args.recording.name}: {int(this['n_samples'])} samples, {len(this['unmixing'])} components")
