@@ -4,7 +4,6 @@ and the mini preset's dataset and runs."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -59,16 +58,15 @@ def pytest_collection_modifyitems(config, items):
 
     Each test module is a group, run on one worker, so its module fixtures are made once. The README's
     quick run (:func:`quick_run`) and the mini preset's run from nothing (:func:`mini_from_nothing`) are
-    made once for all workers (:func:`once_for_all_workers`). The groups are queued in this order:
+    made once for all workers (:func:`once_for_all_workers`). A worker takes the next group in the queue
+    when two or fewer of its tests are left, so the groups are queued in this order:
 
     1. the module with the most tests of the quick run, which makes it (the longest piece of work);
-    2. the modules marked ``start_early`` (by their ``rank``: one that mostly waits for SLURM's status
-       checks, one that makes the mini preset's run that others read), one on each other worker;
-    3. the other modules that read the quick run, as one group: pytest-xdist hands each worker its
-       second group at the start, so this one runs on the quick run's worker, right after it;
-    4. the other ``start_early`` modules, then the ``slow`` ones, then the rest.
+    2. the modules marked ``start_early``, by their ``rank`` (one that mostly waits for SLURM's status
+       checks, one that makes the mini preset's run that the next ones read);
+    3. the ``slow`` modules, then the rest;
+    4. the other modules that read the quick run, last: a worker that took one earlier would wait for it.
     """
-    n_workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
     items_of_module: dict[str, list] = {}
     for item in items:
         items_of_module.setdefault(item.module.__name__, []).append(item)
@@ -90,13 +88,11 @@ def pytest_collection_modifyitems(config, items):
     slow = [module for module in items_of_module
             if module not in quick_readers and module not in early and marked(module, "slow")]
     rest = [module for module in items_of_module if module not in {*quick_readers, *early, *slow}]
-    first_round = max(n_workers - 1, 0)
-    queue = [*quick_readers[:1], *early[:first_round], *quick_readers[1:], *early[first_round:], *slow, *rest]
+    position = {module: index for index, module in
+                enumerate([*quick_readers[:1], *early, *slow, *rest, *quick_readers[1:]])}
     for module, module_items in items_of_module.items():
-        group = "quick-readers" if module in quick_readers[1:] else module
         for item in module_items:
-            item.add_marker(pytest.mark.xdist_group(group))
-    position = {module: index for index, module in enumerate(queue)}
+            item.add_marker(pytest.mark.xdist_group(module))
     items.sort(key=lambda item: position[item.module.__name__])
 
 
