@@ -26,7 +26,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from checkouts import ROOT  # benchmarks/checkouts.py, beside this script
 
 
 def script_imports(script: Path) -> str:

@@ -188,9 +188,11 @@ def kill_snakemake(folder: Path) -> None:
 
 def test_interrupts_stop_the_run_cleanly_and_running_again_gives_the_same_bytes(mini_completed, tmp_path):
     """Lose one recording's chain from cleaning on and every group output; stop ``neuroadapt run`` with SIGINT,
-    then with SIGTERM, each while it cleans that recording, then kill Snakemake itself while it cleans it
-    (Snakemake lets a running job finish its stage, so the cleaned files may be back). Running again makes what was missing, nothing else, byte for byte the
-    uninterrupted run's."""
+    then with SIGTERM, each while it cleans that recording, then kill Snakemake itself while it cleans it.
+    Each of these waits for a clean job to start, so each run cleaned the recording again: an interrupted
+    clean is not taken for a finished one. Snakemake lets a running job finish its stage when killed, so the
+    cleaned files may be back after the last; running again makes what was missing, nothing else, byte for
+    byte the uninterrupted run's."""
     folder = tmp_path / "stopped"
     lost = lose_a_recording(mini_completed, folder)
     interrupt(folder, signal.SIGINT)

@@ -67,8 +67,8 @@ class _CancelOneCleanJob(threading.Thread):
 
 @pytest.fixture(scope="module")
 def slurm_run(request, tmp_path_factory):
-    # The SLURM run goes first, while another worker makes the local run: it mostly waits (queueing, the
-    # plugin's status checks), and the local run is read only to compare.
+    # The SLURM run goes first: it mostly waits (queueing, the plugin's status checks), while another worker
+    # may be making the local run, which is read only to compare.
     clone = fresh_clone(tmp_path_factory.mktemp("clone"))
     manifest = to_simulate(tmp_path_factory.mktemp("slurm"), ONE)
     command = [*SNAKEMAKE, "--profile", "profiles/slurm", "--config", f"manifest={manifest}"]
