@@ -29,7 +29,7 @@ from pipeline.control.conflict_net import train_conflict_net  # noqa: E402
 from pipeline.simulate.classifier_eeg import simulate_earlier_study, trial_epochs  # noqa: E402
 from pipeline.simulate.eeg import ConflictParams, EEGTraits  # noqa: E402
 from pipeline.simulate.operator import OperatorTraits  # noqa: E402
-from pipeline.simulate.session import simulate_condition  # noqa: E402
+from pipeline.simulate.condition import simulate_condition  # noqa: E402
 
 
 def main() -> None:

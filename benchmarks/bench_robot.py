@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from pipeline.control.policy import OpenLoopPolicy  # noqa: E402
 from pipeline.io.robot import write_robot_log  # noqa: E402
 from pipeline.simulate.operator import OperatorTraits  # noqa: E402
-from pipeline.simulate.session import simulate_condition  # noqa: E402
+from pipeline.simulate.condition import simulate_condition  # noqa: E402
 
 
 def main() -> None:

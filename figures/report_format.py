@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from stats.report import format_p
+from stats.sentences import format_p
 
 #: Significant digits of a plain number.
 DIGITS = 3

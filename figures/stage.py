@@ -7,7 +7,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-from figures import tables
+from figures import read_tables
 from figures.fig4_questionnaire import plot_questionnaire
 from figures.fig5_behaviour import behaviour_comparisons, plot_behaviour
 from figures.fig6_bandpower import channel_comparisons, plot_bandpower
@@ -55,25 +55,25 @@ def run_figures(out_dir: PathLike, *, questionnaire: PathLike | None = None, beh
     """
     params = params or Parameters()
     out_dir = Path(out_dir)
-    read = tables.read_table
+    read = read_tables.read_table
     jobs: list[tuple[str, PathLike, Callable[[], DrawnFigure]]] = []
     if questionnaire is not None:
         jobs.append(("fig4", questionnaire,
-                     lambda: plot_questionnaire(read(questionnaire, tables.QUESTIONNAIRE_COLUMNS))))
+                     lambda: plot_questionnaire(read(questionnaire, read_tables.QUESTIONNAIRE_COLUMNS))))
     if behaviour is not None and posthoc is not None:
         jobs.append(("fig5", behaviour,
-                     lambda: plot_behaviour(read(behaviour, tables.BEHAVIOUR_COLUMNS),
-                                            behaviour_comparisons(read(posthoc, tables.POSTHOC_COLUMNS)),
+                     lambda: plot_behaviour(read(behaviour, read_tables.BEHAVIOUR_COLUMNS),
+                                            behaviour_comparisons(read(posthoc, read_tables.POSTHOC_COLUMNS)),
                                             params=params.figures)))
     if bandpower is not None:
         jobs.append(("fig6", bandpower, lambda: plot_bandpower(
-            read(bandpower, tables.BANDPOWER_COLUMNS), list(params.bands), params.channel,
-            None if posthoc is None else channel_comparisons(read(posthoc, (*tables.POSTHOC_COLUMNS, "by"))),
+            read(bandpower, read_tables.BANDPOWER_COLUMNS), list(params.bands), params.channel,
+            None if posthoc is None else channel_comparisons(read(posthoc, (*read_tables.POSTHOC_COLUMNS, "by"))),
             params.figures)))
     if dipoles is not None:
-        jobs.append(("fig7", dipoles, lambda: plot_dipoles(read(dipoles, tables.DIPOLE_COLUMNS), params.dipoles)))
+        jobs.append(("fig7", dipoles, lambda: plot_dipoles(read(dipoles, read_tables.DIPOLE_COLUMNS), params.dipoles)))
     if rl is not None:
-        jobs.append(("fig8", rl, lambda: plot_learning(read(rl, tables.RL_COLUMNS), params.figures)))
+        jobs.append(("fig8", rl, lambda: plot_learning(read(rl, read_tables.RL_COLUMNS), params.figures)))
     drawn_names = {name for name, _, _ in jobs}
     for name in sorted({"fig4", "fig5", "fig6", "fig7", "fig8"} - drawn_names):
         logger.info("%s: its tables were not given; not drawn", name)

@@ -23,7 +23,7 @@ from pipeline.io.robot_source import RobotSource
 from pipeline.markers import MarkerMapping
 from pipeline.naming import names_from_path
 from pipeline.preprocess.segments import assign_segments, segment_edges, segment_names
-from pipeline.tables import BEHAVIOUR, BEHAVIOUR_SAMPLES, write_table
+from pipeline.table_schemas import BEHAVIOUR, BEHAVIOUR_SAMPLES, write_table
 
 logger = logging.getLogger(__name__)
 

@@ -21,7 +21,7 @@ import pandas as pd
 
 from pipeline import __version__
 from pipeline.io.atomic import atomic_path, write_json
-from pipeline.tables import DESCRIPTIONS, write_table
+from pipeline.table_schemas import DESCRIPTIONS, write_table
 
 #: The BIDS version the derivative dataset follows.
 BIDS_VERSION = "1.10.0"

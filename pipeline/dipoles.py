@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 from pipeline.config.parameters import DipoleParams
 from pipeline.errors import InputError
 from pipeline.naming import names_from_path
-from pipeline.tables import DIPOLES, write_table
+from pipeline.table_schemas import DIPOLES, write_table
 from pipeline.talairach import in_anterior_cingulate, mni_to_talairach
 
 logger = logging.getLogger(__name__)
@@ -170,7 +170,7 @@ def run_dipoles(ica_files: Iterable[str | os.PathLike], out_tsv: str | os.PathLi
         (participant and condition are read from the name); the electrode
         positions are those stored in each ICA's info.
     out_tsv : path-like
-        The table to write (the columns of :data:`pipeline.tables.DIPOLES`), atomically.
+        The table to write (the columns of :data:`pipeline.table_schemas.DIPOLES`), atomically.
     params : DipoleParams | None
         Defaults when None.
 

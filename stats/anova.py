@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 import pandas as pd
 
-from pipeline.tables import ANOVA, STATS_KEYS
+from pipeline.table_schemas import ANOVA, STATS_KEYS
 
 logger = logging.getLogger(__name__)
 

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import InputError
-from pipeline.tables import BANDPOWER, BEHAVIOUR_SAMPLES
+from pipeline.table_schemas import BANDPOWER, BEHAVIOUR_SAMPLES
 
 #: Level and value columns of ``group/bandpower.tsv``.
 BANDPOWER_LEVELS = BANDPOWER.level_names

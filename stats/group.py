@@ -36,13 +36,13 @@ from pipeline.config.parameters import Parameters
 from pipeline.io.atomic import atomic_path, write_json
 from pipeline.preprocess.psd import SPECTRA_COLUMNS, band_power
 from pipeline.preprocess.segments import segment_names
-from pipeline.tables import ANOVA, BANDPOWER, DESCRIPTIVES, POSTHOC, STATS_EXCLUDED, STATS_KEYS, write_table
+from pipeline.table_schemas import ANOVA, BANDPOWER, DESCRIPTIVES, POSTHOC, STATS_EXCLUDED, STATS_KEYS, write_table
 from stats.anova import (ANOVA_COLUMNS, behaviour_anova, channel_anova, channel_means, paired_samples, rm_anova,
                          topography_anova)
 from stats.checks import (BANDPOWER_LEVELS, BANDPOWER_VALUES, BEHAVIOUR_LEVELS, BEHAVIOUR_VALUES, SAMPLE_LEVELS,
                           SAMPLE_VALUES, check_levels, incomplete_units, read_table)
 from stats.posthoc import POSTHOC_COLUMNS, lsd_posthoc
-from stats.report import anova_sentences, format_p
+from stats.sentences import anova_sentences, format_p
 
 logger = logging.getLogger(__name__)
 

@@ -16,7 +16,7 @@ from itertools import combinations
 import numpy as np
 import pandas as pd
 
-from pipeline.tables import POSTHOC, STATS_KEYS
+from pipeline.table_schemas import POSTHOC, STATS_KEYS
 
 #: Columns of every post-hoc table (``by`` holds the level of the ``by`` factor, or "all").
 POSTHOC_COLUMNS = tuple(name for name in POSTHOC.names if name not in {key.name for key in STATS_KEYS})

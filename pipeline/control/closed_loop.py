@@ -32,7 +32,7 @@ EpochSource = Callable[[TrialOutcome], np.ndarray]
 
 def make_closed_loop_hook(classifier: ConflictClassifier, epoch_of: EpochSource, *,
                           reward_params: RewardParams = RewardParams()) -> ClosedLoopHook:
-    """A ``trial_hook`` for :func:`pipeline.simulate.session.simulate_condition`.
+    """A ``trial_hook`` for :func:`pipeline.simulate.condition.simulate_condition`.
 
     Parameters
     ----------

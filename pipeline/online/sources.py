@@ -6,7 +6,7 @@ that time has come, so the streams run in real time however far ahead a
 trial is computed.
 
 The robot runs the simulator's operator and admittance controller
-(:class:`~pipeline.simulate.session.ConditionStepper`) one trial at a time.
+(:class:`~pipeline.simulate.condition.ConditionStepper`) one trial at a time.
 A receiver thread reads the agent's damping from :data:`.lsl.SIGMA_STREAM`
 the moment it arrives (acknowledging it, with the time, on
 :data:`.lsl.ACK_STREAM`); each trial starts with the latest setting, as the
@@ -36,7 +36,7 @@ from pipeline.simulate.admittance import AdmittanceParams
 from pipeline.simulate.eeg.head import SFREQ, head_model
 from pipeline.simulate.eeg.traits import EEGTraits
 from pipeline.simulate.operator import OperatorParams, OperatorTraits
-from pipeline.simulate.session import ConditionStepper
+from pipeline.simulate.condition import ConditionStepper
 
 logger = logging.getLogger(__name__)
 

@@ -41,7 +41,7 @@ from pipeline.errors import InputError
 from pipeline.naming import names_from_path
 from pipeline.preprocess.epochs import read_clean_raw
 from pipeline.preprocess.segments import segment_names
-from pipeline.tables import SPECTRA, write_table
+from pipeline.table_schemas import SPECTRA, write_table
 
 logger = logging.getLogger(__name__)
 

@@ -34,7 +34,7 @@ from pipeline.simulate.eeg.bids import single_precision_on_disk
 from pipeline.simulate.operator import OperatorTraits
 from pipeline.simulate.presets import Preset, recording_paths
 from pipeline.simulate.questionnaire import TRIAL_COLUMNS
-from pipeline.simulate.session import ConditionResult, simulate_condition
+from pipeline.simulate.condition import ConditionResult, simulate_condition
 
 if TYPE_CHECKING:
     from pipeline.control.conflict_net import ConflictClassifier

@@ -158,7 +158,7 @@ def questionnaire_rows(
     experiences : mapping
         ``{participant: {condition: trials}}`` with conditions among
         ``openloop`` / ``closedloop`` and trial tables holding
-        :data:`TRIAL_COLUMNS` (a :class:`~pipeline.simulate.session.ConditionResult`'s
+        :data:`TRIAL_COLUMNS` (a :class:`~pipeline.simulate.condition.ConditionResult`'s
         ``trials`` table has them). A condition a participant did not do is left
         out and its ratings are ``n/a``.
     rng : numpy.random.Generator

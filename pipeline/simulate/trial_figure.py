@@ -18,9 +18,9 @@ from pipeline.control.policy import AWAY_BOUNDS, DampingSetting, FixedPolicy
 from pipeline.errors import InputError
 from pipeline.io.atomic import atomic_path
 from pipeline.markers import SIGMA_ROLES
-from pipeline.simulate.markers import threshold_levels
+from pipeline.simulate.threshold_markers import threshold_levels
 from pipeline.simulate.operator import OperatorParams, OperatorTraits
-from pipeline.simulate.session import simulate_condition
+from pipeline.simulate.condition import simulate_condition
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 

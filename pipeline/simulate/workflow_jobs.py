@@ -5,7 +5,8 @@ The workflow instead simulates each participant in jobs of their own, so that a 
 recordings are imported and cleaned while the others are still being simulated, and the baselines and
 open loops run while the classifier trains (``docs/speed.md``):
 
-1. :func:`run_first_half`: the baselines and the open loop (no classifier);
+1. :func:`run_first_half`: the baselines and the open loop (no classifier), while
+   :func:`run_train_conflict_net` trains the classifier;
 2. :func:`run_closed_loop`: the closed loop, once the classifier is trained;
 3. :func:`run_dataset_files`: after every session, what describes the dataset (participants, the
    questionnaire, the manifest, the ground truth's description).
@@ -37,6 +38,7 @@ from pipeline.simulate.participant import (FirstHalf, ParticipantPlan, simulate_
                                            trial_summary_json)
 from pipeline.simulate.presets import closed_loop_record, first_half_record, preset_named, simulation_workspace
 from pipeline.simulate.study import plan_study, write_dataset_files
+from pipeline.threads import single_threaded_numerics
 
 logger = logging.getLogger(__name__)
 
@@ -137,6 +139,26 @@ def run_first_half(root: str | os.PathLike, preset: str, seed: int, participant:
     kept = _publish(stage, root, participant)
     write_json(first_half_record(root, participant), {"first_half": first_half.to_json(), "kept": kept})
     logger.info("simulated sub-%s's baselines and open loop in %.1f s", participant, time.perf_counter() - started)
+
+
+def run_train_conflict_net(net: str | os.PathLike, preset: str, seed: int, n_threads: int) -> None:
+    """The job that trains the preset's DeepConvNet on its simulated earlier study (or keeps the cached one).
+
+    Parameters
+    ----------
+    net : path-like
+        The weights (:func:`~pipeline.simulate.presets.conflict_net_path`).
+    preset, seed
+        The study (:func:`~pipeline.simulate.dataset.train_or_load_conflict_net`).
+    n_threads : int
+        Torch threads for the training (the job's); the earlier study's simulation stays on one.
+    """
+    from pipeline.simulate.dataset import train_or_load_conflict_net  # here: torch, as in run_closed_loop
+
+    # Snakemake gives a script job's BLAS and OpenMP its thread count: the simulated earlier study's numerics
+    # stay on one thread as in every job; the training sets torch's threads itself
+    single_threaded_numerics()
+    train_or_load_conflict_net(net, preset_named(preset), seed, n_threads=n_threads)
 
 
 def run_closed_loop(root: str | os.PathLike, preset: str, seed: int, participant: str,

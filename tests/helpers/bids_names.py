@@ -21,7 +21,7 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.derivatives import BIDS_IGNORE, CUSTOM_SUFFIXES, EXTENSION_DEPARTURES
-from pipeline.tables import sidecar_path
+from pipeline.table_schemas import sidecar_path
 
 _ROOT_FILES = {"dataset_description.json", "descriptions.tsv", "descriptions.json", "README", "README.md",
                "CHANGES", "LICENSE", ".bidsignore"}

@@ -1,4 +1,5 @@
-"""Constructed tidy tables (the columns of :mod:`pipeline.tables`) for the figure and report tests (not collected)."""
+"""Constructed tidy tables (the columns of :mod:`pipeline.table_schemas`) for the figure and report tests
+(not collected)."""
 
 from __future__ import annotations
 

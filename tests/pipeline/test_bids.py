@@ -21,7 +21,7 @@ import pytest
 from bids_names import derivative_problems
 
 from pipeline.derivatives import DESC_LABELS, run_bids_description
-from pipeline.tables import SPECTRA, write_table
+from pipeline.table_schemas import SPECTRA, write_table
 
 VALIDATOR = shutil.which("bids-validator")
 

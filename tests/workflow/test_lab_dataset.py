@@ -39,7 +39,7 @@ from pipeline.config.parameters import Parameters
 from pipeline.io.eeg import read_raw
 from pipeline.io.robot import read_robot_log
 from pipeline.io.robot_source import RobotSource
-from stats.tables import NO_ROBOT_LOG_REASON
+from stats.group_tables import NO_ROBOT_LOG_REASON
 
 pytestmark = pytest.mark.slow
 

@@ -24,7 +24,7 @@ from pipeline.errors import InputError
 from pipeline.stage_record import read_record, run_recording_stage
 from pipeline.outputs import recording_files
 from pipeline.workflow import SNAKEFILE
-from stats.tables import NO_ROBOT_LOG_REASON, exclusions_table
+from stats.group_tables import NO_ROBOT_LOG_REASON, exclusions_table
 
 PARTICIPANTS = ("01", "02")
 ROLES_HERE = ("eyesopen", "openloop")

@@ -3,7 +3,7 @@
 from pipeline.behaviour import run_behaviour
 from pipeline.logs import job_log
 from pipeline.stage_record import run_recording_stage
-from pipeline.tables import sidecar_path
+from pipeline.table_schemas import sidecar_path
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 params = job.params

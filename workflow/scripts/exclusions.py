@@ -1,7 +1,7 @@
 """Rule ``exclusions``: who is left out of what, and why (Snakemake's script)."""
 
 from pipeline.logs import job_log
-from stats.tables import run_exclusions
+from stats.group_tables import run_exclusions
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 

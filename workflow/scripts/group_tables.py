@@ -2,7 +2,7 @@
 
 from pipeline.logs import job_log
 from pipeline.stage_record import usable_outputs
-from stats.tables import run_group_tables
+from stats.group_tables import run_group_tables
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 

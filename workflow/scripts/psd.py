@@ -3,7 +3,7 @@
 from pipeline.errors import InputError
 from pipeline.logs import job_log
 from pipeline.preprocess.psd import run_psd
-from pipeline.tables import sidecar_path
+from pipeline.table_schemas import sidecar_path
 from pipeline.stage_record import run_recording_stage
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)

@@ -1,7 +1,7 @@
 """Rule ``rl_table``: the closed-loop agent's trials of every participant (Snakemake's script)."""
 
 from pipeline.logs import job_log
-from stats.tables import run_rl_table
+from stats.group_tables import run_rl_table
 
 job = snakemake  # noqa: F821 (set by Snakemake's preamble)
 

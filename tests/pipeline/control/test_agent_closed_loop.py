@@ -23,7 +23,7 @@ from pipeline.simulate.classifier_eeg import simulate_earlier_study, trial_epoch
 from pipeline.simulate.eeg import EEGTraits, conflict_epoch
 from pipeline.simulate.operator import OperatorTraits
 from pipeline.simulate.presets import conflict_net_path
-from pipeline.simulate.session import simulate_condition
+from pipeline.simulate.condition import simulate_condition
 
 N_TRIALS = 100
 pytestmark = pytest.mark.slow  # 100-trial sessions with a learning agent

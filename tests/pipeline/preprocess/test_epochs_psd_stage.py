@@ -132,7 +132,7 @@ def test_a_third_the_cleaning_emptied_is_unusable_not_failed(files, tmp_path):
     record says which third and what it lost beside chance, no epochs are written, the spectra are skipped for
     it, and the exclusions list it as unusable (which does not make ``neuroadapt run`` exit 1)."""
     from pipeline.stage_record import run_recording_stage
-    from stats.tables import exclusions_table
+    from stats.group_tables import exclusions_table
 
     fif, mcap, _ = files
     markers = _markers(12)

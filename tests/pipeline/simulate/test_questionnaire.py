@@ -17,7 +17,7 @@ from pipeline.simulate.questionnaire import (
     questionnaire_rows,
     write_questionnaire,
 )
-from pipeline.simulate.session import simulate_condition
+from pipeline.simulate.condition import simulate_condition
 
 
 def trials(rng, n, sudden_share, jerk, force, sigma_sd):

@@ -13,7 +13,7 @@ from pipeline.control.policy import DampingSetting, FixedPolicy
 from pipeline.markers import CONFLICT_LEVELS
 from pipeline.simulate.admittance import AdmittanceController, damping_ramp
 from pipeline.simulate.operator import OperatorTraits
-from pipeline.simulate.session import simulate_condition
+from pipeline.simulate.condition import simulate_condition
 
 SEEDS = range(4)
 

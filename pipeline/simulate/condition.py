@@ -23,7 +23,7 @@ from pipeline.control.policy import DampingSetting, Policy, TrialObservation, Tr
 from pipeline.io.robot_log import STATE_COLUMNS, RobotLog, empty_rl_trials
 from pipeline.markers import CONFLICT_LEVELS, TRIAL_END, TRIAL_START
 from pipeline.simulate.admittance import AdmittanceController, AdmittanceParams
-from pipeline.simulate.markers import threshold_crossings
+from pipeline.simulate.threshold_markers import threshold_crossings
 from pipeline.simulate.operator import Operator, OperatorParams, OperatorTraits, ReachPlan
 
 logger = logging.getLogger(__name__)

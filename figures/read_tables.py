@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.errors import InputError
-from pipeline.tables import BANDPOWER, DIPOLES
+from pipeline.table_schemas import BANDPOWER, DIPOLES
 
 #: Columns each input table must have.
 BANDPOWER_COLUMNS = BANDPOWER.names

@@ -20,7 +20,7 @@ from pipeline.io.robot import read_robot_log
 from pipeline.io.robot_log import RL_TOPIC
 from pipeline.naming import names_from_path
 from pipeline.stage_record import read_record
-from pipeline.tables import BANDPOWER, BEHAVIOUR, BEHAVIOUR_SAMPLES, EXCLUSIONS, RL_TRIALS, Table, write_table
+from pipeline.table_schemas import BANDPOWER, BEHAVIOUR, BEHAVIOUR_SAMPLES, EXCLUSIONS, RL_TRIALS, Table, write_table
 from stats.group import collect_bandpower, collect_behaviour, collect_behaviour_samples
 
 EXCLUSION_COLUMNS = EXCLUSIONS.names
@@ -29,7 +29,8 @@ analyses) or ``behaviour`` (a robot log left out of the behaviour); ``stage`` is
 happened (``manifest`` for the manifest's exclusions); ``status`` is ``excluded`` (by the
 manifest), ``failed`` (the stage refused an input), ``unusable`` (screening, an
 eyes-open baseline that is either, or a third the cleaning left without epochs) or ``missing``
-(a task recording without a robot log: no behaviour). Described, with units, in :data:`pipeline.tables.EXCLUSIONS`."""
+(a task recording without a robot log: no behaviour). Described, with units, in
+:data:`pipeline.table_schemas.EXCLUSIONS`."""
 
 #: Why a task recording without a robot log has no behaviour rows (its ``exclusions.tsv`` reason).
 NO_ROBOT_LOG_REASON = ("the manifest lists no robot log for this task recording: its EEG is epoched from its "

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from stats.report import anova_paragraph, format_f, format_p, join_phrases
+from stats.sentences import anova_paragraph, format_f, format_p, join_phrases
 
 
 def test_p_values_in_the_studys_style_but_true():

@@ -11,7 +11,7 @@ from pipeline.control.policy import (APPROACH_BOUNDS, AWAY_BOUNDS, DampingSettin
 from pipeline.io.robot import read_robot_log, write_robot_log
 from pipeline.markers import CONFLICT_LEVELS, SIGMA_ROLES, TRIAL_END, TRIAL_START
 from pipeline.simulate.operator import OperatorTraits
-from pipeline.simulate.session import simulate_condition
+from pipeline.simulate.condition import simulate_condition
 
 
 def _open_loop(seed: int, duration_s: float, t0: float = 0.0):

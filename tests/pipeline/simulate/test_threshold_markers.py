@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.markers import SIGMA_ROLES
-from pipeline.simulate.markers import threshold_crossings, threshold_levels
+from pipeline.simulate.threshold_markers import threshold_crossings, threshold_levels
 
 
 def test_levels_descend_from_sigma_1_into_the_band():
