@@ -12,7 +12,9 @@ its round, the SLURM jobs (submissions) per recording, and where the excess goes
 
 - **queued**: submission to start, summed over jobs (``scontrol show job``);
 - **start-up**: a job's SLURM run time minus the wall time of the rules it ran
-  (their benchmark records): srun, the interpreter, the workflow parsed anew;
+  (their benchmark records): srun, the interpreter, the workflow parsed anew, once for the job and once
+  more for each of its rules (the jobstep executor runs each rule in a Snakemake of its own), also given
+  per Snakemake process;
 - **status wait**: the job's end to the moment Snakemake saw it finished (its log),
   the cost of the plugin's status-check interval.
 
@@ -125,10 +127,15 @@ def slurm_run_figures(log: str, derivatives: Path) -> dict[str, float]:
         run += (times["end"] - times["start"]).total_seconds()
         if job in seen:
             wait += max(0.0, (seen[job] - times["end"]).total_seconds())
-    computed = rule_table(derivatives.parent.parent)["total_s"].sum()
+    rules = rule_table(derivatives.parent.parent)
+    # Each SLURM job starts Snakemake once, and inside it the jobstep executor starts Snakemake again for every
+    # rule it runs (srun, then ``python -m snakemake --target-jobs``): the processes the start-up is spread over.
+    processes = len(submitted) + int(rules["jobs"].sum())
     return {"slurm_jobs": len(submitted), "per_recording_max": max(per_recording.values()),
             "per_recording_mean": sum(per_recording.values()) / len(per_recording), "job_s": run,
-            "rules_s": computed, "startup_s": run - computed, "queued_s": queued, "status_wait_s": wait}
+            "rules_s": rules["total_s"].sum(), "startup_s": run - rules["total_s"].sum(),
+            "snakemake_processes": processes, "startup_per_process_s": (run - rules["total_s"].sum()) / processes,
+            "queued_s": queued, "status_wait_s": wait}
 
 
 def same_tables(derivatives: Path, reference: Path, run: str) -> None:
