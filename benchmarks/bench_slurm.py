@@ -115,8 +115,9 @@ def recording_of(slurm_log: str) -> tuple[str, str] | None:
     return None
 
 
-def slurm_run_figures(log: str, derivatives: Path) -> dict[str, float]:
-    """A SLURM run's jobs, the most and mean jobs per recording, and the overhead split (seconds)."""
+def slurm_run_figures(log: str, derivatives: Path, slurmd_log: Path) -> dict[str, float]:
+    """A SLURM run's jobs, the most and mean jobs per recording, and the overhead split (seconds); the job steps
+    are counted in the node's log, ``slurmd_log``."""
     submitted = SUBMITTED.findall(log)
     per_recording = Counter(key for _, _, path in submitted if (key := recording_of(path)) is not None)
     seen = finished_at(log)
@@ -129,8 +130,9 @@ def slurm_run_figures(log: str, derivatives: Path) -> dict[str, float]:
             wait += max(0.0, (seen[job] - times["end"]).total_seconds())
     rules = rule_table(derivatives.parent.parent)
     # Each SLURM job starts Snakemake once, and inside it the jobstep executor starts Snakemake again for every
-    # rule it runs (srun, then ``python -m snakemake --target-jobs``): the processes the start-up is spread over.
-    processes = len(submitted) + int(rules["jobs"].sum())
+    # rule it runs (a job step: srun, then ``python -m snakemake --target-jobs``): the processes the start-up
+    # is spread over.
+    processes = len(submitted) + slurmd_log.read_text().count("launch task StepId=")
     return {"slurm_jobs": len(submitted), "per_recording_max": max(per_recording.values()),
             "per_recording_mean": sum(per_recording.values()) / len(per_recording), "job_s": run,
             "rules_s": rules["total_s"].sum(), "startup_s": run - rules["total_s"].sum(),
@@ -183,9 +185,10 @@ def main() -> None:
                 local_wall = wall
             else:
                 profile = next(path for path in profiles if path.name == name)
-                with single_node_cluster(args.out / f"state-{workdir.name}", cpus=args.cores, min_job_age=7200):
+                state = args.out / f"state-{workdir.name}"
+                with single_node_cluster(state, cpus=args.cores, min_job_age=7200):
                     wall, log = snakemake("--profile", str(profile), *config)
-                    figures = slurm_run_figures(log, derivatives)
+                    figures = slurm_run_figures(log, derivatives, state / "slurmd.log")
                 rows.append({"round": round_, "run": name, "wall_s": wall, "x_local": wall / local_wall, **figures})
             reference = reference or derivatives
             same_tables(derivatives, reference, workdir.name)
