@@ -1,4 +1,5 @@
-"""Manifests written for the manifest tests, and how their problems are read (not collected)."""
+"""Manifests written for the manifest tests, how their problems are read, and the dataset folder they name
+(not collected; a test module imports the ``dataset`` fixture to use it)."""
 
 from __future__ import annotations
 
@@ -41,3 +42,11 @@ def problem_at(problems: list[str], keypath: str) -> str:
     matches = [line for line in problems if re.match(rf"{re.escape(keypath)}( \(line \d+\))?: ", line)]
     assert len(matches) == 1, (keypath, problems)
     return matches[0]
+
+
+@pytest.fixture
+def dataset(tmp_path: Path) -> Path:
+    """A small dataset folder with two participants' files (empty: the manifest does not read them)."""
+    root = tmp_path / "rec"
+    touch(root, "sub-01/eo.vhdr", "sub-01/ol.vhdr", "sub-01/ol.mcap", "sub-02/eo.vhdr", "q.tsv")
+    return root

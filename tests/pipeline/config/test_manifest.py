@@ -6,6 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
+from manifest_files import dataset  # noqa: F401 (a fixture)
 from manifest_files import CL, CL_ROBOT, EO, problem_at, problems_of, touch, write_manifest
 
 from pipeline.cli import main

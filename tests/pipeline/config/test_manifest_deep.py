@@ -5,6 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+from manifest_files import dataset  # noqa: F401 (a fixture)
 from manifest_files import problem_at, problems_of, touch, write_manifest
 
 from pipeline.cli import main

@@ -6,6 +6,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from manifest_files import dataset  # noqa: F401 (a fixture)
 from manifest_files import problem_at, problems_of, write_manifest
 
 from pipeline.config.check import load_manifest
