@@ -128,15 +128,15 @@ def slurm_run_figures(log: str, derivatives: Path, slurmd_log: Path) -> dict[str
         run += (times["end"] - times["start"]).total_seconds()
         if job in seen:
             wait += max(0.0, (seen[job] - times["end"]).total_seconds())
-    rules = rule_table(derivatives.parent.parent)
+    computed = rule_table(derivatives.parent.parent)["total_s"].sum()
     # Each SLURM job starts Snakemake once, and inside it the jobstep executor starts Snakemake again for every
     # rule it runs (a job step: srun, then ``python -m snakemake --target-jobs``): the processes the start-up
     # is spread over.
     processes = len(submitted) + slurmd_log.read_text().count("launch task StepId=")
     return {"slurm_jobs": len(submitted), "per_recording_max": max(per_recording.values()),
             "per_recording_mean": sum(per_recording.values()) / len(per_recording), "job_s": run,
-            "rules_s": rules["total_s"].sum(), "startup_s": run - rules["total_s"].sum(),
-            "snakemake_processes": processes, "startup_per_process_s": (run - rules["total_s"].sum()) / processes,
+            "rules_s": computed, "startup_s": run - computed,
+            "snakemake_processes": processes, "startup_per_process_s": (run - computed) / processes,
             "queued_s": queued, "status_wait_s": wait}
 
 

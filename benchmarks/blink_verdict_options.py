@@ -6,7 +6,8 @@ was rejected with an eye label, or when ASR's rejection took at least 90 % of th
 scored task recording this prints that |r| and the share ASR took, beside what the analysed data
 keeps of the blink: the planted blink course (at the analysed rate and band) regressed out of the
 frontal channels, average-referenced, over the samples ASR kept, before the ICA removal (``desc-asr``) and after it
-(``desc-clean``); the ratio of the two amplitudes is the share of the blink left.
+(``desc-clean``); the ratio of the two amplitudes is the share of the blink left. The planted course is
+band-passed with the study's default band-pass (a run with another one needs it passed in).
 
 Usage::
 

@@ -10,8 +10,8 @@ import tomllib
 from pathlib import Path
 
 PROJECT_ROOT = Path(__file__).resolve().parents[1]
-#: Where the project's own code lies (the rules' Python too).
-SOURCES = ("pipeline", "stats", "figures", "workflow", "tests", "benchmarks")
+#: The package (the rules' Python too) and its tests.
+SOURCES = ("pipeline", "stats", "figures", "workflow", "tests")
 
 #: Declared dependencies that no module imports, each with how it is used.
 USED_WITHOUT_IMPORT = {

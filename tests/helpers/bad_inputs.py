@@ -43,12 +43,15 @@ class Case:
     subprocess_prefix: list[str] | None = None
 
 
+#: A case's builder: it makes the damaged inputs in a folder and returns the case.
+Builder = Callable[[Path], Case]
 
-def registry() -> tuple[dict[str, Callable[[Path], Case]], Callable[[Callable[[Path], Case]], Callable[[Path], Case]]]:
+
+def registry() -> tuple[dict[str, Builder], Callable[[Builder], Builder]]:
     """A test module's cases, by name, and the decorator that adds one."""
-    cases: dict[str, Callable[[Path], Case]] = {}
+    cases: dict[str, Builder] = {}
 
-    def case(func: Callable[[Path], Case]) -> Callable[[Path], Case]:
+    def case(func: Builder) -> Builder:
         cases[func.__name__] = func
         return func
 
@@ -192,7 +195,7 @@ def run(built: Case, capsys) -> tuple[int, str, str]:
 
 
 
-def check_refused_in_one_line(build: Callable[[Path], Case], tmp_path: Path, capsys) -> None:
+def check_refused_in_one_line(build: Builder, tmp_path: Path, capsys) -> None:
     """Build the case in ``tmp_path``, run it, and check the refusal: status 2, one error line naming the file
     (for a manifest: every problem at its key path and line), no traceback, every input unchanged."""
     inputs = tmp_path / "in"
